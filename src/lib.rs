@@ -1,0 +1,26 @@
+//! # tolalloc
+//!
+//! Tolerance allocation for serial kinematic chains.
+//!
+//! A robot's tool point lands off target because every DH parameter is made to a tolerance. For
+//! a chain with error sources `x` (link twists α, lengths a, offsets d, joint zero offsets θ, tool
+//! offset, joint resolution) the linearised tool-pose error at pose `q` is `δ = J(q) · δx`, with
+//! `J` the 6 × S parameter Jacobian ([`error_model::parameter_jacobian`]). Given tolerances
+//! `|δxₛ| ≤ tₛ`, the [`measures`] turn `J` and `t` into repeatability and accuracy figures (the
+//! paper's measure, a worst-case bound, an RSS estimate) and into the degree of influence of each
+//! parameter group (Shiakolas, Conrad & Yih, section 3.5).
+//!
+//! Module map, in the order data flows:
+//!
+//! | module | what it holds |
+//! |---|---|
+//! | [`units`] | quantity strings (`"0.005 in"`, `"0.005 deg"`) to SI, and SI back to display units |
+//! | [`problem`] | the TOML problem file: raw serde structs, then validation into [`Problem`] |
+//! | [`kinematics`] | DH conventions, chains, forward kinematics |
+//! | [`error_model`] | error sources, influence matrices, the parameter Jacobian |
+//! | [`measures`] | repeatability, accuracy and degree of influence |
+//! | [`report`] | tables and JSON for people and scripts |
+#![warn(missing_docs)]
+
+pub mod error_model;
+pub mod kinematics;
