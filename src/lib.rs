@@ -24,3 +24,8 @@
 
 pub mod error_model;
 pub mod kinematics;
+pub mod measures;
+pub mod problem;
+pub mod units;
+
+pub use problem::Problem;
