@@ -77,6 +77,8 @@ pub enum Group {
     Tool,
     /// Joint resolution (the dynamic source).
     Joint,
+    /// A named parameter of a linear sensitivity model.
+    Parameter,
 }
 
 impl Group {
@@ -94,6 +96,7 @@ impl Group {
             Group::Theta => "theta",
             Group::Tool => "tool",
             Group::Joint => "joint",
+            Group::Parameter => "parameter",
         }
     }
 }
