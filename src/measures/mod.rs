@@ -37,3 +37,32 @@ impl Distribution {
         }
     }
 }
+
+mod analysis;
+mod case;
+mod value;
+
+pub use analysis::{Analysis, InfluenceRow, ParameterInfluence, analyze, analyze_cases, group_combinations};
+pub use case::{Case, case, cases};
+pub use value::{ErrorValue, SetFigures, CaseFigures, evaluate, linear_error, nonlinear_error};
+
+/// The measure and the distribution it assumes: everything that turns a tolerance box into one
+/// figure.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Settings {
+    /// Which measure.
+    pub measure: Measure,
+    /// The distribution of source errors (used by [`Measure::Rss`] only).
+    pub distribution: Distribution,
+}
+
+impl Measure {
+    /// The name used on the command line and in JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            Measure::Paper => "paper",
+            Measure::WorstCase => "worst-case",
+            Measure::Rss => "rss",
+        }
+    }
+}
