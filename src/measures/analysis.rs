@@ -65,12 +65,20 @@ pub fn group_combinations(groups: &[Group]) -> Vec<Vec<Group>> {
     let mut masks: Vec<u32> = (1..(1u32 << n)).collect();
     // Within one size, order by the first differing group's position (lexicographic in `groups`).
     let key = |m: u32| -> (u32, Vec<usize>) {
-        (m.count_ones(), (0..n).filter(|i| m & (1 << i) != 0).collect())
+        (
+            m.count_ones(),
+            (0..n).filter(|i| m & (1 << i) != 0).collect(),
+        )
     };
     masks.sort_by_key(|&m| key(m));
     masks
         .into_iter()
-        .map(|m| (0..n).filter(|i| m & (1 << i) != 0).map(|i| groups[i]).collect())
+        .map(|m| {
+            (0..n)
+                .filter(|i| m & (1 << i) != 0)
+                .map(|i| groups[i])
+                .collect()
+        })
         .collect()
 }
 
@@ -116,8 +124,17 @@ pub fn analyze_cases(problem: &Problem, settings: &Settings, cases: &[Case]) -> 
     let ratio = |x: f64| if reference > 0.0 { x / reference } else { 0.0 };
 
     // Groups that carry a tolerance, in Table 3 order first.
-    let present = |g: Group| problem.sources.iter().zip(&problem.tolerances).any(|(s, t)| s.group == g && t.is_some());
-    let dh: Vec<Group> = Group::DH_STATIC.into_iter().filter(|&g| present(g)).collect();
+    let present = |g: Group| {
+        problem
+            .sources
+            .iter()
+            .zip(&problem.tolerances)
+            .any(|(s, t)| s.group == g && t.is_some())
+    };
+    let dh: Vec<Group> = Group::DH_STATIC
+        .into_iter()
+        .filter(|&g| present(g))
+        .collect();
     let mut rows_groups = group_combinations(&dh);
     for extra in [Group::Theta, Group::Tool] {
         if present(extra) {
@@ -133,8 +150,7 @@ pub fn analyze_cases(problem: &Problem, settings: &Settings, cases: &[Case]) -> 
         .map(|groups| {
             let t = tol(&|g| groups.contains(&g));
             let accuracy = linear_error(settings, &case.position, &t);
-            let accuracy_nonlinear =
-                chain.map(|c| super::nonlinear_error(settings, c, case, &t).0);
+            let accuracy_nonlinear = chain.map(|c| super::nonlinear_error(settings, c, case, &t).0);
             InfluenceRow {
                 groups,
                 accuracy,
@@ -249,7 +265,12 @@ fn structure(problem: &Problem, cases: &[Case], t: &[f64]) -> (Vec<String>, Vec<
             }
         }
         if group.len() > 1 {
-            dependent.push(group.iter().map(|&s| problem.sources[s].name.clone()).collect());
+            dependent.push(
+                group
+                    .iter()
+                    .map(|&s| problem.sources[s].name.clone())
+                    .collect(),
+            );
         }
     }
     (no_influence, dependent)

@@ -42,9 +42,11 @@ mod analysis;
 mod case;
 mod value;
 
-pub use analysis::{Analysis, InfluenceRow, ParameterInfluence, analyze, analyze_cases, group_combinations};
+pub use analysis::{
+    Analysis, InfluenceRow, ParameterInfluence, analyze, analyze_cases, group_combinations,
+};
 pub use case::{Case, case, cases};
-pub use value::{ErrorValue, SetFigures, CaseFigures, evaluate, linear_error, nonlinear_error};
+pub use value::{CaseFigures, ErrorValue, SetFigures, evaluate, linear_error, nonlinear_error};
 
 /// The measure and the distribution it assumes: everything that turns a tolerance box into one
 /// figure.
@@ -66,3 +68,6 @@ impl Measure {
         }
     }
 }
+
+#[cfg(test)]
+mod tests;

@@ -38,7 +38,12 @@ pub fn linear_error(settings: &Settings, rows: &DMatrix<f64>, t: &[f64]) -> f64 
     for r in rows.row_iter() {
         let axis = match settings.measure {
             Measure::Paper => r.iter().zip(t).map(|(j, t)| j * t).sum::<f64>().powi(2),
-            Measure::WorstCase => r.iter().zip(t).map(|(j, t)| j.abs() * t).sum::<f64>().powi(2),
+            Measure::WorstCase => r
+                .iter()
+                .zip(t)
+                .map(|(j, t)| j.abs() * t)
+                .sum::<f64>()
+                .powi(2),
             Measure::Rss => r
                 .iter()
                 .zip(t)
@@ -75,15 +80,24 @@ pub fn nonlinear_error(settings: &Settings, chain: &Chain, case: &Case, t: &[f64
             (per_axis(pp, pm), per_axis(op, om))
         }
         Measure::WorstCase => {
-            let orientation = case.orientation.as_ref().expect("a chain case has orientation rows");
+            let orientation = case
+                .orientation
+                .as_ref()
+                .expect("a chain case has orientation rows");
             let mut out = [0.0f64; 2];
             for (k, rows) in [&case.position, orientation].into_iter().enumerate() {
                 let mut sq = 0.0;
                 for axis in 0..3 {
-                    let delta: Vec<f64> =
-                        rows.row(axis).iter().zip(t).map(|(j, t)| t.copysign(*j)).collect();
+                    let delta: Vec<f64> = rows
+                        .row(axis)
+                        .iter()
+                        .zip(t)
+                        .map(|(j, t)| t.copysign(*j))
+                        .collect();
                     let neg: Vec<f64> = delta.iter().map(|d| -d).collect();
-                    let pick = |e: (Vector3<f64>, Vector3<f64>)| if k == 0 { e.0[axis] } else { e.1[axis] };
+                    let pick = |e: (Vector3<f64>, Vector3<f64>)| {
+                        if k == 0 { e.0[axis] } else { e.1[axis] }
+                    };
                     let v = pick(error(&delta)).abs().max(pick(error(&neg)).abs());
                     sq += v * v;
                 }
@@ -153,7 +167,10 @@ pub fn evaluate(
         .map(|case| {
             let linear = ErrorValue {
                 position: linear_error(settings, &case.position, t),
-                orientation: case.orientation.as_ref().map(|o| linear_error(settings, o, t)),
+                orientation: case
+                    .orientation
+                    .as_ref()
+                    .map(|o| linear_error(settings, o, t)),
             };
             let nonlinear = match chain {
                 Some(chain) if nonlinear => {
@@ -173,7 +190,12 @@ pub fn evaluate(
         })
         .collect();
     let worst = (0..figures.len())
-        .max_by(|&a, &b| figures[a].linear.position.total_cmp(&figures[b].linear.position))
+        .max_by(|&a, &b| {
+            figures[a]
+                .linear
+                .position
+                .total_cmp(&figures[b].linear.position)
+        })
         .unwrap_or(0);
     let max_of = |values: Vec<ErrorValue>| ErrorValue {
         position: values.iter().map(|v| v.position).fold(0.0, f64::max),

@@ -1,0 +1,158 @@
+//! The paper's numbers, from a PUMA 560 built in code (independent of the file parser).
+
+use super::*;
+use crate::error_model::{Group, sources};
+use crate::kinematics::{Chain, Convention, Link};
+use crate::problem::{AnalysisSettings, Model, Pose, Problem};
+use crate::units::DisplayUnits;
+use std::f64::consts::FRAC_PI_2;
+
+/// Table 2 of the paper, θ = 0; lengths `linear` (m) on every a and d, 0.005° on every α and on
+/// the joint resolutions; joint zeros and tool exact.
+fn puma560(linear: f64) -> Problem {
+    let mm = 1e-3;
+    let chain = Chain::new(
+        Convention::Modified,
+        vec![
+            Link::revolute(0.0, 0.0, 0.0, 0.0),
+            Link::revolute(-FRAC_PI_2, 0.0, 0.0, 0.0),
+            Link::revolute(0.0, 431.8 * mm, 124.46 * mm, 0.0),
+            Link::revolute(-FRAC_PI_2, 20.32 * mm, 431.8 * mm, 0.0),
+            Link::revolute(FRAC_PI_2, 0.0, 0.0, 0.0),
+            Link::revolute(-FRAC_PI_2, 0.0, 0.0, 0.0),
+        ],
+    );
+    let sources = sources(&chain);
+    let angle = 0.005f64.to_radians();
+    let tolerances = sources
+        .iter()
+        .map(|s| match s.group {
+            Group::D | Group::A => Some(linear),
+            Group::Alpha | Group::Joint => Some(angle),
+            _ => None,
+        })
+        .collect();
+    Problem {
+        name: "puma560".into(),
+        description: None,
+        source: None,
+        path: None,
+        units: DisplayUnits::default(),
+        model: Model::Chain {
+            chain,
+            poses: vec![Pose {
+                name: "zero".into(),
+                q: vec![0.0; 6],
+            }],
+        },
+        sources,
+        tolerances,
+        analysis: AnalysisSettings::default(),
+        allocation: None,
+    }
+}
+
+fn paper() -> Settings {
+    Settings {
+        measure: Measure::Paper,
+        distribution: Distribution::Uniform,
+    }
+}
+
+/// `x` rounds to `printed` at the printed number of decimals.
+fn rounds_to(x: f64, printed: &str) -> bool {
+    let decimals = printed.split('.').nth(1).map_or(0, str::len) as i32;
+    let scale = 10f64.powi(decimals);
+    ((x * scale).round() - printed.parse::<f64>().unwrap() * scale).abs() < 1e-6
+}
+
+/// Table 3, both columns: accuracy (mm) and degree of influence of every combination of d, a, α.
+#[test]
+fn reproduces_table_3() {
+    #[rustfmt::skip]
+    let table: [(&[Group], [&str; 4]); 7] = [
+        (&[Group::D], ["0.402", "0.430", "0.201", "0.392"]),
+        (&[Group::A], ["0.762", "0.816", "0.381", "0.744"]),
+        (&[Group::Alpha], ["0.154", "0.165", "0.1542", "0.301"]),
+        (&[Group::D, Group::A], ["0.861", "0.922", "0.4307", "0.841"]),
+        (&[Group::D, Group::Alpha], ["0.540", "0.578", "0.343", "0.669"]),
+        (&[Group::A, Group::Alpha], ["0.777", "0.832", "0.411", "0.802"]),
+        (&[Group::D, Group::A, Group::Alpha], ["0.934", "1.000", "0.512", "1.000"]),
+    ];
+    for (column, linear) in [(0, 0.127e-3), (2, 0.0635e-3)] {
+        let analysis = analyze(&puma560(linear), &paper());
+        assert_eq!(analysis.degree_of_influence.len(), 7);
+        for (row, (groups, printed)) in analysis.degree_of_influence.iter().zip(&table) {
+            assert_eq!(row.groups, *groups);
+            let (acc, deg) = (printed[column], printed[column + 1]);
+            assert!(
+                rounds_to(row.accuracy * 1e3, acc),
+                "{groups:?}: {} mm, paper {acc}",
+                row.accuracy * 1e3
+            );
+            assert!(
+                rounds_to(row.degree, deg),
+                "{groups:?}: degree {}, paper {deg}",
+                row.degree
+            );
+            let nonlinear = row.accuracy_nonlinear.unwrap() * 1e3;
+            assert!(
+                rounds_to(nonlinear, acc),
+                "{groups:?}: nonlinear {nonlinear} mm, paper {acc}"
+            );
+        }
+    }
+}
+
+/// Section 4: repeatability ±0.1034 mm, from the joint resolution of 0.005° alone.
+#[test]
+fn reproduces_repeatability() {
+    let analysis = analyze(&puma560(0.127e-3), &paper());
+    assert!(rounds_to(
+        analysis.repeatability.max_linear.position * 1e3,
+        "0.1034"
+    ));
+    assert!(rounds_to(
+        analysis.repeatability.max_nonlinear.unwrap().position * 1e3,
+        "0.1034"
+    ));
+}
+
+/// With independent signs the bound is larger than the paper's all-together shift, and the
+/// worst-case bound adds the groups' per-axis bounds.
+#[test]
+fn worst_case_exceeds_paper_measure() {
+    let problem = puma560(0.127e-3);
+    let wc = Settings {
+        measure: Measure::WorstCase,
+        ..paper()
+    };
+    let paper_acc = analyze(&problem, &paper())
+        .static_accuracy
+        .max_linear
+        .position;
+    let wc_acc = analyze(&problem, &wc).static_accuracy.max_linear.position;
+    assert!(
+        wc_acc > paper_acc * 1.01,
+        "worst case {wc_acc} vs paper {paper_acc}"
+    );
+    // The nonlinear worst vertex stays within second order of the linear bound.
+    let nl = analyze(&problem, &wc)
+        .static_accuracy
+        .max_nonlinear
+        .unwrap()
+        .position;
+    assert!((nl - wc_acc).abs() < 1e-3 * wc_acc);
+}
+
+/// Axes 2 and 3 of the PUMA are parallel (α2 = 0), so d2 and d3 translate the tool along the same
+/// direction at every pose: only their sum is determined, and the report must say so.
+#[test]
+fn names_dependent_parameters() {
+    let analysis = analyze(&puma560(0.127e-3), &paper());
+    let joined: Vec<String> = analysis.dependent.iter().map(|g| g.join(",")).collect();
+    assert!(
+        joined.iter().any(|g| g.contains("d2") && g.contains("d3")),
+        "{joined:?}"
+    );
+}

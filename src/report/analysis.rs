@@ -1,0 +1,353 @@
+//! The `analyze` report: repeatability, accuracy, worst pose, degree of influence, ranking.
+//!
+//! JSON schema (stable; lengths in the problem's display length unit, angles in its angle unit,
+//! both named in `units`):
+//!
+//! ```text
+//! {
+//!   "problem": str, "file": str | null,
+//!   "measure": "paper" | "worst-case" | "rss",
+//!   "distribution": {"kind": "uniform"} | {"kind": "normal", "k": num},
+//!   "units": {"length": str, "angle": str},
+//!   "repeatability":   Figure,   // joint resolution only
+//!   "accuracy":        Figure,   // every toleranced source
+//!   "static_accuracy": Figure,   // every static source: the degree-of-influence reference
+//!   "worst_pose": {"name": str, "index": int, "q": [num] | null},   // of `accuracy`
+//!   "poses": [{"name": str, "repeatability": Value, "accuracy": Value}],
+//!   "degree_of_influence_pose": str,     // the worst pose of static_accuracy
+//!   "degree_of_influence": [{"parameters": [group], "accuracy": num,
+//!                            "accuracy_nonlinear": num | null, "degree": num}],
+//!   "ranking": [{"name": str, "group": str, "accuracy": num, "degree": num}],
+//!   "exact": [str], "no_influence": [str], "dependent": [[str]]
+//! }
+//! Figure = {"position": num, "position_nonlinear": num | null,
+//!           "orientation": num | null, "orientation_nonlinear": num | null, "worst_pose": str}
+//! Value  = the same without "worst_pose".
+//! ```
+//!
+//! Groups are `d`, `a`, `alpha`, `theta`, `tool` (and `parameter` for linear models).
+
+use crate::error_model::Dimension;
+use crate::measures::{Analysis, CaseFigures, Distribution, ErrorValue, Measure, SetFigures};
+use crate::problem::{Model, Problem};
+use crate::report::{Table, format_sig};
+use serde::Serialize;
+
+/// A measure's value in display units.
+#[derive(Clone, Debug, Serialize)]
+pub struct Value {
+    /// Position, linear model.
+    pub position: f64,
+    /// Position, nonlinear model.
+    pub position_nonlinear: Option<f64>,
+    /// Orientation, linear model.
+    pub orientation: Option<f64>,
+    /// Orientation, nonlinear model.
+    pub orientation_nonlinear: Option<f64>,
+}
+
+/// A measure over the pose set in display units, with its worst pose.
+#[derive(Clone, Debug, Serialize)]
+pub struct Figure {
+    /// Largest values over the pose set.
+    #[serde(flatten)]
+    pub value: Value,
+    /// The pose with the largest linear position error.
+    pub worst_pose: String,
+}
+
+/// One degree-of-influence row.
+#[derive(Clone, Debug, Serialize)]
+pub struct InfluenceJson {
+    /// The groups varied.
+    pub parameters: Vec<String>,
+    /// Accuracy with only those groups varied (linear).
+    pub accuracy: f64,
+    /// The same, nonlinear.
+    pub accuracy_nonlinear: Option<f64>,
+    /// Degree of influence.
+    pub degree: f64,
+}
+
+/// One ranking entry.
+#[derive(Clone, Debug, Serialize)]
+pub struct RankJson {
+    /// Source name.
+    pub name: String,
+    /// Its group.
+    pub group: String,
+    /// Accuracy with only this source varied.
+    pub accuracy: f64,
+    /// Degree of influence.
+    pub degree: f64,
+}
+
+/// The worst pose.
+#[derive(Clone, Debug, Serialize)]
+pub struct PoseJson {
+    /// Its name.
+    pub name: String,
+    /// Its index in the pose set.
+    pub index: usize,
+    /// Joint values in display units (None for linear models).
+    pub q: Option<Vec<f64>>,
+}
+
+/// One pose's values.
+#[derive(Clone, Debug, Serialize)]
+pub struct PoseValues {
+    /// Pose name.
+    pub name: String,
+    /// Repeatability there.
+    pub repeatability: Value,
+    /// Accuracy there.
+    pub accuracy: Value,
+}
+
+/// Units block.
+#[derive(Clone, Debug, Serialize)]
+pub struct UnitsJson {
+    /// Length unit symbol.
+    pub length: &'static str,
+    /// Angle unit symbol.
+    pub angle: &'static str,
+}
+
+/// The whole `analyze` JSON document.
+#[derive(Clone, Debug, Serialize)]
+pub struct AnalysisJson {
+    /// Problem name.
+    pub problem: String,
+    /// Problem file.
+    pub file: Option<String>,
+    /// Measure name.
+    pub measure: &'static str,
+    /// Distribution assumed by rss.
+    pub distribution: Distribution,
+    /// Display units.
+    pub units: UnitsJson,
+    /// Joint resolution only.
+    pub repeatability: Figure,
+    /// Every source.
+    pub accuracy: Figure,
+    /// Every static source.
+    pub static_accuracy: Figure,
+    /// Worst pose of `accuracy`.
+    pub worst_pose: PoseJson,
+    /// Every pose.
+    pub poses: Vec<PoseValues>,
+    /// The pose the degree of influence is evaluated at.
+    pub degree_of_influence_pose: String,
+    /// Degree-of-influence rows.
+    pub degree_of_influence: Vec<InfluenceJson>,
+    /// Per-parameter ranking.
+    pub ranking: Vec<RankJson>,
+    /// Sources without tolerance.
+    pub exact: Vec<String>,
+    /// Sources with no influence.
+    pub no_influence: Vec<String>,
+    /// Dependent groups.
+    pub dependent: Vec<Vec<String>>,
+}
+
+fn value(problem: &Problem, c: &CaseFigures) -> Value {
+    let u = &problem.units;
+    let len = |x: f64| u.from_si(Dimension::Length, x);
+    let ang = |x: f64| u.from_si(Dimension::Angle, x);
+    Value {
+        position: len(c.linear.position),
+        position_nonlinear: c.nonlinear.map(|n| len(n.position)),
+        orientation: c.linear.orientation.map(ang),
+        orientation_nonlinear: c.nonlinear.and_then(|n| n.orientation).map(ang),
+    }
+}
+
+fn figure(problem: &Problem, s: &SetFigures) -> Figure {
+    let max = CaseFigures {
+        name: String::new(),
+        linear: s.max_linear,
+        nonlinear: s.max_nonlinear.map(|n: ErrorValue| n),
+    };
+    Figure {
+        value: value(problem, &max),
+        worst_pose: s.cases[s.worst].name.clone(),
+    }
+}
+
+/// The JSON document of an analysis.
+pub fn to_json(problem: &Problem, a: &Analysis) -> AnalysisJson {
+    let u = &problem.units;
+    let len = |x: f64| u.from_si(Dimension::Length, x);
+    let worst = a.accuracy.worst;
+    let q = match &problem.model {
+        Model::Chain { chain, poses } => Some(
+            poses[worst]
+                .q
+                .iter()
+                .zip(&chain.links)
+                .map(|(&q, l)| match l.joint {
+                    crate::kinematics::JointKind::Revolute => u.from_si(Dimension::Angle, q),
+                    crate::kinematics::JointKind::Prismatic => u.from_si(Dimension::Length, q),
+                })
+                .collect(),
+        ),
+        Model::Linear { .. } => None,
+    };
+    AnalysisJson {
+        problem: problem.name.clone(),
+        file: problem.path.as_ref().map(|p| p.display().to_string()),
+        measure: a.settings.measure.name(),
+        distribution: a.settings.distribution,
+        units: UnitsJson {
+            length: u.length.symbol(),
+            angle: u.angle.symbol(),
+        },
+        repeatability: figure(problem, &a.repeatability),
+        accuracy: figure(problem, &a.accuracy),
+        static_accuracy: figure(problem, &a.static_accuracy),
+        worst_pose: PoseJson {
+            name: a.accuracy.cases[worst].name.clone(),
+            index: worst,
+            q,
+        },
+        poses: a
+            .accuracy
+            .cases
+            .iter()
+            .zip(&a.repeatability.cases)
+            .map(|(acc, rep)| PoseValues {
+                name: acc.name.clone(),
+                repeatability: value(problem, rep),
+                accuracy: value(problem, acc),
+            })
+            .collect(),
+        degree_of_influence_pose: a.static_accuracy.cases[a.influence_case].name.clone(),
+        degree_of_influence: a
+            .degree_of_influence
+            .iter()
+            .map(|r| InfluenceJson {
+                parameters: r.groups.iter().map(|g| g.name().to_string()).collect(),
+                accuracy: len(r.accuracy),
+                accuracy_nonlinear: r.accuracy_nonlinear.map(len),
+                degree: r.degree,
+            })
+            .collect(),
+        ranking: a
+            .ranking
+            .iter()
+            .map(|r| RankJson {
+                name: r.name.clone(),
+                group: r.group.name().to_string(),
+                accuracy: len(r.accuracy),
+                degree: r.degree,
+            })
+            .collect(),
+        exact: a.exact.clone(),
+        no_influence: a.no_influence.clone(),
+        dependent: a.dependent.clone(),
+    }
+}
+
+/// A one-line description of what a measure computes, for report headers.
+pub fn describe(measure: Measure, distribution: Distribution) -> String {
+    match measure {
+        Measure::Paper => "paper: every source shifted together by +t or by -t; per-axis max |error|, then the norm (eqs. 11-12; not a bound)".into(),
+        Measure::WorstCase => "worst-case: independent signs; per axis sum |J| t, then the norm (first-order bound)".into(),
+        Measure::Rss => match distribution {
+            Distribution::Uniform => "rss: RMS radial error, errors independent and uniform on +-t".into(),
+            Distribution::Normal { k } => format!("rss: RMS radial error, errors independent and normal with t = {k} sigma"),
+        },
+    }
+}
+
+/// The text report of an analysis.
+pub fn to_text(problem: &Problem, a: &Analysis) -> String {
+    let j = to_json(problem, a);
+    let (lu, au) = (j.units.length, j.units.angle);
+    let f = |x: f64| format_sig(x, 4);
+    let opt = |x: Option<f64>| x.map_or("-".to_string(), f);
+    let mut out = String::new();
+    out.push_str(&format!("{}", problem.name));
+    if let Some(p) = &j.file {
+        out.push_str(&format!(" ({p})"));
+    }
+    out.push('\n');
+    out.push_str(&format!(
+        "measure: {}\n",
+        describe(a.settings.measure, a.settings.distribution)
+    ));
+    out.push_str(&format!("poses: {}\n\n", a.accuracy.cases.len()));
+
+    let mut t = Table::new([
+        String::new(),
+        format!("position ({lu})"),
+        "nonlinear".into(),
+        format!("orientation ({au})"),
+        "nonlinear".into(),
+        "worst pose".into(),
+    ]);
+    for (name, fig) in [
+        ("repeatability", &j.repeatability),
+        ("accuracy", &j.accuracy),
+        ("static accuracy", &j.static_accuracy),
+    ] {
+        let v = &fig.value;
+        t.row([
+            name.to_string(),
+            f(v.position),
+            opt(v.position_nonlinear),
+            opt(v.orientation),
+            opt(v.orientation_nonlinear),
+            fig.worst_pose.clone(),
+        ]);
+    }
+    out.push_str(&t.render(0));
+    out.push_str("  repeatability: joint resolution only; accuracy: every toleranced source;\n");
+    out.push_str("  static accuracy: every static source (the degree-of-influence reference)\n\n");
+
+    out.push_str(&format!(
+        "Degree of influence at pose {} (position, linear model; nonlinear beside it)\n",
+        j.degree_of_influence_pose
+    ));
+    let mut t = Table::new(["varied", &format!("accuracy ({lu})"), "nonlinear", "degree"]);
+    for r in &j.degree_of_influence {
+        t.row([
+            r.parameters.join(", "),
+            f(r.accuracy),
+            opt(r.accuracy_nonlinear),
+            format!("{:.3}", r.degree),
+        ]);
+    }
+    out.push_str(&t.render(0));
+
+    out.push_str("\nParameters ranked by influence (each alone)\n");
+    let mut t = Table::new(["#", "parameter", &format!("accuracy ({lu})"), "degree"]);
+    t.right = vec![true, false, true, true];
+    for (i, r) in j.ranking.iter().enumerate() {
+        t.row([
+            (i + 1).to_string(),
+            r.name.clone(),
+            f(r.accuracy),
+            format!("{:.3}", r.degree),
+        ]);
+    }
+    out.push_str(&t.render(0));
+
+    let list = |title: &str, names: &[String]| {
+        if names.is_empty() {
+            String::new()
+        } else {
+            format!("{title}: {}\n", names.join(", "))
+        }
+    };
+    out.push('\n');
+    out.push_str(&list("exact (no tolerance)", &j.exact));
+    out.push_str(&list("no influence at any pose", &j.no_influence));
+    for g in &j.dependent {
+        out.push_str(&format!(
+            "dependent (same effect at every pose; only their combination matters): {}\n",
+            g.join(", ")
+        ));
+    }
+    out
+}
