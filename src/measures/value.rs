@@ -4,6 +4,7 @@ use super::{Case, Measure, Settings};
 use crate::error_model::perturb;
 use crate::kinematics::{Chain, Frame, fk};
 use nalgebra::{DMatrix, Vector3};
+use rayon::prelude::*;
 use serde::Serialize;
 
 /// One error figure: tool position (m) and orientation (rad, `None` for linear models).
@@ -162,8 +163,9 @@ pub fn evaluate(
     nonlinear: bool,
 ) -> SetFigures {
     assert!(!cases.is_empty(), "a case set has at least one case");
+    // Cases are independent; the nonlinear values cost tens of forward kinematics each.
     let figures: Vec<CaseFigures> = cases
-        .iter()
+        .par_iter()
         .map(|case| {
             let linear = ErrorValue {
                 position: linear_error(settings, &case.position, t),

@@ -305,6 +305,37 @@ pub fn to_text(problem: &Problem, a: &Analysis) -> String {
     out.push_str("  repeatability: joint resolution only; accuracy: every toleranced source;\n");
     out.push_str("  static accuracy: every static source (the degree-of-influence reference)\n\n");
 
+    if j.poses.len() > 1 {
+        const SHOWN: usize = 10;
+        let mut order: Vec<usize> = (0..j.poses.len()).collect();
+        order.sort_by(|&x, &y| j.poses[y].accuracy.position.total_cmp(&j.poses[x].accuracy.position));
+        let title = if j.poses.len() > SHOWN {
+            format!("The {SHOWN} poses of largest accuracy error (of {}; all are in --format json)\n", j.poses.len())
+        } else {
+            "Every pose\n".to_string()
+        };
+        out.push_str(&title);
+        let mut t = Table::new([
+            "pose".to_string(),
+            format!("repeatability ({lu})"),
+            format!("accuracy ({lu})"),
+            "nonlinear".into(),
+            format!("orientation ({au})"),
+        ]);
+        for &i in order.iter().take(SHOWN) {
+            let p = &j.poses[i];
+            t.row([
+                p.name.clone(),
+                f(p.repeatability.position),
+                f(p.accuracy.position),
+                opt(p.accuracy.position_nonlinear),
+                opt(p.accuracy.orientation),
+            ]);
+        }
+        out.push_str(&t.render(0));
+        out.push('\n');
+    }
+
     out.push_str(&format!(
         "Degree of influence at pose {} (position, linear model; nonlinear beside it)\n",
         j.degree_of_influence_pose

@@ -1,0 +1,92 @@
+//! The real binary on the bundled problem files, compared with the paper's numbers.
+
+use serde_json::Value;
+use std::process::{Command, Output};
+
+pub fn tolalloc(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_tolalloc"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the binary runs")
+}
+
+fn json(args: &[&str]) -> Value {
+    let out = tolalloc(args);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).expect("valid JSON")
+}
+
+/// `x` rounds to `printed` at the printed number of decimals.
+fn rounds_to(x: f64, printed: &str) -> bool {
+    let decimals = printed.split('.').nth(1).map_or(0, str::len) as i32;
+    let scale = 10f64.powi(decimals);
+    ((x * scale).round() - printed.parse::<f64>().unwrap() * scale).abs() < 1e-6
+}
+
+/// Table 3 of Shiakolas, Conrad & Yih: the rows in the paper's order, accuracy (mm) and degree of
+/// influence for Δd, Δa = 0.127 mm (columns 2-3) and 0.0635 mm (columns 4-5), Δθ, Δα = 0.005°.
+const TABLE_3: [(&[&str], [&str; 4]); 7] = [
+    (&["d"], ["0.402", "0.430", "0.201", "0.392"]),
+    (&["a"], ["0.762", "0.816", "0.381", "0.744"]),
+    (&["alpha"], ["0.154", "0.165", "0.1542", "0.301"]),
+    (&["d", "a"], ["0.861", "0.922", "0.4307", "0.841"]),
+    (&["d", "alpha"], ["0.540", "0.578", "0.343", "0.669"]),
+    (&["a", "alpha"], ["0.777", "0.832", "0.411", "0.802"]),
+    (&["d", "a", "alpha"], ["0.934", "1.000", "0.512", "1.000"]),
+];
+
+#[test]
+fn analyze_reproduces_table_3_and_repeatability() {
+    for (file, column) in [("problems/puma560.toml", 0), ("problems/puma560_half.toml", 2)] {
+        let doc = json(&["analyze", file, "--measure", "paper", "--format", "json"]);
+        assert_eq!(doc["measure"], "paper");
+        assert_eq!(doc["units"]["length"], "mm");
+        let rep = doc["repeatability"]["position"].as_f64().unwrap();
+        assert!(rounds_to(rep, "0.1034"), "{file}: repeatability {rep}");
+        let rows = doc["degree_of_influence"].as_array().unwrap();
+        for (row, (groups, printed)) in rows.iter().zip(TABLE_3) {
+            let names: Vec<&str> =
+                row["parameters"].as_array().unwrap().iter().map(|g| g.as_str().unwrap()).collect();
+            assert_eq!(names, groups, "{file}");
+            let (acc, deg) = (row["accuracy"].as_f64().unwrap(), row["degree"].as_f64().unwrap());
+            assert!(rounds_to(acc, printed[column]), "{file} {groups:?}: {acc}");
+            assert!(rounds_to(deg, printed[column + 1]), "{file} {groups:?}: {deg}");
+        }
+        for key in ["accuracy", "static_accuracy"] {
+            assert!(doc[key]["position"].as_f64().is_some(), "{key}");
+            assert!(doc[key]["orientation"].as_f64().is_some(), "{key}");
+        }
+        assert!(doc["worst_pose"]["name"].is_string());
+    }
+}
+
+#[test]
+fn table_output_prints_the_paper_rows() {
+    let out = tolalloc(&["analyze", "problems/puma560.toml", "--measure", "paper"]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("0.1034"), "{text}");
+    assert!(text.contains("d, a, alpha"), "{text}");
+}
+
+#[test]
+fn worst_case_measure_is_larger_than_the_paper_measure() {
+    let paper = json(&["analyze", "problems/puma560.toml", "--measure", "paper", "--format", "json"]);
+    let wc = json(&["analyze", "problems/puma560.toml", "--measure", "worst-case", "--format", "json"]);
+    assert_eq!(wc["measure"], "worst-case");
+    let p = paper["static_accuracy"]["position"].as_f64().unwrap();
+    let w = wc["static_accuracy"]["position"].as_f64().unwrap();
+    assert!(w > p, "worst case {w} must exceed paper {p}");
+}
+
+#[test]
+fn usage_errors_exit_64_and_missing_files_exit_2() {
+    assert_eq!(tolalloc(&["analyze"]).status.code(), Some(64));
+    assert_eq!(tolalloc(&["frobnicate"]).status.code(), Some(64));
+    assert_eq!(tolalloc(&["analyze", "problems/puma560.toml", "--measure", "best"]).status.code(), Some(64));
+    let out = tolalloc(&["analyze", "problems/no_such_file.toml"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no_such_file.toml"));
+    assert_eq!(tolalloc(&["--help"]).status.code(), Some(0));
+}
