@@ -22,10 +22,12 @@
 //! | [`report`] | tables and JSON for people and scripts |
 #![warn(missing_docs)]
 
+mod error;
 pub mod error_model;
 pub mod kinematics;
 pub mod measures;
 pub mod problem;
 pub mod units;
 
+pub use error::{Error, InputError};
 pub use problem::Problem;

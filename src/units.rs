@@ -4,6 +4,7 @@
 use crate::error_model::Dimension;
 use serde::{Deserialize, Serialize};
 use std::fmt;
+use std::str::FromStr;
 
 /// A length unit for input and display.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -138,5 +139,458 @@ impl fmt::Display for LengthUnit {
 impl fmt::Display for AngleUnit {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.symbol())
+    }
+}
+
+/// A unit of either dimension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Unit {
+    /// A length unit.
+    Length(LengthUnit),
+    /// An angle unit.
+    Angle(AngleUnit),
+}
+
+impl Unit {
+    /// The dimension it measures.
+    pub fn dimension(self) -> Dimension {
+        match self {
+            Unit::Length(_) => Dimension::Length,
+            Unit::Angle(_) => Dimension::Angle,
+        }
+    }
+
+    /// SI units (metres or radians) per unit.
+    pub fn si(self) -> f64 {
+        match self {
+            Unit::Length(u) => u.metres(),
+            Unit::Angle(u) => u.radians(),
+        }
+    }
+
+    /// The unit's symbol as written in files and reports.
+    pub fn symbol(self) -> &'static str {
+        match self {
+            Unit::Length(u) => u.symbol(),
+            Unit::Angle(u) => u.symbol(),
+        }
+    }
+}
+
+impl fmt::Display for Unit {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.symbol())
+    }
+}
+
+impl FromStr for Unit {
+    type Err = QuantityError;
+
+    /// A unit symbol: `m`, `mm`, `um` (or `µm`), `in`, `rad`, `mrad`, `deg`, `arcsec`.
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Ok(match s {
+            "m" => Unit::Length(LengthUnit::M),
+            "mm" => Unit::Length(LengthUnit::Mm),
+            // Both code points for the micro sign are in use: U+00B5 and U+03BC.
+            "um" | "\u{b5}m" | "\u{3bc}m" => Unit::Length(LengthUnit::Um),
+            "in" => Unit::Length(LengthUnit::In),
+            "rad" => Unit::Angle(AngleUnit::Rad),
+            "mrad" => Unit::Angle(AngleUnit::Mrad),
+            "deg" => Unit::Angle(AngleUnit::Deg),
+            "arcsec" => Unit::Angle(AngleUnit::Arcsec),
+            _ => return Err(QuantityError::UnknownUnit(s.to_string())),
+        })
+    }
+}
+
+impl FromStr for LengthUnit {
+    type Err = QuantityError;
+
+    /// A length unit symbol; an angle unit is a [`QuantityError::WrongDimension`].
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.parse::<Unit>()? {
+            Unit::Length(u) => Ok(u),
+            Unit::Angle(_) => Err(QuantityError::WrongDimension {
+                expected: Dimension::Length,
+                unit: s.to_string(),
+            }),
+        }
+    }
+}
+
+impl FromStr for AngleUnit {
+    type Err = QuantityError;
+
+    /// An angle unit symbol; a length unit is a [`QuantityError::WrongDimension`].
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.parse::<Unit>()? {
+            Unit::Angle(u) => Ok(u),
+            Unit::Length(_) => Err(QuantityError::WrongDimension {
+                expected: Dimension::Angle,
+                unit: s.to_string(),
+            }),
+        }
+    }
+}
+
+impl DisplayUnits {
+    /// The default unit of dimension `dim`: what a bare number in a file is taken to be in.
+    pub fn unit(&self, dim: Dimension) -> Unit {
+        match dim {
+            Dimension::Length => Unit::Length(self.length),
+            Dimension::Angle => Unit::Angle(self.angle),
+        }
+    }
+}
+
+/// Why a quantity string could not be read.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum QuantityError {
+    /// Nothing but white space.
+    Empty,
+    /// No number where one should start (`"mm"`, `"abc"`).
+    MissingNumber,
+    /// A unit symbol this crate does not know.
+    UnknownUnit(String),
+    /// A known unit of the other dimension (`"3 mm"` where an angle is expected).
+    WrongDimension {
+        /// The dimension that was expected.
+        expected: Dimension,
+        /// The unit that was found.
+        unit: String,
+    },
+    /// Infinite or NaN, or too large for a 64-bit float.
+    NonFinite,
+    /// A ratio (`"35 mm/rad"`) whose parts are not `length unit / unit of the parameter`.
+    BadRatio,
+}
+
+impl fmt::Display for QuantityError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            QuantityError::Empty => f.write_str("the value is empty"),
+            QuantityError::MissingNumber => f.write_str("a number must come first"),
+            QuantityError::UnknownUnit(u) => write!(
+                f,
+                "unknown unit \"{u}\"; lengths: {}; angles: {}",
+                unit_list(Dimension::Length),
+                unit_list(Dimension::Angle)
+            ),
+            QuantityError::WrongDimension { expected, unit } => {
+                let other = match expected {
+                    Dimension::Length => Dimension::Angle,
+                    Dimension::Angle => Dimension::Length,
+                };
+                write!(
+                    f,
+                    "{unit} is {} unit; {} units: {}",
+                    article_name(other),
+                    dimension_name(*expected),
+                    unit_list(*expected)
+                )
+            }
+            QuantityError::NonFinite => f.write_str("the number is not finite"),
+            QuantityError::BadRatio => f.write_str(
+                "a sensitivity is a number, optionally followed by `length unit/parameter unit`",
+            ),
+        }
+    }
+}
+
+impl std::error::Error for QuantityError {}
+
+/// `"length"` or `"angle"`.
+pub fn dimension_name(dim: Dimension) -> &'static str {
+    match dim {
+        Dimension::Length => "length",
+        Dimension::Angle => "angle",
+    }
+}
+
+/// `"a length"` or `"an angle"`, for messages.
+pub fn article_name(dim: Dimension) -> &'static str {
+    match dim {
+        Dimension::Length => "a length",
+        Dimension::Angle => "an angle",
+    }
+}
+
+/// A typical tolerance of dimension `dim`, written as a file would (`"0.127 mm"`, `"0.005 deg"`).
+pub fn example(dim: Dimension) -> &'static str {
+    match dim {
+        Dimension::Length => "0.127 mm",
+        Dimension::Angle => "0.005 deg",
+    }
+}
+
+/// The unit symbols of dimension `dim`, comma separated.
+pub fn unit_list(dim: Dimension) -> &'static str {
+    match dim {
+        Dimension::Length => "m, mm, um, in",
+        Dimension::Angle => "rad, mrad, deg, arcsec",
+    }
+}
+
+/// A bare number of dimension `dim` in the default unit `defaults`, to SI.
+pub fn bare_to_si(value: f64, dim: Dimension, defaults: &DisplayUnits) -> Result<f64, QuantityError> {
+    finite(value * defaults.unit(dim).si())
+}
+
+/// A quantity string (`"0.005 in"`, `"1e-4 rad"`, `"5um"`, `"-90 deg"`) of dimension `expected`,
+/// to SI (metres or radians). A number without a unit takes the default unit of `expected`.
+///
+/// ```
+/// use tolalloc::error_model::Dimension;
+/// use tolalloc::units::{parse_quantity, DisplayUnits};
+/// let units = DisplayUnits::default(); // mm and deg
+/// assert_eq!(parse_quantity("0.005 in", Dimension::Length, &units), Ok(0.005 * 0.0254));
+/// assert_eq!(parse_quantity("2", Dimension::Length, &units), Ok(2e-3));
+/// assert!(parse_quantity("3 mm", Dimension::Angle, &units).is_err());
+/// ```
+pub fn parse_quantity(
+    text: &str,
+    expected: Dimension,
+    defaults: &DisplayUnits,
+) -> Result<f64, QuantityError> {
+    let (value, rest) = split_number(text)?;
+    let unit = if rest.is_empty() {
+        defaults.unit(expected)
+    } else {
+        let unit: Unit = rest.parse()?;
+        if unit.dimension() != expected {
+            return Err(QuantityError::WrongDimension {
+                expected,
+                unit: rest.to_string(),
+            });
+        }
+        unit
+    };
+    finite(value * unit.si())
+}
+
+/// A sensitivity string (`"35 mm/rad"`, `"0.6 mm/mm"`, `"1.5"`): output length per unit error of a
+/// parameter of dimension `parameter`, to SI (metres per metre or metres per radian).
+///
+/// A bare number is in the default length unit per the default unit of `parameter`: a plain
+/// ratio for a length parameter, mm per degree for an angle parameter with the default units.
+///
+/// ```
+/// use tolalloc::error_model::Dimension;
+/// use tolalloc::units::{parse_sensitivity, DisplayUnits};
+/// let units = DisplayUnits::default();
+/// assert_eq!(parse_sensitivity("35 mm/rad", Dimension::Angle, &units), Ok(0.035));
+/// assert_eq!(parse_sensitivity("-1", Dimension::Length, &units), Ok(-1.0));
+/// ```
+pub fn parse_sensitivity(
+    text: &str,
+    parameter: Dimension,
+    defaults: &DisplayUnits,
+) -> Result<f64, QuantityError> {
+    let (value, rest) = split_number(text)?;
+    let (output, input) = if rest.is_empty() {
+        (defaults.unit(Dimension::Length), defaults.unit(parameter))
+    } else {
+        let (num, den) = rest.split_once('/').ok_or(QuantityError::BadRatio)?;
+        let (num, den): (Unit, Unit) = (num.trim().parse()?, den.trim().parse()?);
+        if num.dimension() != Dimension::Length {
+            return Err(QuantityError::WrongDimension {
+                expected: Dimension::Length,
+                unit: num.symbol().to_string(),
+            });
+        }
+        if den.dimension() != parameter {
+            return Err(QuantityError::WrongDimension {
+                expected: parameter,
+                unit: den.symbol().to_string(),
+            });
+        }
+        (num, den)
+    };
+    finite(value * output.si() / input.si())
+}
+
+/// A bare sensitivity of a parameter of dimension `parameter` in default units, to SI.
+pub fn bare_sensitivity_to_si(
+    value: f64,
+    parameter: Dimension,
+    defaults: &DisplayUnits,
+) -> Result<f64, QuantityError> {
+    finite(value * defaults.unit(Dimension::Length).si() / defaults.unit(parameter).si())
+}
+
+fn finite(value: f64) -> Result<f64, QuantityError> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(QuantityError::NonFinite)
+    }
+}
+
+/// Splits `" 1.5e-3 mm "` into `(1.5e-3, "mm")`: the longest leading decimal number, then the
+/// trimmed rest. Only plain decimal notation is a number, so `"inf"` and `"nan"` never are.
+fn split_number(text: &str) -> Result<(f64, &str), QuantityError> {
+    let s = text.trim();
+    if s.is_empty() {
+        return Err(QuantityError::Empty);
+    }
+    let b = s.as_bytes();
+    let digits = |mut i: usize| {
+        while i < b.len() && b[i].is_ascii_digit() {
+            i += 1;
+        }
+        i
+    };
+    let mut i = usize::from(matches!(b[0], b'+' | b'-'));
+    let unsigned = &s[i..];
+    // Byte-wise, so a multi-byte character after the sign cannot split a slice.
+    let head = unsigned.as_bytes().get(..3);
+    if ["inf", "nan"]
+        .iter()
+        .any(|w| head.is_some_and(|h| h.eq_ignore_ascii_case(w.as_bytes())))
+    {
+        return Err(QuantityError::NonFinite);
+    }
+    let int_end = digits(i);
+    let mut mantissa_digits = int_end - i;
+    i = int_end;
+    if i < b.len() && b[i] == b'.' {
+        let frac_end = digits(i + 1);
+        mantissa_digits += frac_end - (i + 1);
+        i = frac_end;
+    }
+    if mantissa_digits == 0 {
+        return Err(QuantityError::MissingNumber);
+    }
+    // An exponent only counts with at least one digit, so "2 em" is not read as "2e" + "m".
+    if i < b.len() && matches!(b[i], b'e' | b'E') {
+        let j = i + 1 + usize::from(i + 1 < b.len() && matches!(b[i + 1], b'+' | b'-'));
+        let exp_end = digits(j);
+        if exp_end > j {
+            i = exp_end;
+        }
+    }
+    let value: f64 = s[..i].parse().map_err(|_| QuantityError::MissingNumber)?;
+    Ok((finite(value)?, s[i..].trim()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MM: DisplayUnits = DisplayUnits {
+        length: LengthUnit::Mm,
+        angle: AngleUnit::Deg,
+    };
+
+    fn len(s: &str) -> Result<f64, QuantityError> {
+        parse_quantity(s, Dimension::Length, &MM)
+    }
+
+    fn ang(s: &str) -> Result<f64, QuantityError> {
+        parse_quantity(s, Dimension::Angle, &MM)
+    }
+
+    /// Equal to within a few ulps: a unit factor such as 1e-6 is not exact in binary.
+    fn close(got: Result<f64, QuantityError>, want: f64) {
+        let got = got.expect("a quantity");
+        assert!((got - want).abs() <= 4.0 * f64::EPSILON * want.abs(), "{got} != {want}");
+    }
+
+    #[test]
+    fn lengths_follow_their_definitions() {
+        // 1 in = 25.4 mm exactly (international inch, 1959).
+        assert_eq!(len("0.005 in"), Ok(0.005 * 0.0254));
+        assert!((len("1 in").unwrap() - len("25.4 mm").unwrap()).abs() < 1e-18);
+        assert_eq!(len("0.127 mm"), Ok(0.127e-3));
+        close(len("5 um"), 5e-6);
+        close(len("5 µm"), 5e-6);
+        close(len("5um"), 5e-6);
+        assert_eq!(len("0.5 m"), Ok(0.5));
+        assert_eq!(len("-431.8 mm"), Ok(-431.8e-3));
+    }
+
+    #[test]
+    fn angles_follow_their_definitions() {
+        use std::f64::consts::PI;
+        // 1 deg = π/180 rad; 1 arcsec = 1/3600 deg; 1 mrad = 1e-3 rad.
+        assert_eq!(ang("1e-4 rad"), Ok(1e-4));
+        assert_eq!(ang("2 mrad"), Ok(2e-3));
+        assert_eq!(ang("0.005 deg"), Ok(0.005 * PI / 180.0));
+        assert!((ang("10 arcsec").unwrap() - 10.0 / 3600.0 * PI / 180.0).abs() < 1e-20);
+        assert!((ang("3600 arcsec").unwrap() - ang("1 deg").unwrap()).abs() < 1e-16);
+        assert_eq!(ang("-90 deg"), Ok(-PI / 2.0));
+    }
+
+    #[test]
+    fn bare_numbers_take_the_default_unit() {
+        assert_eq!(len("2"), Ok(2e-3));
+        assert_eq!(ang("180"), Ok(std::f64::consts::PI));
+        let inch = DisplayUnits {
+            length: LengthUnit::In,
+            angle: AngleUnit::Rad,
+        };
+        assert_eq!(parse_quantity("2", Dimension::Length, &inch), Ok(2.0 * 0.0254));
+        assert_eq!(bare_to_si(0.5, Dimension::Angle, &inch), Ok(0.5));
+        assert_eq!(bare_to_si(1.0, Dimension::Length, &MM), Ok(1e-3));
+    }
+
+    #[test]
+    fn bad_quantities_say_why() {
+        assert_eq!(len("0.1 furlong"), Err(QuantityError::UnknownUnit("furlong".into())));
+        assert_eq!(len("mm"), Err(QuantityError::MissingNumber));
+        assert_eq!(len(""), Err(QuantityError::Empty));
+        assert_eq!(len(".e3 mm"), Err(QuantityError::MissingNumber));
+        assert_eq!(
+            ang("3 mm"),
+            Err(QuantityError::WrongDimension {
+                expected: Dimension::Angle,
+                unit: "mm".into()
+            })
+        );
+        assert_eq!(len("inf mm"), Err(QuantityError::NonFinite));
+        assert_eq!(len("-NaN"), Err(QuantityError::NonFinite));
+        assert_eq!(len("1e999 mm"), Err(QuantityError::NonFinite));
+        assert_eq!(bare_to_si(f64::NAN, Dimension::Length, &MM), Err(QuantityError::NonFinite));
+        // The exponent needs digits: "2 em" is 2 in an unknown unit "em".
+        assert_eq!(len("2em"), Err(QuantityError::UnknownUnit("em".into())));
+        assert_eq!(len("1.5e-3 m"), Ok(1.5e-3));
+    }
+
+    #[test]
+    fn sensitivities_are_output_length_per_parameter_unit() {
+        use std::f64::consts::PI;
+        let s = |t: &str, d| parse_sensitivity(t, d, &MM);
+        assert_eq!(s("35 mm/rad", Dimension::Angle), Ok(0.035));
+        assert!((s("1 mm/deg", Dimension::Angle).unwrap() - 1e-3 * 180.0 / PI).abs() < 1e-15);
+        assert_eq!(s("0.5 mm/mm", Dimension::Length), Ok(0.5));
+        assert_eq!(s("-1", Dimension::Length), Ok(-1.0));
+        // A bare sensitivity of an angle parameter is mm per degree with the default units.
+        assert_eq!(s("2", Dimension::Angle), bare_sensitivity_to_si(2.0, Dimension::Angle, &MM));
+        close(s("2", Dimension::Angle), 2e-3 * 180.0 / PI);
+        assert!(s("1 mm/mm", Dimension::Angle).is_err());
+        assert!(s("1 deg/deg", Dimension::Angle).is_err());
+        assert_eq!(s("1 mm", Dimension::Length), Err(QuantityError::BadRatio));
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn any_text_is_a_value_or_an_error(text in "\\PC{0,12}") {
+            for dim in [Dimension::Length, Dimension::Angle] {
+                if let Ok(v) = parse_quantity(&text, dim, &MM) {
+                    proptest::prop_assert!(v.is_finite());
+                }
+                if let Ok(v) = parse_sensitivity(&text, dim, &MM) {
+                    proptest::prop_assert!(v.is_finite());
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn unit_names_parse() {
+        assert_eq!("in".parse::<LengthUnit>(), Ok(LengthUnit::In));
+        assert_eq!("arcsec".parse::<AngleUnit>(), Ok(AngleUnit::Arcsec));
+        assert!("deg".parse::<LengthUnit>().is_err());
+        assert!("furlong".parse::<AngleUnit>().is_err());
     }
 }
