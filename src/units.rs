@@ -332,7 +332,11 @@ pub fn unit_list(dim: Dimension) -> &'static str {
 }
 
 /// A bare number of dimension `dim` in the default unit `defaults`, to SI.
-pub fn bare_to_si(value: f64, dim: Dimension, defaults: &DisplayUnits) -> Result<f64, QuantityError> {
+pub fn bare_to_si(
+    value: f64,
+    dim: Dimension,
+    defaults: &DisplayUnits,
+) -> Result<f64, QuantityError> {
     finite(value * defaults.unit(dim).si())
 }
 
@@ -493,7 +497,10 @@ mod tests {
     /// Equal to within a few ulps: a unit factor such as 1e-6 is not exact in binary.
     fn close(got: Result<f64, QuantityError>, want: f64) {
         let got = got.expect("a quantity");
-        assert!((got - want).abs() <= 4.0 * f64::EPSILON * want.abs(), "{got} != {want}");
+        assert!(
+            (got - want).abs() <= 4.0 * f64::EPSILON * want.abs(),
+            "{got} != {want}"
+        );
     }
 
     #[test]
@@ -529,14 +536,20 @@ mod tests {
             length: LengthUnit::In,
             angle: AngleUnit::Rad,
         };
-        assert_eq!(parse_quantity("2", Dimension::Length, &inch), Ok(2.0 * 0.0254));
+        assert_eq!(
+            parse_quantity("2", Dimension::Length, &inch),
+            Ok(2.0 * 0.0254)
+        );
         assert_eq!(bare_to_si(0.5, Dimension::Angle, &inch), Ok(0.5));
         assert_eq!(bare_to_si(1.0, Dimension::Length, &MM), Ok(1e-3));
     }
 
     #[test]
     fn bad_quantities_say_why() {
-        assert_eq!(len("0.1 furlong"), Err(QuantityError::UnknownUnit("furlong".into())));
+        assert_eq!(
+            len("0.1 furlong"),
+            Err(QuantityError::UnknownUnit("furlong".into()))
+        );
         assert_eq!(len("mm"), Err(QuantityError::MissingNumber));
         assert_eq!(len(""), Err(QuantityError::Empty));
         assert_eq!(len(".e3 mm"), Err(QuantityError::MissingNumber));
@@ -550,7 +563,10 @@ mod tests {
         assert_eq!(len("inf mm"), Err(QuantityError::NonFinite));
         assert_eq!(len("-NaN"), Err(QuantityError::NonFinite));
         assert_eq!(len("1e999 mm"), Err(QuantityError::NonFinite));
-        assert_eq!(bare_to_si(f64::NAN, Dimension::Length, &MM), Err(QuantityError::NonFinite));
+        assert_eq!(
+            bare_to_si(f64::NAN, Dimension::Length, &MM),
+            Err(QuantityError::NonFinite)
+        );
         // The exponent needs digits: "2 em" is 2 in an unknown unit "em".
         assert_eq!(len("2em"), Err(QuantityError::UnknownUnit("em".into())));
         assert_eq!(len("1.5e-3 m"), Ok(1.5e-3));
@@ -565,7 +581,10 @@ mod tests {
         assert_eq!(s("0.5 mm/mm", Dimension::Length), Ok(0.5));
         assert_eq!(s("-1", Dimension::Length), Ok(-1.0));
         // A bare sensitivity of an angle parameter is mm per degree with the default units.
-        assert_eq!(s("2", Dimension::Angle), bare_sensitivity_to_si(2.0, Dimension::Angle, &MM));
+        assert_eq!(
+            s("2", Dimension::Angle),
+            bare_sensitivity_to_si(2.0, Dimension::Angle, &MM)
+        );
         close(s("2", Dimension::Angle), 2e-3 * 180.0 / PI);
         assert!(s("1 mm/mm", Dimension::Angle).is_err());
         assert!(s("1 deg/deg", Dimension::Angle).is_err());

@@ -59,6 +59,11 @@ pub enum SourceKind {
         /// 0-based joint index.
         joint: usize,
     },
+    /// Parameter `index` (0-based, file order) of a linear sensitivity model.
+    Parameter {
+        /// 0-based parameter index.
+        index: usize,
+    },
 }
 
 /// The group a source belongs to, as named in reports and in degree-of-influence tables.

@@ -89,7 +89,11 @@ impl Mul for Frame {
 /// The angle comes from `atan2(|skew|, (tr − 1)/2)`, not from `acos` of the trace, which loses
 /// half the digits near the identity where tolerance errors live.
 pub fn rotation_vector(r: &Matrix3<f64>) -> Vector3<f64> {
-    let skew = Vector3::new(r[(2, 1)] - r[(1, 2)], r[(0, 2)] - r[(2, 0)], r[(1, 0)] - r[(0, 1)]) * 0.5;
+    let skew = Vector3::new(
+        r[(2, 1)] - r[(1, 2)],
+        r[(0, 2)] - r[(2, 0)],
+        r[(1, 0)] - r[(0, 1)],
+    ) * 0.5;
     let s = skew.norm();
     let c = (r.trace() - 1.0) * 0.5;
     let angle = s.atan2(c);

@@ -257,7 +257,10 @@ mod tests {
 
     #[test]
     fn prismatic_joint_adds_to_d() {
-        let chain = Chain::new(Convention::Standard, vec![Link::prismatic(0.0, 0.0, 0.1, 0.0)]);
+        let chain = Chain::new(
+            Convention::Standard,
+            vec![Link::prismatic(0.0, 0.0, 0.1, 0.0)],
+        );
         assert_relative_eq!(fk(&chain, &[0.25]).p.z, 0.35, epsilon = 1e-15);
     }
 }

@@ -1,5 +1,311 @@
 //! The TOML problem file: raw serde structs, then validation into a [`Problem`].
+//!
+//! The format is described key by key in `problems/README.md`. Reading goes in two steps:
+//! [`raw`] mirrors the file (TOML types and key names only), then [`validate`] converts units to
+//! SI, resolves source names and checks every rule. Each failure is an [`InputError`] with the
+//! file, line, column and key path of the offending value.
 
 mod model;
+mod raw;
+mod validate;
 
 pub use model::{AllocationSpec, AnalysisSettings, CostModel, LinearCase, Model, Pose, Problem};
+
+use crate::error::{Error, InputError};
+use crate::units;
+use std::path::Path;
+use validate::Ctx;
+
+impl Problem {
+    /// Reads and validates a problem from TOML text; `file_name` is used in messages and, without
+    /// a `name` key, for the problem's name (its stem).
+    ///
+    /// ```
+    /// use tolalloc::Problem;
+    /// let text = r#"
+    /// [chain]
+    /// convention = "standard"
+    /// [[chain.links]]
+    /// alpha = 0
+    /// a = "500 mm"
+    /// d = 0
+    /// theta = 0
+    /// [tolerances]
+    /// length = "0.1 mm"
+    /// angle = "0.01 deg"
+    /// joint_resolution = "0.005 deg"
+    /// "#;
+    /// let p = Problem::from_toml_str(text, "one_link.toml").unwrap();
+    /// assert_eq!(p.name, "one_link");
+    /// assert_eq!(p.tolerances[p.source_index("a1").unwrap()], Some(1e-4));
+    ///
+    /// let err = Problem::from_toml_str("[chain]\nconvention = \"sideways\"\n", "bad.toml")
+    ///     .unwrap_err();
+    /// assert!(err.to_string().starts_with("bad.toml:2:14: chain.convention: "));
+    /// ```
+    pub fn from_toml_str(text: &str, file_name: &str) -> Result<Problem, Error> {
+        let mut ctx = Ctx {
+            text,
+            file: file_name,
+            units: units::DisplayUnits::default(),
+        };
+        let de = toml::Deserializer::parse(text).map_err(|e| syntax_error(&ctx, &e))?;
+        let raw: raw::RawProblem =
+            serde_path_to_error::deserialize(de).map_err(|e| serde_error(&ctx, &e))?;
+        validate::validate(raw, &mut ctx)
+    }
+
+    /// Reads and validates a problem file; the path is kept in [`Problem::path`].
+    ///
+    /// ```
+    /// use tolalloc::Problem;
+    /// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/puma560.toml");
+    /// let p = Problem::from_path(path).unwrap();
+    /// assert_eq!(p.name, "PUMA 560");
+    /// assert!(Problem::from_path("no/such/file.toml").is_err());
+    /// ```
+    pub fn from_path(path: impl AsRef<Path>) -> Result<Problem, Error> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let mut p = Problem::from_toml_str(&text, &path.display().to_string())?;
+        p.path = Some(path.to_path_buf());
+        Ok(p)
+    }
+}
+
+/// Replaces the tolerances of the sources named in a JSON document
+/// `{"tolerances": [{"name": "a2", "value": 0.05, "unit": "mm"}, ...]}`, as written by
+/// `tolalloc allocate --format json`. Other keys are ignored; a missing `unit` means the
+/// problem's display unit of the source's dimension; `"value": null` makes the source exact.
+/// Nothing changes unless every entry is valid.
+///
+/// ```
+/// use tolalloc::problem::apply_tolerances_json;
+/// use tolalloc::Problem;
+/// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/puma560.toml");
+/// let mut p = Problem::from_path(path).unwrap();
+/// let json = r#"{"tolerances": [{"name": "a2", "value": 0.05, "unit": "mm", "cost": 1.5}]}"#;
+/// apply_tolerances_json(&mut p, json, "alloc.json").unwrap();
+/// let t = p.tolerances[p.source_index("a2").unwrap()].unwrap();
+/// assert!((t - 5e-5).abs() < 1e-18);
+/// let bad = r#"{"tolerances": [{"name": "a9", "value": 1}]}"#;
+/// assert!(apply_tolerances_json(&mut p, bad, "alloc.json").is_err());
+/// ```
+pub fn apply_tolerances_json(
+    problem: &mut Problem,
+    json_text: &str,
+    file_name: &str,
+) -> Result<(), Error> {
+    let input = |line: Option<usize>, column: Option<usize>, key: Option<String>, message| {
+        Error::Input(InputError {
+            file: file_name.to_string(),
+            line,
+            column,
+            key,
+            message,
+        })
+    };
+    // serde_json's messages end in " at line L column C"; the location goes in its own fields.
+    let json_message = |e: &serde_json::Error| {
+        let m = e.to_string();
+        m.split(" at line ").next().unwrap_or_default().to_string()
+    };
+    let mut de = serde_json::Deserializer::from_str(json_text);
+    let raw: raw::RawTolerancesJson = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let key = e.path().to_string();
+        let inner = e.inner();
+        input(
+            Some(inner.line()),
+            Some(inner.column()),
+            (key != ".").then_some(key),
+            json_message(inner),
+        )
+    })?;
+    // Trailing text after the document is a mistake too.
+    de.end()
+        .map_err(|e| input(Some(e.line()), Some(e.column()), None, json_message(&e)))?;
+    let mut updates = Vec::with_capacity(raw.tolerances.len());
+    for (i, t) in raw.tolerances.iter().enumerate() {
+        let key = |k: &str| Some(format!("tolerances[{i}].{k}"));
+        let Some(s) = problem.source_index(&t.name) else {
+            let names: Vec<&str> = problem.sources.iter().map(|s| s.name.as_str()).collect();
+            return Err(input(
+                None,
+                None,
+                key("name"),
+                format!(
+                    "unknown source \"{}\"; expected one of this problem's sources: {}",
+                    t.name,
+                    names.join(", ")
+                ),
+            ));
+        };
+        if updates.iter().any(|&(u, _)| u == s) {
+            return Err(input(
+                None,
+                None,
+                key("name"),
+                format!("{} is given twice", t.name),
+            ));
+        }
+        let dim = problem.sources[s].dimension;
+        let Some(value) = t.value else {
+            updates.push((s, None));
+            continue;
+        };
+        let unit = match &t.unit {
+            Some(u) => match u.trim().parse::<units::Unit>() {
+                Ok(unit) if unit.dimension() == dim => unit,
+                _ => {
+                    return Err(input(
+                        None,
+                        None,
+                        key("unit"),
+                        format!(
+                            "expected {} unit for {} ({}), found \"{u}\"",
+                            units::article_name(dim),
+                            t.name,
+                            units::unit_list(dim)
+                        ),
+                    ));
+                }
+            },
+            None => problem.units.unit(dim),
+        };
+        let si = value * unit.si();
+        if !(si.is_finite() && si > 0.0) {
+            return Err(input(
+                None,
+                None,
+                key("value"),
+                format!(
+                    "expected a positive tolerance for {}, found {value}",
+                    t.name
+                ),
+            ));
+        }
+        updates.push((s, Some(si)));
+    }
+    for (s, t) in updates {
+        problem.tolerances[s] = t;
+    }
+    Ok(())
+}
+
+/// A TOML syntax error, located by its span, with the key guessed from the text around it.
+fn syntax_error(ctx: &Ctx<'_>, e: &toml::de::Error) -> Error {
+    let span = e.span();
+    let key = span.as_ref().and_then(|s| guess_key(ctx.text, s.start));
+    ctx.error(span, key, format!("invalid TOML: {}", e.message()))
+}
+
+/// A type error, unknown key or missing key found by serde, with the key path serde tracked.
+fn serde_error(ctx: &Ctx<'_>, e: &serde_path_to_error::Error<toml::de::Error>) -> Error {
+    use serde_path_to_error::Segment;
+    let mut path = String::new();
+    for seg in e.path().iter() {
+        match seg {
+            // `Spanned` wraps values in a private struct; its field names are not the user's.
+            Segment::Map { key } if key.starts_with("$__serde_spanned") => {}
+            Segment::Seq { index } => path.push_str(&format!("[{index}]")),
+            Segment::Map { key } | Segment::Enum { variant: key } => {
+                if !path.is_empty() {
+                    path.push('.');
+                }
+                path.push_str(key);
+            }
+            Segment::Unknown => {}
+        }
+    }
+    let inner = e.inner();
+    let raw = inner.message();
+    let message = if let Some(field) = between(raw, "missing field `", "`") {
+        if !path.is_empty() {
+            path.push('.');
+        }
+        path.push_str(field);
+        format!("missing required key `{field}`")
+    } else if let Some(rest) = raw.strip_prefix("unknown field ") {
+        format!("unknown key {rest}")
+    } else if let Some(rest) = raw.strip_prefix("invalid type: ") {
+        match rest.rsplit_once(", expected ") {
+            Some((found, expected)) => format!("expected {}, found {found}", plain(expected)),
+            None => raw.to_string(),
+        }
+    } else if let Some(rest) = raw.strip_prefix("invalid value: ") {
+        match rest.rsplit_once(", expected ") {
+            Some((found, expected)) => format!("expected {}, found {found}", plain(expected)),
+            None => raw.to_string(),
+        }
+    } else {
+        raw.to_string()
+    };
+    ctx.error(inner.span(), (!path.is_empty()).then_some(path), message)
+}
+
+/// Rust type names in serde's messages, in words.
+fn plain(expected: &str) -> &str {
+    match expected {
+        "f64" => "a number",
+        "i64" => "an integer",
+        "u64" => "a non-negative integer",
+        "a boolean" => "true or false",
+        other => other,
+    }
+}
+
+fn between<'a>(s: &'a str, start: &str, end: &str) -> Option<&'a str> {
+    let rest = s.strip_prefix(start)?;
+    rest.find(end).map(|i| &rest[..i])
+}
+
+/// The key a syntax error at byte `offset` most likely belongs to: the last `key =` at or
+/// before the error, under the last table header before it (with the index of an array of
+/// tables counted from the headers). A guess, because the text does not parse.
+fn guess_key(text: &str, offset: usize) -> Option<String> {
+    let mut end = offset.min(text.len());
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    // Include the rest of the error's line, where the key usually is.
+    let end = text[end..].find('\n').map_or(text.len(), |i| end + i);
+    let mut header: Option<String> = None;
+    let mut key: Option<String> = None;
+    let mut arrays: Vec<(String, usize)> = Vec::new();
+    for line in text[..end].lines() {
+        let t = line.trim();
+        if let Some(name) = t.strip_prefix("[[").and_then(|r| r.split("]]").next()) {
+            let name = name.trim().to_string();
+            let count = match arrays.iter_mut().find(|(n, _)| *n == name) {
+                Some((_, c)) => {
+                    *c += 1;
+                    *c
+                }
+                None => {
+                    arrays.push((name.clone(), 0));
+                    0
+                }
+            };
+            header = Some(format!("{name}[{count}]"));
+            key = None;
+        } else if let Some(name) = t.strip_prefix('[').and_then(|r| r.split(']').next()) {
+            header = Some(name.trim().to_string());
+            key = None;
+        } else if let Some((k, _)) = t.split_once('=') {
+            let k = k.trim();
+            if !k.is_empty()
+                && k.chars()
+                    .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'))
+            {
+                key = Some(k.to_string());
+            }
+        }
+    }
+    match (header, key) {
+        (Some(h), Some(k)) => Some(format!("{h}.{k}")),
+        (h, k) => h.or(k),
+    }
+}

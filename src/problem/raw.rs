@@ -1,0 +1,246 @@
+//! The problem file as written: serde structs that mirror the TOML one to one.
+//!
+//! Nothing here is checked beyond TOML types and key names (every struct denies unknown keys);
+//! values that need a line number in a later message are kept [`Spanned`]. Quantities stay
+//! strings or numbers until validation knows which dimension and default unit they take.
+
+use crate::error_model::Dimension;
+use crate::kinematics::{Convention, JointKind};
+use crate::measures::Measure;
+use serde::Deserialize;
+use serde::de::{self, Deserializer, MapAccess, Visitor};
+use std::fmt;
+use toml::Spanned;
+
+/// A quantity as written: a bare number or a string such as `"0.005 in"` (or `"exact"`).
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) enum RawQty {
+    Number(f64),
+    Text(String),
+}
+
+impl fmt::Display for RawQty {
+    /// As it would appear in the file, so a message can quote it.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            RawQty::Number(v) => write!(f, "{v}"),
+            RawQty::Text(s) => write!(f, "\"{s}\""),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for RawQty {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct V;
+        impl Visitor<'_> for V {
+            type Value = RawQty;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("a number or a quantity string such as \"0.127 mm\"")
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<RawQty, E> {
+                Ok(RawQty::Number(v as f64))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<RawQty, E> {
+                Ok(RawQty::Number(v as f64))
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<RawQty, E> {
+                Ok(RawQty::Number(v))
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<RawQty, E> {
+                Ok(RawQty::Text(v.to_string()))
+            }
+        }
+        deserializer.deserialize_any(V)
+    }
+}
+
+pub(crate) type Qty = Spanned<RawQty>;
+pub(crate) type QtyPair = Spanned<[Qty; 2]>;
+
+/// A TOML table read as a list of entries in file order (the crate enables toml's
+/// `preserve_order`), so named poses keep the order they are written in.
+#[derive(Debug)]
+pub(crate) struct Entries<V>(pub Vec<(String, V)>);
+
+impl<'de, V: Deserialize<'de>> Deserialize<'de> for Entries<V> {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct Vis<V>(std::marker::PhantomData<V>);
+        impl<'de, V: Deserialize<'de>> Visitor<'de> for Vis<V> {
+            type Value = Entries<V>;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("a table")
+            }
+            fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Entries<V>, A::Error> {
+                let mut out = Vec::new();
+                while let Some(entry) = map.next_entry::<String, V>()? {
+                    out.push(entry);
+                }
+                Ok(Entries(out))
+            }
+        }
+        deserializer.deserialize_map(Vis(std::marker::PhantomData))
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawProblem {
+    pub name: Option<Spanned<String>>,
+    pub description: Option<String>,
+    pub source: Option<String>,
+    pub units: Option<RawUnits>,
+    pub chain: Option<Spanned<RawChain>>,
+    pub linear: Option<Spanned<RawLinear>>,
+    pub tolerances: Option<Spanned<RawClasses<RawQty>>>,
+    pub poses: Option<Spanned<RawPoses>>,
+    pub analysis: Option<RawAnalysis>,
+    pub allocation: Option<Spanned<RawAllocation>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawUnits {
+    pub length: Option<Spanned<String>>,
+    pub angle: Option<Spanned<String>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawChain {
+    pub convention: Convention,
+    pub base: Option<RawFrame>,
+    pub tool: Option<RawFrame>,
+    pub links: Spanned<Vec<Spanned<RawLink>>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawFrame {
+    pub xyz: Option<[Qty; 3]>,
+    pub rpy: Option<[Qty; 3]>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawLink {
+    pub alpha: Qty,
+    pub a: Qty,
+    pub d: Qty,
+    pub theta: Qty,
+    pub joint: Option<JointKind>,
+    pub limits: Option<QtyPair>,
+}
+
+/// A value per tolerance class, then per-source overrides: the shape shared by `[tolerances]`,
+/// `[allocation.bounds]` and `[allocation.cost]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawClasses<T> {
+    pub length: Option<Spanned<T>>,
+    pub angle: Option<Spanned<T>>,
+    pub joint_offset: Option<Spanned<T>>,
+    pub joint_offset_linear: Option<Spanned<T>>,
+    pub tool: Option<Spanned<T>>,
+    pub joint_resolution: Option<Spanned<T>>,
+    pub joint_resolution_linear: Option<Spanned<T>>,
+    pub parameters: Option<Entries<Spanned<T>>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawPoses {
+    pub list: Option<Vec<Spanned<Vec<Qty>>>>,
+    pub named: Option<Entries<Spanned<Vec<Qty>>>>,
+    pub random: Option<Spanned<RawRandom>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawRandom {
+    pub count: Spanned<i64>,
+    pub seed: Option<u64>,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub(crate) enum RawDistribution {
+    Uniform,
+    Normal,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawAnalysis {
+    pub measure: Option<Measure>,
+    pub distribution: Option<RawDistribution>,
+    pub k: Option<Spanned<f64>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawAllocation {
+    pub measure: Option<Measure>,
+    pub target: Qty,
+    pub target_orientation: Option<Qty>,
+    pub target_repeatability: Option<Qty>,
+    pub free_joint_resolution: Option<Spanned<bool>>,
+    pub fixed: Option<Vec<Spanned<String>>>,
+    pub bounds: Option<Spanned<RawClasses<[Qty; 2]>>>,
+    pub cost: Option<Spanned<RawClasses<RawCost>>>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub(crate) enum RawCostModel {
+    Reciprocal,
+    ReciprocalPower,
+    Exponential,
+    MichaelSiddall,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawCost {
+    pub model: RawCostModel,
+    pub a: Option<Spanned<f64>>,
+    pub b: Option<Spanned<f64>>,
+    pub k: Option<Spanned<f64>>,
+    pub m: Option<Spanned<f64>>,
+    pub unit: Option<Spanned<String>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawLinear {
+    pub parameters: Spanned<Vec<Spanned<RawParameter>>>,
+    pub cases: Spanned<Vec<Spanned<RawCase>>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawParameter {
+    pub name: Spanned<String>,
+    pub dimension: Dimension,
+    pub tolerance: Qty,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawCase {
+    pub name: Spanned<String>,
+    pub rows: Spanned<Vec<Spanned<Vec<Qty>>>>,
+}
+
+/// The JSON tolerance list written by `tolalloc allocate --format json`; other keys are ignored.
+#[derive(Debug, Deserialize)]
+pub(crate) struct RawTolerancesJson {
+    pub tolerances: Vec<RawToleranceJson>,
+}
+
+#[derive(Debug, Deserialize)]
+pub(crate) struct RawToleranceJson {
+    pub name: String,
+    /// `null` makes the source exact.
+    pub value: Option<f64>,
+    pub unit: Option<String>,
+}

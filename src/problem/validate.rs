@@ -1,0 +1,1142 @@
+//! From the raw file to a validated [`Problem`]: units to SI, names to source indices, and every
+//! rule of `problems/README.md` checked once, each failure located by line and key.
+
+use super::model::{AllocationSpec, AnalysisSettings, CostModel, LinearCase, Model, Pose, Problem};
+use super::raw::*;
+use crate::error::{Error, InputError};
+use crate::error_model::{DhParam, Dimension, Group, Source, SourceKind, sources};
+use crate::kinematics::{Chain, Frame, JointKind, Link};
+use crate::measures::{Distribution, Measure};
+use crate::units::{self, DisplayUnits, QuantityError, Unit};
+use nalgebra::{DMatrix, Vector3};
+use std::ops::Range;
+use toml::Spanned;
+
+/// The word that makes a tolerance `None` (the source is taken as exact).
+const EXACT: &str = "exact";
+/// More random poses than this is surely a typo, and would exhaust memory later.
+pub(crate) const MAX_RANDOM_POSES: i64 = 1_000_000;
+
+/// Where messages point: the file's text (for line numbers), its name, and its units.
+pub(crate) struct Ctx<'a> {
+    pub text: &'a str,
+    pub file: &'a str,
+    pub units: DisplayUnits,
+}
+
+/// 1-based line and column (in characters) of byte `offset` of `text`.
+pub(crate) fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let mut offset = offset.min(text.len());
+    while !text.is_char_boundary(offset) {
+        offset -= 1;
+    }
+    let before = &text[..offset];
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    (
+        before.matches('\n').count() + 1,
+        before[line_start..].chars().count() + 1,
+    )
+}
+
+/// A number as a person would write it: at most 9 decimals, no trailing zeros.
+fn num(v: f64) -> String {
+    let s = format!("{v:.9}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" { "0".into() } else { s.into() }
+}
+
+/// The tolerance classes: the keys of `[tolerances]`, `[allocation.bounds]` and
+/// `[allocation.cost]` other than `parameters`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Class {
+    Length,
+    Angle,
+    JointOffset,
+    JointOffsetLinear,
+    Tool,
+    JointResolution,
+    JointResolutionLinear,
+}
+
+impl Class {
+    const ALL: [Class; 7] = [
+        Class::Length,
+        Class::Angle,
+        Class::JointOffset,
+        Class::JointOffsetLinear,
+        Class::Tool,
+        Class::JointResolution,
+        Class::JointResolutionLinear,
+    ];
+
+    fn key(self) -> &'static str {
+        match self {
+            Class::Length => "length",
+            Class::Angle => "angle",
+            Class::JointOffset => "joint_offset",
+            Class::JointOffsetLinear => "joint_offset_linear",
+            Class::Tool => "tool",
+            Class::JointResolution => "joint_resolution",
+            Class::JointResolutionLinear => "joint_resolution_linear",
+        }
+    }
+
+    fn dimension(self) -> Dimension {
+        match self {
+            Class::Angle | Class::JointOffset | Class::JointResolution => Dimension::Angle,
+            _ => Dimension::Length,
+        }
+    }
+
+    fn what(self) -> &'static str {
+        match self {
+            Class::Length => "link lengths a and the offsets d of revolute joints",
+            Class::Angle => "link twists alpha and the angles theta of prismatic joints",
+            Class::JointOffset => "the zero offsets theta of revolute joints",
+            Class::JointOffsetLinear => "the zero offsets d of prismatic joints",
+            Class::Tool => "the tool offset tool_x, tool_y, tool_z",
+            Class::JointResolution => "the resolution of revolute joints",
+            Class::JointResolutionLinear => "the resolution of prismatic joints",
+        }
+    }
+
+    /// The class of a source; a linear model's parameters are `length` or `angle` by dimension.
+    fn of(source: &Source, chain: Option<&Chain>) -> Class {
+        let joint = |j: usize| {
+            chain
+                .and_then(|c| c.links.get(j))
+                .map_or(JointKind::Revolute, |l| l.joint)
+        };
+        match source.kind {
+            SourceKind::Link { link, param } => match (param, joint(link)) {
+                (DhParam::Alpha, _) => Class::Angle,
+                (DhParam::A, _) => Class::Length,
+                (DhParam::D, JointKind::Revolute) => Class::Length,
+                (DhParam::D, JointKind::Prismatic) => Class::JointOffsetLinear,
+                (DhParam::Theta, JointKind::Revolute) => Class::JointOffset,
+                (DhParam::Theta, JointKind::Prismatic) => Class::Angle,
+            },
+            SourceKind::Tool { .. } => Class::Tool,
+            SourceKind::JointResolution { joint: j } => match joint(j) {
+                JointKind::Revolute => Class::JointResolution,
+                JointKind::Prismatic => Class::JointResolutionLinear,
+            },
+            SourceKind::Parameter { .. } => match source.dimension {
+                Dimension::Length => Class::Length,
+                Dimension::Angle => Class::Angle,
+            },
+        }
+    }
+}
+
+impl<T> RawClasses<T> {
+    fn get(&self, class: Class) -> Option<&Spanned<T>> {
+        match class {
+            Class::Length => self.length.as_ref(),
+            Class::Angle => self.angle.as_ref(),
+            Class::JointOffset => self.joint_offset.as_ref(),
+            Class::JointOffsetLinear => self.joint_offset_linear.as_ref(),
+            Class::Tool => self.tool.as_ref(),
+            Class::JointResolution => self.joint_resolution.as_ref(),
+            Class::JointResolutionLinear => self.joint_resolution_linear.as_ref(),
+        }
+    }
+
+    fn overrides(&self) -> &[(String, Spanned<T>)] {
+        self.parameters.as_ref().map_or(&[], |p| &p.0)
+    }
+
+    /// The entry for a source: its own override, else its class, else (for `tool`) `length`.
+    fn resolve(&self, source: &Source, class: Class) -> Option<(&Spanned<T>, String)> {
+        if let Some((name, v)) = self
+            .overrides()
+            .iter()
+            .rev()
+            .find(|(n, _)| *n == source.name)
+        {
+            return Some((v, format!("parameters.{name}")));
+        }
+        if let Some(v) = self.get(class) {
+            return Some((v, class.key().to_string()));
+        }
+        if class == Class::Tool {
+            return self.get(Class::Length).map(|v| (v, "length".to_string()));
+        }
+        None
+    }
+}
+
+impl Ctx<'_> {
+    pub fn error(&self, span: Option<Range<usize>>, key: Option<String>, message: String) -> Error {
+        let (line, column) = match span {
+            Some(s) => {
+                let (l, c) = line_col(self.text, s.start);
+                (Some(l), Some(c))
+            }
+            None => (None, None),
+        };
+        Error::Input(InputError {
+            file: self.file.to_string(),
+            line,
+            column,
+            key,
+            message,
+        })
+    }
+
+    fn at(&self, span: Range<usize>, key: impl Into<String>, message: impl Into<String>) -> Error {
+        self.error(Some(span), Some(key.into()), message.into())
+    }
+
+    /// A quantity in SI units displayed in the file's units, for messages.
+    fn show(&self, si: f64, dim: Dimension) -> String {
+        format!(
+            "{} {}",
+            num(self.units.from_si(dim, si)),
+            self.units.symbol(dim)
+        )
+    }
+
+    fn quantity_error(&self, q: &Qty, dim: Dimension, key: &str, e: &QuantityError) -> Error {
+        self.at(
+            q.span(),
+            key,
+            format!(
+                "expected {} such as \"{}\", found {} ({e})",
+                units::article_name(dim),
+                units::example(dim),
+                q.get_ref()
+            ),
+        )
+    }
+
+    /// A quantity of dimension `dim`, any sign, in SI.
+    fn quantity(&self, q: &Qty, dim: Dimension, key: &str) -> Result<f64, Error> {
+        let r = match q.get_ref() {
+            RawQty::Number(v) => units::bare_to_si(*v, dim, &self.units),
+            RawQty::Text(s) => units::parse_quantity(s, dim, &self.units),
+        };
+        r.map_err(|e| self.quantity_error(q, dim, key, &e))
+    }
+
+    /// A positive quantity (targets, bounds).
+    fn positive(&self, q: &Qty, dim: Dimension, key: &str) -> Result<f64, Error> {
+        let v = self.quantity(q, dim, key)?;
+        if v > 0.0 {
+            Ok(v)
+        } else {
+            Err(self.at(
+                q.span(),
+                key,
+                format!(
+                    "expected a positive {} such as \"{}\", found {}",
+                    units::dimension_name(dim),
+                    units::example(dim),
+                    q.get_ref()
+                ),
+            ))
+        }
+    }
+
+    /// A tolerance: a positive quantity, or the word `exact` (`None`).
+    fn tolerance(&self, q: &Qty, dim: Dimension, key: &str) -> Result<Option<f64>, Error> {
+        if let RawQty::Text(s) = q.get_ref()
+            && s.trim() == EXACT
+        {
+            return Ok(None);
+        }
+        let v = self.quantity(q, dim, key)?;
+        if v > 0.0 {
+            Ok(Some(v))
+        } else {
+            Err(self.at(
+                q.span(),
+                key,
+                format!(
+                    "expected a positive {} tolerance such as \"{}\", or \"{EXACT}\", found {}",
+                    units::dimension_name(dim),
+                    units::example(dim),
+                    q.get_ref()
+                ),
+            ))
+        }
+    }
+
+    /// `[t_min, t_max]` with 0 < t_min < t_max.
+    fn bounds(
+        &self,
+        pair: &Spanned<[Qty; 2]>,
+        dim: Dimension,
+        key: &str,
+    ) -> Result<(f64, f64), Error> {
+        let [lo, hi] = pair.get_ref();
+        let lo = self.positive(lo, dim, &format!("{key}[0]"))?;
+        let hi = self.positive(hi, dim, &format!("{key}[1]"))?;
+        if lo < hi {
+            Ok((lo, hi))
+        } else {
+            Err(self.at(
+                pair.span(),
+                key,
+                format!(
+                    "expected [t_min, t_max] with t_min < t_max, found [{}, {}]",
+                    self.show(lo, dim),
+                    self.show(hi, dim)
+                ),
+            ))
+        }
+    }
+
+    fn unknown_source(&self, span: Range<usize>, key: String, name: &str, all: &[Source]) -> Error {
+        let names: Vec<&str> = all.iter().map(|s| s.name.as_str()).collect();
+        self.at(
+            span,
+            key,
+            format!(
+                "unknown source \"{name}\"; expected one of this problem's sources: {}",
+                names.join(", ")
+            ),
+        )
+    }
+}
+
+/// Everything the file says, validated.
+pub(crate) fn validate(raw: RawProblem, ctx: &mut Ctx<'_>) -> Result<Problem, Error> {
+    if let Some(u) = &raw.units {
+        if let Some(l) = &u.length {
+            ctx.units.length = l.get_ref().trim().parse().map_err(|e: QuantityError| {
+                ctx.at(
+                    l.span(),
+                    "units.length",
+                    format!(
+                        "expected one of {}, found \"{}\" ({e})",
+                        units::unit_list(Dimension::Length),
+                        l.get_ref()
+                    ),
+                )
+            })?;
+        }
+        if let Some(a) = &u.angle {
+            ctx.units.angle = a.get_ref().trim().parse().map_err(|e: QuantityError| {
+                ctx.at(
+                    a.span(),
+                    "units.angle",
+                    format!(
+                        "expected one of {}, found \"{}\" ({e})",
+                        units::unit_list(Dimension::Angle),
+                        a.get_ref()
+                    ),
+                )
+            })?;
+        }
+    }
+    let ctx: &Ctx<'_> = ctx;
+
+    let name = match &raw.name {
+        Some(n) if n.get_ref().trim().is_empty() => {
+            return Err(ctx.at(n.span(), "name", "expected a non-empty name"));
+        }
+        Some(n) => n.get_ref().clone(),
+        None => std::path::Path::new(ctx.file).file_stem().map_or_else(
+            || ctx.file.to_string(),
+            |s| s.to_string_lossy().into_owned(),
+        ),
+    };
+
+    let (model, sources, tolerances, chain) = match (&raw.chain, &raw.linear) {
+        (Some(_), Some(l)) => {
+            return Err(ctx.at(
+                l.span(),
+                "linear",
+                "expected either [chain] or [linear], not both",
+            ));
+        }
+        (None, None) => {
+            return Err(ctx.error(
+                None,
+                None,
+                "expected a [chain] section (a robot) or a [linear] section (a stack-up)".into(),
+            ));
+        }
+        (Some(c), None) => {
+            let (chain, limit_spans) = chain_of(ctx, c)?;
+            let srcs = sources(&chain);
+            let tol = chain_tolerances(
+                ctx,
+                raw.tolerances.as_ref(),
+                &chain,
+                &srcs,
+                c.get_ref().tool.is_some(),
+            )?;
+            let poses = poses(ctx, raw.poses.as_ref(), &chain, &limit_spans)?;
+            (
+                Model::Chain {
+                    chain: chain.clone(),
+                    poses,
+                },
+                srcs,
+                tol,
+                Some(chain),
+            )
+        }
+        (None, Some(l)) => {
+            for (present, section) in [
+                (raw.tolerances.as_ref().map(|t| t.span()), "tolerances"),
+                (raw.poses.as_ref().map(|p| p.span()), "poses"),
+            ] {
+                if let Some(span) = present {
+                    return Err(ctx.at(
+                        span,
+                        section,
+                        format!("a [linear] problem has no [{section}] section; each parameter entry carries its tolerance"),
+                    ));
+                }
+            }
+            let (cases, srcs, tol) = linear(ctx, l)?;
+            (Model::Linear { cases }, srcs, tol, None)
+        }
+    };
+
+    let analysis = analysis(ctx, raw.analysis.as_ref())?;
+    let allocation = match &raw.allocation {
+        Some(a) => Some(allocation(ctx, a, &sources, &tolerances, chain.as_ref())?),
+        None => None,
+    };
+
+    Ok(Problem {
+        name,
+        description: raw.description,
+        source: raw.source,
+        path: None,
+        units: ctx.units,
+        model,
+        sources,
+        tolerances,
+        analysis,
+        allocation,
+    })
+}
+
+fn joint_dimension(kind: JointKind) -> Dimension {
+    match kind {
+        JointKind::Revolute => Dimension::Angle,
+        JointKind::Prismatic => Dimension::Length,
+    }
+}
+
+/// The chain, and the span of each link's `limits` (for messages about poses).
+fn chain_of(
+    ctx: &Ctx<'_>,
+    raw: &Spanned<RawChain>,
+) -> Result<(Chain, Vec<Option<Range<usize>>>), Error> {
+    let c = raw.get_ref();
+    if c.links.get_ref().is_empty() {
+        return Err(ctx.at(
+            c.links.span(),
+            "chain.links",
+            "expected at least one link ([[chain.links]])",
+        ));
+    }
+    let mut links = Vec::new();
+    let mut limit_spans = Vec::new();
+    for (i, l) in c.links.get_ref().iter().enumerate() {
+        let key = |k: &str| format!("chain.links[{i}].{k}");
+        let l = l.get_ref();
+        let joint = l.joint.unwrap_or(JointKind::Revolute);
+        let mut link = Link {
+            alpha: ctx.quantity(&l.alpha, Dimension::Angle, &key("alpha"))?,
+            a: ctx.quantity(&l.a, Dimension::Length, &key("a"))?,
+            d: ctx.quantity(&l.d, Dimension::Length, &key("d"))?,
+            theta: ctx.quantity(&l.theta, Dimension::Angle, &key("theta"))?,
+            joint,
+            limits: None,
+        };
+        if let Some(pair) = &l.limits {
+            let dim = joint_dimension(joint);
+            let [lo, hi] = pair.get_ref();
+            let lo = ctx.quantity(lo, dim, &format!("{}[0]", key("limits")))?;
+            let hi = ctx.quantity(hi, dim, &format!("{}[1]", key("limits")))?;
+            if lo >= hi {
+                return Err(ctx.at(
+                    pair.span(),
+                    key("limits"),
+                    format!(
+                        "expected [min, max] with min < max, found [{}, {}]",
+                        ctx.show(lo, dim),
+                        ctx.show(hi, dim)
+                    ),
+                ));
+            }
+            link.limits = Some((lo, hi));
+        }
+        limit_spans.push(l.limits.as_ref().map(|p| p.span()));
+        links.push(link);
+    }
+    let mut chain = Chain::new(c.convention, links);
+    if let Some(b) = &c.base {
+        chain.base = frame(ctx, b, "chain.base")?;
+    }
+    if let Some(t) = &c.tool {
+        chain.tool = frame(ctx, t, "chain.tool")?;
+    }
+    Ok((chain, limit_spans))
+}
+
+fn frame(ctx: &Ctx<'_>, raw: &RawFrame, key: &str) -> Result<Frame, Error> {
+    let read = |v: &Option<[Qty; 3]>, dim, k: &str| -> Result<Vector3<f64>, Error> {
+        let mut out = Vector3::zeros();
+        if let Some(v) = v {
+            for (i, q) in v.iter().enumerate() {
+                out[i] = ctx.quantity(q, dim, &format!("{key}.{k}[{i}]"))?;
+            }
+        }
+        Ok(out)
+    };
+    Ok(Frame::from_xyz_rpy(
+        read(&raw.xyz, Dimension::Length, "xyz")?,
+        read(&raw.rpy, Dimension::Angle, "rpy")?,
+    ))
+}
+
+fn chain_tolerances(
+    ctx: &Ctx<'_>,
+    raw: Option<&Spanned<RawClasses<RawQty>>>,
+    chain: &Chain,
+    srcs: &[Source],
+    has_tool: bool,
+) -> Result<Vec<Option<f64>>, Error> {
+    let Some(raw) = raw else {
+        return Err(ctx.error(
+            None,
+            Some("tolerances".into()),
+            "missing section [tolerances]: a chain needs at least `length`, `angle` and the joint resolution".into(),
+        ));
+    };
+    let has = |k: JointKind| chain.links.iter().any(|l| l.joint == k);
+    let mut class_value: Vec<Option<Option<f64>>> = Vec::new();
+    for class in Class::ALL {
+        class_value.push(match raw.get_ref().get(class) {
+            Some(v) => {
+                Some(ctx.tolerance(v, class.dimension(), &format!("tolerances.{}", class.key()))?)
+            }
+            None => None,
+        });
+    }
+    let required = [
+        (Class::Length, true),
+        (Class::Angle, true),
+        (Class::JointResolution, has(JointKind::Revolute)),
+        (Class::JointResolutionLinear, has(JointKind::Prismatic)),
+    ];
+    for (class, needed) in required {
+        if needed && class_value[class as usize].is_none() {
+            return Err(ctx.at(
+                raw.span(),
+                format!("tolerances.{}", class.key()),
+                format!(
+                    "missing key `{}`: the tolerance of {}, such as \"{}\" or \"{EXACT}\"",
+                    class.key(),
+                    class.what(),
+                    units::example(class.dimension())
+                ),
+            ));
+        }
+    }
+    // Absent joint offsets are exact (the paper's model); an absent tool tolerance is the length
+    // tolerance when the file gives a tool offset, and exact when the tool point is the flange.
+    let value = |class: Class| -> Option<f64> {
+        match (class_value[class as usize], class) {
+            (Some(v), _) => v,
+            (None, Class::Tool) if has_tool => class_value[Class::Length as usize].flatten(),
+            (None, _) => None,
+        }
+    };
+    let mut tol: Vec<Option<f64>> = srcs
+        .iter()
+        .map(|s| value(Class::of(s, Some(chain))))
+        .collect();
+    for (name, v) in raw.get_ref().overrides() {
+        let key = format!("tolerances.parameters.{name}");
+        let Some(i) = srcs.iter().position(|s| s.name == *name) else {
+            return Err(ctx.unknown_source(v.span(), key, name, srcs));
+        };
+        tol[i] = ctx.tolerance(v, srcs[i].dimension, &key)?;
+    }
+    Ok(tol)
+}
+
+fn poses(
+    ctx: &Ctx<'_>,
+    raw: Option<&Spanned<RawPoses>>,
+    chain: &Chain,
+    limit_spans: &[Option<Range<usize>>],
+) -> Result<Vec<Pose>, Error> {
+    let n = chain.dof();
+    let Some(raw) = raw else {
+        let zero = vec![0.0; n];
+        for (j, link) in chain.links.iter().enumerate() {
+            if let (Some((lo, hi)), Some(span)) = (link.limits, limit_spans[j].clone())
+                && !(lo..=hi).contains(&0.0)
+            {
+                return Err(ctx.at(
+                    span,
+                    format!("chain.links[{j}].limits"),
+                    "the default pose (every joint at 0) is outside these limits; give poses in a [poses] section",
+                ));
+            }
+        }
+        return Ok(vec![Pose {
+            name: "zero".into(),
+            q: zero,
+        }]);
+    };
+    let p = raw.get_ref();
+    let mut out = Vec::new();
+    let read = |q: &Spanned<Vec<Qty>>, key: &str, name: String| -> Result<Pose, Error> {
+        let values = q.get_ref();
+        if values.len() != n {
+            return Err(ctx.at(
+                q.span(),
+                key,
+                format!(
+                    "expected {n} joint values (one per joint), found {}",
+                    values.len()
+                ),
+            ));
+        }
+        let mut joints = Vec::with_capacity(n);
+        for (j, (v, link)) in values.iter().zip(&chain.links).enumerate() {
+            let dim = joint_dimension(link.joint);
+            let k = format!("{key}[{j}]");
+            let x = ctx.quantity(v, dim, &k)?;
+            if let Some((lo, hi)) = link.limits
+                && !(lo..=hi).contains(&x)
+            {
+                return Err(ctx.at(
+                    v.span(),
+                    k,
+                    format!(
+                        "expected joint {} within its limits [{}, {}], found {}",
+                        j + 1,
+                        ctx.show(lo, dim),
+                        ctx.show(hi, dim),
+                        v.get_ref()
+                    ),
+                ));
+            }
+            joints.push(x);
+        }
+        Ok(Pose { name, q: joints })
+    };
+    for (i, q) in p.list.iter().flatten().enumerate() {
+        out.push(read(
+            q,
+            &format!("poses.list[{i}]"),
+            format!("pose {}", i + 1),
+        )?);
+    }
+    for (name, q) in p.named.iter().flat_map(|e| &e.0) {
+        out.push(read(q, &format!("poses.named.{name}"), name.clone())?);
+    }
+    if let Some(r) = &p.random {
+        out.extend(random_poses(ctx, r, chain)?);
+    }
+    if out.is_empty() {
+        return Err(ctx.at(
+            raw.span(),
+            "poses",
+            "expected at least one pose: give `list`, `named` or `random`, or leave out [poses] for the zero pose",
+        ));
+    }
+    Ok(out)
+}
+
+/// `count` poses uniform within the joint limits (revolute joints without limits: ±180°).
+///
+/// Uses Xoshiro256++ and maps each 64-bit output to [0, 1) by its top 53 bits, so the poses
+/// depend on the seed alone: not on the platform, nor on `rand`'s sampling algorithms.
+fn random_poses(ctx: &Ctx<'_>, r: &Spanned<RawRandom>, chain: &Chain) -> Result<Vec<Pose>, Error> {
+    use rand_xoshiro::rand_core::{RngCore, SeedableRng};
+    let raw = r.get_ref();
+    let count = *raw.count.get_ref();
+    if !(1..=MAX_RANDOM_POSES).contains(&count) {
+        return Err(ctx.at(
+            raw.count.span(),
+            "poses.random.count",
+            format!("expected a count from 1 to {MAX_RANDOM_POSES}, found {count}"),
+        ));
+    }
+    let mut ranges = Vec::with_capacity(chain.dof());
+    for (j, link) in chain.links.iter().enumerate() {
+        ranges.push(match (link.limits, link.joint) {
+            (Some(l), _) => l,
+            (None, JointKind::Revolute) => (-std::f64::consts::PI, std::f64::consts::PI),
+            (None, JointKind::Prismatic) => {
+                return Err(ctx.at(
+                    r.span(),
+                    "poses.random",
+                    format!(
+                        "joint {} is prismatic and has no limits to sample within: give chain.links[{j}].limits",
+                        j + 1
+                    ),
+                ));
+            }
+        });
+    }
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(raw.seed.unwrap_or(0));
+    let unit = |x: u64| (x >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
+    Ok((0..count)
+        .map(|s| Pose {
+            name: format!("random {}", s + 1),
+            q: ranges
+                .iter()
+                .map(|&(lo, hi)| lo + (hi - lo) * unit(rng.next_u64()))
+                .collect(),
+        })
+        .collect())
+}
+
+fn linear(
+    ctx: &Ctx<'_>,
+    raw: &Spanned<RawLinear>,
+) -> Result<(Vec<LinearCase>, Vec<Source>, Vec<Option<f64>>), Error> {
+    let l = raw.get_ref();
+    let params = l.parameters.get_ref();
+    if params.is_empty() {
+        return Err(ctx.at(
+            l.parameters.span(),
+            "linear.parameters",
+            "expected at least one parameter",
+        ));
+    }
+    let mut srcs: Vec<Source> = Vec::new();
+    let mut tol = Vec::new();
+    for (i, p) in params.iter().enumerate() {
+        let p = p.get_ref();
+        let name = p.name.get_ref().trim();
+        let key = format!("linear.parameters[{i}].name");
+        if name.is_empty() {
+            return Err(ctx.at(p.name.span(), key, "expected a non-empty name"));
+        }
+        if srcs.iter().any(|s| s.name == name) {
+            return Err(ctx.at(
+                p.name.span(),
+                key,
+                format!("expected a unique name, found \"{name}\" twice"),
+            ));
+        }
+        tol.push(ctx.tolerance(
+            &p.tolerance,
+            p.dimension,
+            &format!("linear.parameters[{i}].tolerance"),
+        )?);
+        srcs.push(Source {
+            kind: SourceKind::Parameter { index: i },
+            name: name.to_string(),
+            group: Group::Parameter,
+            dimension: p.dimension,
+        });
+    }
+    let cases = l.cases.get_ref();
+    if cases.is_empty() {
+        return Err(ctx.at(
+            l.cases.span(),
+            "linear.cases",
+            "expected at least one case ([[linear.cases]])",
+        ));
+    }
+    let mut out: Vec<LinearCase> = Vec::new();
+    for (c, case) in cases.iter().enumerate() {
+        let case = case.get_ref();
+        let name = case.name.get_ref().trim();
+        if name.is_empty() || out.iter().any(|o| o.name == name) {
+            return Err(ctx.at(
+                case.name.span(),
+                format!("linear.cases[{c}].name"),
+                format!("expected a unique, non-empty case name, found \"{name}\""),
+            ));
+        }
+        let rows = case.rows.get_ref();
+        if rows.is_empty() {
+            return Err(ctx.at(
+                case.rows.span(),
+                format!("linear.cases[{c}].rows"),
+                "expected at least one row",
+            ));
+        }
+        let mut data = Vec::with_capacity(rows.len() * srcs.len());
+        for (r, row) in rows.iter().enumerate() {
+            let key = format!("linear.cases[{c}].rows[{r}]");
+            if row.get_ref().len() != srcs.len() {
+                return Err(ctx.at(
+                    row.span(),
+                    key,
+                    format!(
+                        "expected {} sensitivities (one per parameter), found {}",
+                        srcs.len(),
+                        row.get_ref().len()
+                    ),
+                ));
+            }
+            for (i, (v, s)) in row.get_ref().iter().zip(&srcs).enumerate() {
+                let parsed = match v.get_ref() {
+                    RawQty::Number(x) => units::bare_sensitivity_to_si(*x, s.dimension, &ctx.units),
+                    RawQty::Text(t) => units::parse_sensitivity(t, s.dimension, &ctx.units),
+                };
+                data.push(parsed.map_err(|e| {
+                    let per = ctx.units.symbol(s.dimension);
+                    ctx.at(
+                        v.span(),
+                        format!("{key}[{i}]"),
+                        format!(
+                            "expected the sensitivity to {} (output length per {}), such as 1.5 or \"1.5 mm/{per}\", found {} ({e})",
+                            s.name,
+                            units::dimension_name(s.dimension),
+                            v.get_ref()
+                        ),
+                    )
+                })?);
+            }
+        }
+        out.push(LinearCase {
+            name: name.to_string(),
+            rows: DMatrix::from_row_slice(rows.len(), srcs.len(), &data),
+        });
+    }
+    Ok((out, srcs, tol))
+}
+
+fn analysis(ctx: &Ctx<'_>, raw: Option<&RawAnalysis>) -> Result<AnalysisSettings, Error> {
+    let Some(a) = raw else {
+        return Ok(AnalysisSettings::default());
+    };
+    let distribution = match (a.distribution, &a.k) {
+        (None | Some(RawDistribution::Uniform), Some(k)) => {
+            return Err(ctx.at(
+                k.span(),
+                "analysis.k",
+                "k applies only with distribution = \"normal\"",
+            ));
+        }
+        (None | Some(RawDistribution::Uniform), None) => Distribution::Uniform,
+        (Some(RawDistribution::Normal), None) => Distribution::Normal { k: 3.0 },
+        (Some(RawDistribution::Normal), Some(k)) => {
+            let v = *k.get_ref();
+            if !(v.is_finite() && v > 0.0) {
+                return Err(ctx.at(
+                    k.span(),
+                    "analysis.k",
+                    format!("expected a positive coverage factor such as 3, found {v}"),
+                ));
+            }
+            Distribution::Normal { k: v }
+        }
+    };
+    Ok(AnalysisSettings {
+        measure: a.measure.unwrap_or(Measure::Paper),
+        distribution,
+    })
+}
+
+fn allocation(
+    ctx: &Ctx<'_>,
+    raw: &Spanned<RawAllocation>,
+    srcs: &[Source],
+    tol: &[Option<f64>],
+    chain: Option<&Chain>,
+) -> Result<AllocationSpec, Error> {
+    let a = raw.get_ref();
+    let target_position = ctx.positive(&a.target, Dimension::Length, "allocation.target")?;
+    if chain.is_none() {
+        let chain_only = [
+            (
+                a.target_orientation.as_ref().map(|q| q.span()),
+                "target_orientation",
+            ),
+            (
+                a.target_repeatability.as_ref().map(|q| q.span()),
+                "target_repeatability",
+            ),
+            (
+                a.free_joint_resolution.as_ref().map(|q| q.span()),
+                "free_joint_resolution",
+            ),
+        ];
+        for (span, key) in chain_only {
+            if let Some(span) = span {
+                return Err(ctx.at(
+                    span,
+                    format!("allocation.{key}"),
+                    "applies only to a [chain] problem: a linear model has no orientation or joints",
+                ));
+            }
+        }
+    }
+    let target_orientation = match &a.target_orientation {
+        Some(q) => Some(ctx.positive(q, Dimension::Angle, "allocation.target_orientation")?),
+        None => None,
+    };
+    let target_repeatability = match &a.target_repeatability {
+        Some(q) => Some(ctx.positive(q, Dimension::Length, "allocation.target_repeatability")?),
+        None => None,
+    };
+    let free_joints = a
+        .free_joint_resolution
+        .as_ref()
+        .is_some_and(|b| *b.get_ref());
+
+    let mut fixed = vec![false; srcs.len()];
+    for (i, f) in a.fixed.iter().flatten().enumerate() {
+        let key = format!("allocation.fixed[{i}]");
+        let Some(s) = srcs.iter().position(|s| s.name == *f.get_ref()) else {
+            return Err(ctx.unknown_source(f.span(), key, f.get_ref(), srcs));
+        };
+        if tol[s].is_none() {
+            return Err(ctx.at(
+                f.span(),
+                key,
+                format!(
+                    "{} is exact: a fixed source keeps its given tolerance, so it needs one",
+                    f.get_ref()
+                ),
+            ));
+        }
+        fixed[s] = true;
+    }
+    let free: Vec<bool> = (0..srcs.len())
+        .map(|i| tol[i].is_some() && !fixed[i] && (srcs[i].group != Group::Joint || free_joints))
+        .collect();
+    if !free.contains(&true) {
+        return Err(ctx.at(
+            raw.span(),
+            "allocation",
+            "no source is free to allocate: every toleranced source is fixed (or a joint resolution with free_joint_resolution = false)",
+        ));
+    }
+
+    let classes: Vec<Class> = srcs.iter().map(|s| Class::of(s, chain)).collect();
+    let bounds = per_source(
+        ctx,
+        a.bounds.as_ref(),
+        "allocation.bounds",
+        "bounds [t_min, t_max]",
+        srcs,
+        &classes,
+        &free,
+        chain.is_some(),
+        |v, dim, key| ctx.bounds(v, dim, key),
+    )?;
+    let bounds = bounds
+        .into_iter()
+        .enumerate()
+        .map(|(i, b)| {
+            b.unwrap_or_else(|| {
+                let t = tol[i].unwrap_or(0.0);
+                (t, t)
+            })
+        })
+        .collect();
+    let costs = per_source(
+        ctx,
+        a.cost.as_ref(),
+        "allocation.cost",
+        "a cost model",
+        srcs,
+        &classes,
+        &free,
+        chain.is_some(),
+        |v, dim, key| cost(ctx, v, dim, key),
+    )?;
+    let costs = costs
+        .into_iter()
+        .map(|c| c.unwrap_or(CostModel::Reciprocal { a: 0.0, b: 0.0 }))
+        .collect();
+
+    Ok(AllocationSpec {
+        measure: a.measure.unwrap_or(Measure::WorstCase),
+        target_position,
+        target_orientation,
+        target_repeatability,
+        free,
+        bounds,
+        costs,
+    })
+}
+
+/// Reads every entry of `[allocation.bounds]` or `[allocation.cost]`, then resolves one per
+/// source (override, class, `length` for `tool`); every free source must get one.
+#[allow(clippy::too_many_arguments)]
+fn per_source<T, R>(
+    ctx: &Ctx<'_>,
+    raw: Option<&Spanned<RawClasses<T>>>,
+    section: &str,
+    what: &str,
+    srcs: &[Source],
+    classes: &[Class],
+    free: &[bool],
+    is_chain: bool,
+    read: impl Fn(&Spanned<T>, Dimension, &str) -> Result<R, Error>,
+) -> Result<Vec<Option<R>>, Error> {
+    let Some(raw) = raw else {
+        if let Some(i) = free.iter().position(|&f| f) {
+            return Err(ctx.error(
+                None,
+                Some(section.to_string()),
+                format!(
+                    "missing section [{section}]: free source {} needs {what}",
+                    srcs[i].name
+                ),
+            ));
+        }
+        return Ok(srcs.iter().map(|_| None).collect());
+    };
+    let r = raw.get_ref();
+    // Check every entry, used or not, so a mistake never hides behind an override.
+    for class in Class::ALL {
+        if let Some(v) = r.get(class) {
+            let key = format!("{section}.{}", class.key());
+            if !is_chain && !matches!(class, Class::Length | Class::Angle) {
+                return Err(ctx.at(
+                    v.span(),
+                    key,
+                    "a linear model's parameters are classed only as `length` or `angle`",
+                ));
+            }
+            read(v, class.dimension(), &key)?;
+        }
+    }
+    for (name, v) in r.overrides() {
+        let key = format!("{section}.parameters.{name}");
+        let Some(i) = srcs.iter().position(|s| s.name == *name) else {
+            return Err(ctx.unknown_source(v.span(), key, name, srcs));
+        };
+        read(v, srcs[i].dimension, &key)?;
+    }
+    let mut out = Vec::with_capacity(srcs.len());
+    for (i, s) in srcs.iter().enumerate() {
+        match r.resolve(s, classes[i]) {
+            Some((v, k)) => out.push(Some(read(v, s.dimension, &format!("{section}.{k}"))?)),
+            None if free[i] => {
+                let class = classes[i];
+                return Err(ctx.at(
+                    raw.span(),
+                    format!("{section}.{}", class.key()),
+                    format!(
+                        "missing key `{}`: {what} for {} (free source {}), or `parameters.{}`",
+                        class.key(),
+                        if is_chain {
+                            class.what()
+                        } else {
+                            units::dimension_name(class.dimension())
+                        },
+                        s.name,
+                        s.name
+                    ),
+                ));
+            }
+            None => out.push(None),
+        }
+    }
+    Ok(out)
+}
+
+/// A cost model with coefficients for `t` in `unit`, converted to SI `t` (see `CostModel`).
+fn cost(
+    ctx: &Ctx<'_>,
+    raw: &Spanned<RawCost>,
+    dim: Dimension,
+    key: &str,
+) -> Result<CostModel, Error> {
+    let c = raw.get_ref();
+    let unit = match &c.unit {
+        Some(u) => {
+            let parsed: Result<Unit, QuantityError> = u.get_ref().trim().parse();
+            match parsed {
+                Ok(unit) if unit.dimension() == dim => unit,
+                Ok(_) | Err(_) => {
+                    return Err(ctx.at(
+                        u.span(),
+                        format!("{key}.unit"),
+                        format!(
+                            "expected {} unit ({}), found \"{}\"",
+                            units::article_name(dim),
+                            units::unit_list(dim),
+                            u.get_ref()
+                        ),
+                    ));
+                }
+            }
+        }
+        None => ctx.units.unit(dim),
+    }
+    .si();
+    let name = match c.model {
+        RawCostModel::Reciprocal => "reciprocal",
+        RawCostModel::ReciprocalPower => "reciprocal-power",
+        RawCostModel::Exponential => "exponential",
+        RawCostModel::MichaelSiddall => "michael-siddall",
+    };
+    // Which coefficients each model takes: optional ones default to 0 and must be ≥ 0.
+    #[derive(Clone, Copy, PartialEq)]
+    enum Need {
+        Unused,
+        Optional,
+        Positive,
+    }
+    use Need::*;
+    let (need_a, need_b, need_k, need_m) = match c.model {
+        RawCostModel::Reciprocal => (Optional, Positive, Unused, Unused),
+        RawCostModel::ReciprocalPower => (Optional, Positive, Positive, Unused),
+        RawCostModel::Exponential => (Optional, Positive, Unused, Positive),
+        RawCostModel::MichaelSiddall => (Positive, Optional, Positive, Unused),
+    };
+    let coef = |v: &Option<Spanned<f64>>, letter: &str, need: Need| -> Result<f64, Error> {
+        let k = format!("{key}.{letter}");
+        match (v, need) {
+            (Some(v), Unused) => Err(ctx.at(
+                v.span(),
+                k,
+                format!("the {name} model has no coefficient `{letter}`"),
+            )),
+            (None, Unused | Optional) => Ok(0.0),
+            (None, Positive) => Err(ctx.at(
+                raw.span(),
+                k,
+                format!("missing key `{letter}` of the {name} model"),
+            )),
+            (Some(v), need) => {
+                let x = *v.get_ref();
+                let ok = x.is_finite() && if need == Positive { x > 0.0 } else { x >= 0.0 };
+                if ok {
+                    Ok(x)
+                } else {
+                    let sign = if need == Positive {
+                        "a positive"
+                    } else {
+                        "a non-negative"
+                    };
+                    Err(ctx.at(v.span(), k, format!("expected {sign} number, found {x}")))
+                }
+            }
+        }
+    };
+    let a = coef(&c.a, "a", need_a)?;
+    let b = coef(&c.b, "b", need_b)?;
+    let k = coef(&c.k, "k", need_k)?;
+    let m = coef(&c.m, "m", need_m)?;
+    // With t_u = t / unit: B / t_u = (B·unit) / t, e^(−M t_u) = e^(−(M/unit) t), and so on.
+    Ok(match c.model {
+        RawCostModel::Reciprocal => CostModel::Reciprocal { a, b: b * unit },
+        RawCostModel::ReciprocalPower => CostModel::ReciprocalPower {
+            a,
+            b: b * unit.powf(k),
+            k,
+        },
+        RawCostModel::Exponential => CostModel::Exponential { a, b, m: m / unit },
+        RawCostModel::MichaelSiddall => CostModel::MichaelSiddall {
+            a: a * unit.powf(k),
+            b: b / unit,
+            k,
+        },
+    })
+}
