@@ -20,3 +20,777 @@ fn every_bundled_problem_loads() {
     }
     assert!(n >= 9, "expected the nine bundled problems, found {n}");
 }
+
+fn load(name: &str) -> Problem {
+    Problem::from_path(problems_dir().join(name)).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The paper's measure, eqs. (11)-(12), first order: every selected source shifted by +t; the
+/// norm of the position error.
+fn paper_accuracy(p: &Problem, include: impl Fn(&tolalloc::error_model::Source) -> bool) -> f64 {
+    let tolalloc::problem::Model::Chain { chain, poses } = &p.model else {
+        panic!("a chain")
+    };
+    let t: Vec<f64> = p
+        .sources
+        .iter()
+        .zip(&p.tolerances)
+        .map(|(s, t)| if include(s) { t.unwrap_or(0.0) } else { 0.0 })
+        .collect();
+    let j = tolalloc::error_model::parameter_jacobian(chain, &poses[0].q);
+    let e = j * nalgebra::DVector::from_vec(t);
+    e.rows(0, 3).norm()
+}
+
+/// Table 3 of Shiakolas, Conrad & Yih, row "Δd, Δa, Δα", and the repeatability of section 4.
+#[test]
+fn puma560_files_reproduce_the_papers_table_3() {
+    use tolalloc::error_model::Group;
+    let statics = |s: &tolalloc::error_model::Source| Group::DH_STATIC.contains(&s.group);
+    let full = load("puma560.toml");
+    assert!((paper_accuracy(&full, statics) * 1e3 - 0.934).abs() < 0.0005);
+    let half = load("puma560_half.toml");
+    assert!((paper_accuracy(&half, statics) * 1e3 - 0.512).abs() < 0.0005);
+    let joints = |s: &tolalloc::error_model::Source| s.group == Group::Joint;
+    assert!((paper_accuracy(&full, joints) * 1e3 - 0.1034).abs() < 0.00005);
+    // Only d, a, alpha and the joint resolutions carry tolerances in the paper's model.
+    for (s, t) in full.sources.iter().zip(&full.tolerances) {
+        let toleranced = statics(s) || joints(s);
+        assert_eq!(t.is_some(), toleranced, "{}", s.name);
+    }
+}
+
+/// With every free source at its lower bound (and fixed ones at their tolerance) the worst-case
+/// error is below the target at every pose: the bundled allocation problems are feasible.
+#[test]
+fn bundled_allocation_targets_are_reachable_at_the_lower_bounds() {
+    use tolalloc::problem::Model;
+    for name in ["puma560_alloc.toml", "ur5_alloc.toml", "stackup.toml"] {
+        let p = load(name);
+        let a = p.allocation.as_ref().expect("an [allocation] section");
+        let t: Vec<f64> = (0..p.sources.len())
+            .map(|i| {
+                if a.free[i] {
+                    a.bounds[i].0
+                } else {
+                    p.tolerances[i].unwrap_or(0.0)
+                }
+            })
+            .collect();
+        let worst = |rows: nalgebra::DMatrixView<f64>| -> f64 {
+            rows.row_iter()
+                .map(|r| {
+                    r.iter()
+                        .zip(&t)
+                        .map(|(j, t)| j.abs() * t)
+                        .sum::<f64>()
+                        .powi(2)
+                })
+                .sum::<f64>()
+                .sqrt()
+        };
+        match &p.model {
+            Model::Chain { chain, poses } => {
+                for pose in poses {
+                    let j = tolalloc::error_model::parameter_jacobian(chain, &pose.q);
+                    let j = nalgebra::DMatrix::from_column_slice(6, j.ncols(), j.as_slice());
+                    assert!(
+                        worst(j.rows(0, 3)) < a.target_position,
+                        "{name} {}",
+                        pose.name
+                    );
+                    if let Some(o) = a.target_orientation {
+                        assert!(worst(j.rows(3, 3)) < o, "{name} {}", pose.name);
+                    }
+                }
+            }
+            Model::Linear { cases } => {
+                for c in cases {
+                    for r in 0..c.rows.nrows() {
+                        assert!(
+                            worst(c.rows.rows(r, 1)) < a.target_position,
+                            "{name} {}",
+                            c.name
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// A valid two-link chain; each test below breaks one thing in it.
+const BASE: &str = r#"[chain]
+convention = "standard"
+[[chain.links]]
+alpha = 0
+a = "500 mm"
+d = 0
+theta = 0
+limits = ["-90 deg", "90 deg"]
+[[chain.links]]
+alpha = 0
+a = "500 mm"
+d = 0
+theta = 0
+[tolerances]
+length = "0.1 mm"
+angle = "0.01 deg"
+joint_resolution = "0.005 deg"
+"#;
+
+/// 1-based number of the first line of `text` that contains `needle`.
+fn line_of(text: &str, needle: &str) -> usize {
+    1 + text
+        .lines()
+        .position(|l| l.contains(needle))
+        .unwrap_or_else(|| panic!("{needle:?} not in the text"))
+}
+
+/// The input error `text` gives; it must name the file in its message.
+fn input_error(text: &str) -> tolalloc::InputError {
+    match Problem::from_toml_str(text, "test.toml") {
+        Err(Error::Input(e)) => {
+            assert!(e.to_string().starts_with("test.toml:"), "{e}");
+            e
+        }
+        Err(e) => panic!("not an input error: {e}"),
+        Ok(_) => panic!("accepted:\n{text}"),
+    }
+}
+
+/// Asserts the error of `text` is at the line containing `needle`, under `key`, and that its
+/// message contains every one of `words`.
+fn assert_error(text: &str, needle: &str, key: &str, words: &[&str]) {
+    let e = input_error(text);
+    let line = line_of(text, needle);
+    assert_eq!(e.line, Some(line), "{e}");
+    assert_eq!(e.key.as_deref(), Some(key), "{e}");
+    assert!(
+        e.to_string().starts_with(&format!("test.toml:{line}:")),
+        "{e}"
+    );
+    for w in words {
+        assert!(e.message.contains(w), "{w:?} not in: {e}");
+    }
+    assert_eq!(Error::Input(e).exit_code(), 2);
+}
+
+/// `BASE` with the first occurrence of `from` replaced by `to`.
+fn base_with(from: &str, to: &str) -> String {
+    assert!(BASE.contains(from), "{from:?} not in BASE");
+    BASE.replacen(from, to, 1)
+}
+
+#[test]
+fn the_base_problem_is_valid() {
+    let p = Problem::from_toml_str(BASE, "test.toml").unwrap();
+    assert_eq!(p.name, "test");
+    assert_eq!(p.sources.len(), 13);
+    // Bare numbers take the default units (mm, deg); the joint-1 limits are ±90°.
+    let tolalloc::problem::Model::Chain { chain, poses } = &p.model else {
+        panic!()
+    };
+    assert_eq!(
+        chain.links[0].limits,
+        Some((-std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2))
+    );
+    assert_eq!(poses.len(), 1);
+    assert_eq!(poses[0].name, "zero");
+}
+
+#[test]
+fn toml_syntax_error() {
+    let text = format!("{BASE}[poses]\nlist = [[0, 0]\n");
+    let e = input_error(&text);
+    // The parser notices the unclosed array at the end of the text, after `list =`.
+    assert!(e.message.contains("invalid TOML"), "{e}");
+    assert!(
+        e.line
+            .is_some_and(|l| l >= line_of(&text, "list = [[0, 0]")),
+        "{e}"
+    );
+    assert_eq!(e.key.as_deref(), Some("poses.list"));
+
+    let text = base_with("angle = \"0.01 deg\"", "angle = \"0.01 deg");
+    assert_error(
+        &text,
+        "angle = \"0.01 deg",
+        "tolerances.angle",
+        &["invalid TOML"],
+    );
+}
+
+#[test]
+fn unknown_keys_at_every_level() {
+    assert_error(
+        &format!("colour = 1\n{BASE}"),
+        "colour",
+        "colour",
+        &["unknown key `colour`"],
+    );
+    let text = base_with(
+        "alpha = 0\na = \"500 mm\"\nd = 0\ntheta = 0\n[tolerances]",
+        "alpha = 0\na = \"500 mm\"\nd = 0\ntheta = 0\nalhpa = 1\n[tolerances]",
+    );
+    assert_error(
+        &text,
+        "alhpa",
+        "chain.links[1].alhpa",
+        &["unknown key `alhpa`", "`alpha`"],
+    );
+    let text = format!("{BASE}lenght = \"0.1 mm\"\n");
+    assert_error(
+        &text,
+        "lenght",
+        "tolerances.lenght",
+        &["unknown key `lenght`"],
+    );
+    let text = format!(
+        "{BASE}[allocation]\ntarget = \"1 mm\"\n[allocation.cost]\nlength = {{ model = \"reciprocal\", b = 1, q = 2 }}\n"
+    );
+    assert_error(
+        &text,
+        "q = 2",
+        "allocation.cost.length.q",
+        &["unknown key `q`"],
+    );
+}
+
+#[test]
+fn missing_required_keys() {
+    let text = base_with("convention = \"standard\"\n", "");
+    assert_error(
+        &text,
+        "[chain]",
+        "chain.convention",
+        &["missing required key `convention`"],
+    );
+    let text = base_with("theta = 0\nlimits", "limits");
+    let e = input_error(&text);
+    assert_eq!(e.key.as_deref(), Some("chain.links[0].theta"), "{e}");
+    assert!(e.message.contains("missing required key `theta`"), "{e}");
+    assert!(e.line.is_some_and(|l| (3..=7).contains(&l)), "{e}");
+    let text = base_with("length = \"0.1 mm\"\n", "");
+    assert_error(
+        &text,
+        "[tolerances]",
+        "tolerances.length",
+        &["missing key `length`"],
+    );
+    let text = format!("{BASE}[allocation]\nmeasure = \"worst-case\"\n");
+    assert_error(
+        &text,
+        "[allocation]",
+        "allocation.target",
+        &["missing required key `target`"],
+    );
+}
+
+#[test]
+fn wrong_types() {
+    let text = base_with("d = 0", "d = true");
+    assert_error(
+        &text,
+        "d = true",
+        "chain.links[0].d",
+        &["expected a number or a quantity string", "found boolean"],
+    );
+    let text = base_with("\"standard\"", "\"sideways\"");
+    assert_error(
+        &text,
+        "sideways",
+        "chain.convention",
+        &["`modified`", "`standard`"],
+    );
+}
+
+#[test]
+fn unknown_unit() {
+    let text = base_with("length = \"0.1 mm\"", "length = \"0.1 furlong\"");
+    assert_error(
+        &text,
+        "furlong",
+        "tolerances.length",
+        &[
+            "expected a length such as \"0.127 mm\"",
+            "found \"0.1 furlong\"",
+            "unknown unit \"furlong\"",
+        ],
+    );
+    let text = format!("[units]\nlength = \"cubit\"\n{BASE}");
+    assert_error(
+        &text,
+        "cubit",
+        "units.length",
+        &["m, mm, um, in", "\"cubit\""],
+    );
+}
+
+#[test]
+fn missing_number() {
+    let text = base_with("length = \"0.1 mm\"", "length = \"mm\"");
+    assert_error(
+        &text,
+        "length = \"mm\"",
+        "tolerances.length",
+        &["found \"mm\"", "a number must come first"],
+    );
+}
+
+#[test]
+fn a_bare_number_string_takes_the_default_unit() {
+    let text = format!(
+        "[units]\nlength = \"in\"\n{}",
+        base_with("length = \"0.1 mm\"", "length = \"0.005\"")
+    );
+    let p = Problem::from_toml_str(&text, "test.toml").unwrap();
+    let a1 = p.source_index("a1").unwrap();
+    assert_eq!(p.tolerances[a1], Some(0.005 * 0.0254));
+}
+
+#[test]
+fn wrong_dimension() {
+    let text = base_with("alpha = 0", "alpha = \"3 mm\"");
+    assert_error(
+        &text,
+        "alpha = \"3 mm\"",
+        "chain.links[0].alpha",
+        &["expected an angle such as \"0.005 deg\", found \"3 mm\""],
+    );
+    let e = input_error(&text);
+    let col = text
+        .lines()
+        .nth(e.line.unwrap() - 1)
+        .unwrap()
+        .find('"')
+        .unwrap()
+        + 1;
+    assert_eq!(e.column, Some(col), "the column points at the value");
+}
+
+#[test]
+fn non_positive_and_nan_tolerances() {
+    let text = base_with("length = \"0.1 mm\"", "length = \"-0.1 mm\"");
+    assert_error(
+        &text,
+        "-0.1 mm",
+        "tolerances.length",
+        &["expected a positive length tolerance", "\"exact\""],
+    );
+    let text = base_with("angle = \"0.01 deg\"", "angle = 0");
+    assert_error(
+        &text,
+        "angle = 0",
+        "tolerances.angle",
+        &["expected a positive angle tolerance", "found 0"],
+    );
+    let text = base_with("joint_resolution = \"0.005 deg\"", "joint_resolution = nan");
+    assert_error(
+        &text,
+        "joint_resolution = nan",
+        "tolerances.joint_resolution",
+        &["not finite"],
+    );
+    let text = base_with("length = \"0.1 mm\"", "length = \"inf mm\"");
+    assert_error(&text, "inf mm", "tolerances.length", &["not finite"]);
+}
+
+#[test]
+fn pose_with_the_wrong_number_of_joints() {
+    let text = format!("{BASE}[poses]\nlist = [[0, 0], [0, 0, 0]]\n");
+    assert_error(
+        &text,
+        "list =",
+        "poses.list[1]",
+        &["expected 2 joint values", "found 3"],
+    );
+    let text = format!("{BASE}[poses.named]\nhome = [0]\n");
+    assert_error(
+        &text,
+        "home",
+        "poses.named.home",
+        &["expected 2 joint values", "found 1"],
+    );
+}
+
+#[test]
+fn unknown_source_names() {
+    let text = format!("{BASE}[tolerances.parameters]\na9 = \"0.05 mm\"\n");
+    assert_error(
+        &text,
+        "a9",
+        "tolerances.parameters.a9",
+        &["unknown source \"a9\"", "a1", "q2"],
+    );
+    let alloc = "[allocation]\ntarget = \"1 mm\"\n";
+    let bounds = "[allocation.bounds]\nlength = [\"0.01 mm\", \"1 mm\"]\nangle = [\"0.001 deg\", \"0.1 deg\"]\n";
+    let cost = "[allocation.cost]\nlength = { model = \"reciprocal\", b = 1 }\nangle = { model = \"reciprocal\", b = 1 }\n";
+    let text = format!("{BASE}{alloc}fixed = [\"theta7\"]\n{bounds}{cost}");
+    assert_error(
+        &text,
+        "theta7",
+        "allocation.fixed[0]",
+        &["unknown source \"theta7\""],
+    );
+    let text = format!(
+        "{BASE}{alloc}{bounds}[allocation.bounds.parameters]\nd9 = [\"0.01 mm\", \"1 mm\"]\n{cost}"
+    );
+    assert_error(
+        &text,
+        "d9",
+        "allocation.bounds.parameters.d9",
+        &["unknown source \"d9\""],
+    );
+    let text = format!(
+        "{BASE}{alloc}{bounds}{cost}[allocation.cost.parameters]\nqq = {{ model = \"reciprocal\", b = 1 }}\n"
+    );
+    assert_error(
+        &text,
+        "qq",
+        "allocation.cost.parameters.qq",
+        &["unknown source \"qq\""],
+    );
+    // The same file without the bad names is valid.
+    assert!(Problem::from_toml_str(&format!("{BASE}{alloc}{bounds}{cost}"), "test.toml").is_ok());
+}
+
+#[test]
+fn joint_value_outside_its_limits() {
+    let text = format!("{BASE}[poses]\nlist = [[\"120 deg\", 0]]\n");
+    assert_error(
+        &text,
+        "120 deg",
+        "poses.list[0][0]",
+        &["joint 1 within its limits [-90 deg, 90 deg]", "\"120 deg\""],
+    );
+    // The default zero pose must be within the limits too.
+    let text = base_with("[\"-90 deg\", \"90 deg\"]", "[\"10 deg\", \"90 deg\"]");
+    assert_error(&text, "limits", "chain.links[0].limits", &["default pose"]);
+}
+
+#[test]
+fn limits_with_min_not_below_max() {
+    let text = base_with("[\"-90 deg\", \"90 deg\"]", "[\"90 deg\", \"90 deg\"]");
+    assert_error(
+        &text,
+        "limits",
+        "chain.links[0].limits",
+        &["min < max", "[90 deg, 90 deg]"],
+    );
+}
+
+#[test]
+fn random_poses_need_prismatic_limits() {
+    let text = base_with(
+        "theta = 0\n[tolerances]",
+        "theta = 0\njoint = \"prismatic\"\n[tolerances]",
+    ) + "joint_resolution_linear = \"0.01 mm\"\n[poses.random]\ncount = 10\n";
+    assert_error(
+        &text,
+        "[poses.random]",
+        "poses.random",
+        &["joint 2 is prismatic", "chain.links[1].limits"],
+    );
+    // A prismatic joint also needs a linear joint resolution.
+    let text = base_with(
+        "theta = 0\n[tolerances]",
+        "theta = 0\njoint = \"prismatic\"\n[tolerances]",
+    );
+    assert_error(
+        &text,
+        "[tolerances]",
+        "tolerances.joint_resolution_linear",
+        &["missing key"],
+    );
+}
+
+#[test]
+fn random_pose_count_of_zero() {
+    let text = format!("{BASE}[poses.random]\ncount = 0\nseed = 3\n");
+    assert_error(
+        &text,
+        "count = 0",
+        "poses.random.count",
+        &["expected a count from 1", "found 0"],
+    );
+}
+
+#[test]
+fn random_poses_are_reproducible_and_within_limits() {
+    let text = format!("{BASE}[poses.random]\ncount = 50\nseed = 42\n");
+    let a = Problem::from_toml_str(&text, "test.toml").unwrap();
+    let b = Problem::from_toml_str(&text, "test.toml").unwrap();
+    let poses = |p: &Problem| match &p.model {
+        tolalloc::problem::Model::Chain { poses, .. } => poses.clone(),
+        _ => panic!(),
+    };
+    assert_eq!(poses(&a), poses(&b));
+    assert_eq!(poses(&a).len(), 50);
+    assert_eq!(poses(&a)[49].name, "random 50");
+    for p in poses(&a) {
+        assert!(p.q[0].abs() <= std::f64::consts::FRAC_PI_2);
+        assert!(p.q[1].abs() <= std::f64::consts::PI);
+    }
+    let other =
+        Problem::from_toml_str(&text.replace("seed = 42", "seed = 43"), "test.toml").unwrap();
+    assert_ne!(poses(&a), poses(&other));
+}
+
+#[test]
+fn allocation_target_must_be_positive() {
+    let text = format!("{BASE}[allocation]\ntarget = \"0 mm\"\n");
+    assert_error(
+        &text,
+        "target = ",
+        "allocation.target",
+        &["expected a positive length", "found \"0 mm\""],
+    );
+    let text = format!("{BASE}[allocation]\ntarget = \"-1 mm\"\n");
+    assert_error(
+        &text,
+        "target = ",
+        "allocation.target",
+        &["expected a positive length"],
+    );
+}
+
+#[test]
+fn free_sources_need_bounds_and_costs() {
+    let alloc =
+        "[allocation]\ntarget = \"1 mm\"\n[allocation.bounds]\nlength = [\"0.01 mm\", \"1 mm\"]\n";
+    let text = format!("{BASE}{alloc}");
+    assert_error(
+        &text,
+        "[allocation.bounds]",
+        "allocation.bounds.angle",
+        &["missing key `angle`", "alpha1"],
+    );
+    let text = format!("{BASE}{alloc}angle = [\"0.1 deg\", \"0.01 deg\"]\n");
+    assert_error(
+        &text,
+        "angle = [",
+        "allocation.bounds.angle",
+        &["t_min < t_max"],
+    );
+    let text = format!(
+        "{BASE}{alloc}angle = [\"0.01 deg\", \"0.1 deg\"]\n[allocation.cost]\nlength = {{ model = \"reciprocal\", b = -1 }}\n"
+    );
+    assert_error(
+        &text,
+        "b = -1",
+        "allocation.cost.length.b",
+        &["expected a positive number"],
+    );
+    let text = format!("{BASE}[allocation]\ntarget = \"1 mm\"\n");
+    assert_error(
+        &text,
+        "[allocation]",
+        "allocation.bounds",
+        &["missing section [allocation.bounds]"],
+    );
+}
+
+#[test]
+fn cost_coefficients_are_converted_to_si() {
+    use tolalloc::problem::CostModel;
+    let p = load("puma560_alloc.toml");
+    let a = p.allocation.as_ref().unwrap();
+    let a2 = p.source_index("a2").unwrap();
+    // B = 0.0508 cost·mm is 0.0508e-3 cost·m; the cost of t = 0.127 mm is the same either way.
+    assert_eq!(
+        a.costs[a2],
+        CostModel::Reciprocal {
+            a: 1.0,
+            b: 0.0508e-3
+        }
+    );
+    assert!((a.costs[a2].cost(0.127e-3) - 1.4).abs() < 1e-12);
+    let alpha1 = p.source_index("alpha1").unwrap();
+    assert!((a.costs[alpha1].cost(0.005f64.to_radians()) - 1.4).abs() < 1e-12);
+    // Joint resolutions are fixed (free_joint_resolution = false), theta offsets exact.
+    assert!(!a.free[p.source_index("q1").unwrap()]);
+    assert!(!a.free[p.source_index("theta1").unwrap()]);
+    assert!(a.free[p.source_index("tool_z").unwrap()]);
+
+    let u = load("ur5_alloc.toml");
+    let ua = u.allocation.as_ref().unwrap();
+    let a2 = u.source_index("a2").unwrap();
+    // Exponential: M = 8 /mm is 8000 /m; cost at 0.1 mm = 0.5 + 10 e^-0.8.
+    assert_eq!(
+        ua.costs[a2],
+        CostModel::Exponential {
+            a: 0.5,
+            b: 10.0,
+            m: 8000.0
+        }
+    );
+    let alpha4 = u.source_index("alpha4").unwrap();
+    let t = 0.01f64.to_radians();
+    assert!((ua.costs[alpha4].cost(t) - 1.5).abs() < 1e-9);
+
+    let s = load("stackup.toml");
+    let sa = s.allocation.as_ref().unwrap();
+    let spacer = s.source_index("spacer").unwrap();
+    // Michael–Siddall with t in mm: A t^-k e^(-B t); the SI model gives the same cost.
+    let t_mm: f64 = 0.01;
+    let want = 0.2 * t_mm.powf(-0.5) * (-2.0 * t_mm).exp();
+    assert!((sa.costs[spacer].cost(t_mm * 1e-3) - want).abs() < 1e-12);
+    assert!(!sa.free[s.source_index("bearing").unwrap()]);
+}
+
+#[test]
+fn linear_problems() {
+    let p = load("stackup.toml");
+    let tolalloc::problem::Model::Linear { cases } = &p.model else {
+        panic!()
+    };
+    assert_eq!(cases.len(), 2);
+    // "-40 mm/rad" is -0.04 m per radian; bare 1 for a length is 1 m/m.
+    assert_eq!(cases[0].rows[(0, 0)], 1.0);
+    assert!((cases[0].rows[(0, 4)] + 0.04).abs() < 1e-15);
+    assert_eq!(p.sources[4].group, tolalloc::error_model::Group::Parameter);
+    assert_eq!(
+        p.sources[4].dimension,
+        tolalloc::error_model::Dimension::Angle
+    );
+
+    let text = r#"[linear]
+parameters = [{ name = "x", dimension = "length", tolerance = "0.1 mm" }]
+[[linear.cases]]
+name = "c"
+rows = [[1, 2]]
+"#;
+    assert_error(
+        text,
+        "rows",
+        "linear.cases[0].rows[0]",
+        &["expected 1 sensitivities", "found 2"],
+    );
+    let text = text.replace("[[1, 2]]", "[[\"1 mm/deg\"]]");
+    assert_error(
+        &text,
+        "rows",
+        "linear.cases[0].rows[0][0]",
+        &["sensitivity to x", "deg is an angle unit"],
+    );
+    let both = format!("{BASE}{}", text.replace("[[\"1 mm/deg\"]]", "[[1]]"));
+    assert_error(&both, "[linear]", "linear", &["not both"]);
+}
+
+#[test]
+fn analysis_settings() {
+    let text = format!("{BASE}[analysis]\nmeasure = \"rss\"\ndistribution = \"normal\"\n");
+    let p = Problem::from_toml_str(&text, "test.toml").unwrap();
+    assert_eq!(
+        p.analysis.distribution,
+        tolalloc::measures::Distribution::Normal { k: 3.0 }
+    );
+    assert_eq!(p.analysis.measure, tolalloc::measures::Measure::Rss);
+    let text = format!("{BASE}[analysis]\nk = 2\n");
+    assert_error(&text, "k = 2", "analysis.k", &["normal"]);
+    let text = format!("{BASE}[analysis]\nmeasure = \"best\"\n");
+    assert_error(&text, "best", "analysis.measure", &["`worst-case`"]);
+}
+
+#[test]
+fn tolerance_classes_and_overrides() {
+    let text = format!(
+        "{BASE}joint_offset = \"0.02 deg\"\n[tolerances.parameters]\na2 = \"exact\"\nq1 = \"10 arcsec\"\n"
+    );
+    let p = Problem::from_toml_str(&text, "test.toml").unwrap();
+    let t = |n: &str| p.tolerances[p.source_index(n).unwrap()];
+    assert_eq!(t("a1"), Some(1e-4));
+    assert_eq!(t("a2"), None);
+    assert_eq!(t("theta1"), Some(0.02f64.to_radians()));
+    assert!((t("q1").unwrap() - (10.0f64 / 3600.0).to_radians()).abs() < 1e-18);
+    // No tool offset in the file: the tool point is the flange, so tool sources are exact.
+    assert_eq!(t("tool_x"), None);
+    let with_tool = text.replace(
+        "convention = \"standard\"",
+        "convention = \"standard\"\ntool = { xyz = [0, 0, 100] }",
+    );
+    let p = Problem::from_toml_str(&with_tool, "test.toml").unwrap();
+    assert_eq!(p.tolerances[p.source_index("tool_z").unwrap()], Some(1e-4));
+}
+
+#[test]
+fn apply_tolerances_from_json() {
+    use tolalloc::problem::apply_tolerances_json;
+    let mut p = Problem::from_toml_str(BASE, "test.toml").unwrap();
+    let json = r#"{"status": "solved", "tolerances": [
+        {"name": "a1", "value": 20, "unit": "um", "cost": 3.0},
+        {"name": "alpha2", "value": 0.002},
+        {"name": "theta1", "value": null}
+    ]}"#;
+    apply_tolerances_json(&mut p, json, "alloc.json").unwrap();
+    let t = |p: &Problem, n: &str| p.tolerances[p.source_index(n).unwrap()];
+    assert!((t(&p, "a1").unwrap() - 20e-6).abs() < 1e-20);
+    assert!((t(&p, "alpha2").unwrap() - 0.002f64.to_radians()).abs() < 1e-18);
+    assert_eq!(t(&p, "theta1"), None);
+
+    let before = p.tolerances.clone();
+    let e = |json: &str, p: &mut Problem| match apply_tolerances_json(p, json, "alloc.json") {
+        Err(Error::Input(e)) => e,
+        other => panic!("{other:?}"),
+    };
+    let bad = e(
+        r#"{"tolerances": [{"name": "a1", "value": 1}, {"name": "a9", "value": 1}]}"#,
+        &mut p,
+    );
+    assert_eq!(bad.key.as_deref(), Some("tolerances[1].name"));
+    assert!(
+        bad.to_string()
+            .starts_with("alloc.json: tolerances[1].name: unknown source \"a9\""),
+        "{bad}"
+    );
+    let bad = e(
+        r#"{"tolerances": [{"name": "a1", "value": 1, "unit": "deg"}]}"#,
+        &mut p,
+    );
+    assert_eq!(bad.key.as_deref(), Some("tolerances[0].unit"));
+    let bad = e(
+        "{\"tolerances\": [\n  {\"name\": \"a1\", \"value\": \"big\"}\n]}",
+        &mut p,
+    );
+    assert_eq!(bad.line, Some(2), "{bad}");
+    assert_eq!(bad.key.as_deref(), Some("tolerances[0].value"));
+    let bad = e("{\"tolerances\": [}", &mut p);
+    assert_eq!(bad.line, Some(1));
+    // A failed update changes nothing.
+    assert_eq!(p.tolerances, before);
+}
+
+#[test]
+fn io_errors_name_the_path() {
+    let e = Problem::from_path("problems/no_such_file.toml").unwrap_err();
+    assert!(matches!(e, Error::Io { .. }));
+    assert_eq!(e.exit_code(), 2);
+    assert!(e.to_string().contains("no_such_file.toml"));
+}
+
+/// Every prefix of every bundled file, and the files with single characters changed, is a
+/// problem or an error: never a panic.
+#[test]
+fn no_input_panics() {
+    for entry in std::fs::read_dir(problems_dir()).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "toml") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&path).unwrap();
+        let cuts: Vec<usize> = (0..=text.len())
+            .filter(|&i| text.is_char_boundary(i))
+            .step_by(11)
+            .collect();
+        for &i in &cuts {
+            let _ = Problem::from_toml_str(&text[..i], "cut.toml");
+            for c in ["0", "-", "\"", "]", "\n", "x"] {
+                let mut s = text[..i].to_string();
+                s.push_str(c);
+                s.push_str(text[i..].get(1..).unwrap_or(""));
+                let _ = Problem::from_toml_str(&s, "edit.toml");
+            }
+        }
+    }
+}

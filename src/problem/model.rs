@@ -36,6 +36,8 @@ pub struct Problem {
 }
 
 /// The model of a problem.
+// One per problem, so the size difference between the variants costs nothing worth a Box.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug)]
 pub enum Model {
     /// A serial kinematic chain and the poses it is judged at.

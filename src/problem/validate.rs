@@ -424,11 +424,14 @@ fn joint_dimension(kind: JointKind) -> Dimension {
     }
 }
 
+/// Per link, where its `limits` are written, if they are.
+type LimitSpans = Vec<Option<Range<usize>>>;
+
+/// A linear model's cases, its sources, and their tolerances.
+type LinearParts = (Vec<LinearCase>, Vec<Source>, Vec<Option<f64>>);
+
 /// The chain, and the span of each link's `limits` (for messages about poses).
-fn chain_of(
-    ctx: &Ctx<'_>,
-    raw: &Spanned<RawChain>,
-) -> Result<(Chain, Vec<Option<Range<usize>>>), Error> {
+fn chain_of(ctx: &Ctx<'_>, raw: &Spanned<RawChain>) -> Result<(Chain, LimitSpans), Error> {
     let c = raw.get_ref();
     if c.links.get_ref().is_empty() {
         return Err(ctx.at(
@@ -569,7 +572,7 @@ fn poses(
     ctx: &Ctx<'_>,
     raw: Option<&Spanned<RawPoses>>,
     chain: &Chain,
-    limit_spans: &[Option<Range<usize>>],
+    limit_spans: &LimitSpans,
 ) -> Result<Vec<Pose>, Error> {
     let n = chain.dof();
     let Some(raw) = raw else {
@@ -696,10 +699,7 @@ fn random_poses(ctx: &Ctx<'_>, r: &Spanned<RawRandom>, chain: &Chain) -> Result<
         .collect())
 }
 
-fn linear(
-    ctx: &Ctx<'_>,
-    raw: &Spanned<RawLinear>,
-) -> Result<(Vec<LinearCase>, Vec<Source>, Vec<Option<f64>>), Error> {
+fn linear(ctx: &Ctx<'_>, raw: &Spanned<RawLinear>) -> Result<LinearParts, Error> {
     let l = raw.get_ref();
     let params = l.parameters.get_ref();
     if params.is_empty() {
@@ -918,6 +918,7 @@ fn allocation(
     let bounds = per_source(
         ctx,
         a.bounds.as_ref(),
+        &raw.span(),
         "allocation.bounds",
         "bounds [t_min, t_max]",
         srcs,
@@ -939,6 +940,7 @@ fn allocation(
     let costs = per_source(
         ctx,
         a.cost.as_ref(),
+        &raw.span(),
         "allocation.cost",
         "a cost model",
         srcs,
@@ -969,6 +971,7 @@ fn allocation(
 fn per_source<T, R>(
     ctx: &Ctx<'_>,
     raw: Option<&Spanned<RawClasses<T>>>,
+    parent: &Range<usize>,
     section: &str,
     what: &str,
     srcs: &[Source],
@@ -979,9 +982,9 @@ fn per_source<T, R>(
 ) -> Result<Vec<Option<R>>, Error> {
     let Some(raw) = raw else {
         if let Some(i) = free.iter().position(|&f| f) {
-            return Err(ctx.error(
-                None,
-                Some(section.to_string()),
+            return Err(ctx.at(
+                parent.clone(),
+                section,
                 format!(
                     "missing section [{section}]: free source {} needs {what}",
                     srcs[i].name
