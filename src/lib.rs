@@ -15,7 +15,7 @@
 //! | module | what it holds |
 //! |---|---|
 //! | [`units`] | quantity strings (`"0.005 in"`, `"0.005 deg"`) to SI, and SI back to display units |
-//! | [`problem`] | the TOML problem file: raw serde structs, then validation into [`Problem`] |
+//! | [`problem`] | the TOML problem file: raw serde structs, then validation into [`Problem`]; bad input is an [`Error::Input`] that names file, line and key |
 //! | [`kinematics`] | DH conventions, chains, forward kinematics |
 //! | [`error_model`] | error sources, influence matrices, the parameter Jacobian |
 //! | [`measures`] | repeatability, accuracy and degree of influence |

@@ -1,7 +1,7 @@
 //! The TOML problem file: raw serde structs, then validation into a [`Problem`].
 //!
 //! The format is described key by key in `problems/README.md`. Reading goes in two steps:
-//! [`raw`] mirrors the file (TOML types and key names only), then [`validate`] converts units to
+//! `raw` mirrors the file (TOML types and key names only), then `validate` converts units to
 //! SI, resolves source names and checks every rule. Each failure is an [`InputError`] with the
 //! file, line, column and key path of the offending value.
 
@@ -307,5 +307,23 @@ fn guess_key(text: &str, offset: usize) -> Option<String> {
     match (header, key) {
         (Some(h), Some(k)) => Some(format!("{h}.{k}")),
         (h, k) => h.or(k),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::guess_key;
+
+    #[test]
+    fn syntax_errors_get_the_key_around_them() {
+        let text =
+            "[chain]\nconvention = \"x\"\n[[chain.links]]\na = 1\n[[chain.links]]\nalpha = [1,\n";
+        assert_eq!(
+            guess_key(text, text.len()).as_deref(),
+            Some("chain.links[1].alpha")
+        );
+        assert_eq!(guess_key(text, 10).as_deref(), Some("chain.convention"));
+        assert_eq!(guess_key("x = \"", 4).as_deref(), Some("x"));
+        assert_eq!(guess_key("", 0), None);
     }
 }

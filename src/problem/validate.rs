@@ -1143,3 +1143,27 @@ fn cost(
         },
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn line_and_column_are_one_based_and_count_characters() {
+        let text = "a = 1\nb = \"µm\" x\n";
+        assert_eq!(line_col(text, 0), (1, 1));
+        assert_eq!(line_col(text, 6), (2, 1));
+        // 'x' follows a two-byte character: byte 16, character column 10.
+        assert_eq!(line_col(text, text.find('x').unwrap()), (2, 10));
+        // Inside a multi-byte character or past the end: no panic.
+        assert_eq!(line_col(text, text.find('µ').unwrap() + 1).0, 2);
+        assert_eq!(line_col(text, 1000).0, 3);
+    }
+
+    #[test]
+    fn numbers_in_messages_drop_float_noise() {
+        assert_eq!(num(160.00000000000003), "160");
+        assert_eq!(num(-0.0), "0");
+        assert_eq!(num(0.0635), "0.0635");
+    }
+}
