@@ -794,3 +794,24 @@ fn no_input_panics() {
         }
     }
 }
+
+#[test]
+fn named_poses_keep_file_order_and_follow_the_list() {
+    let text = format!(
+        "{BASE}[poses]\nlist = [[\"10 deg\", 0]]\n[poses.named]\nzz = [0, 0]\naa = [0, \"0.5 rad\"]\n"
+    );
+    let p = Problem::from_toml_str(&text, "test.toml").unwrap();
+    let tolalloc::problem::Model::Chain { poses, .. } = &p.model else {
+        panic!()
+    };
+    let names: Vec<&str> = poses.iter().map(|p| p.name.as_str()).collect();
+    assert_eq!(names, ["pose 1", "zz", "aa"]);
+    assert_eq!(poses[2].q[1], 0.5);
+    let names: Vec<String> = match &load("puma560_standard.toml").model {
+        tolalloc::problem::Model::Chain { poses, .. } => {
+            poses.iter().take(3).map(|p| p.name.clone()).collect()
+        }
+        _ => panic!(),
+    };
+    assert_eq!(names, ["qz", "qr", "qs"]);
+}
