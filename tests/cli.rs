@@ -13,7 +13,11 @@ pub fn tolalloc(args: &[&str]) -> Output {
 
 fn json(args: &[&str]) -> Value {
     let out = tolalloc(args);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     serde_json::from_slice(&out.stdout).expect("valid JSON")
 }
 
@@ -38,7 +42,10 @@ const TABLE_3: [(&[&str], [&str; 4]); 7] = [
 
 #[test]
 fn analyze_reproduces_table_3_and_repeatability() {
-    for (file, column) in [("problems/puma560.toml", 0), ("problems/puma560_half.toml", 2)] {
+    for (file, column) in [
+        ("problems/puma560.toml", 0),
+        ("problems/puma560_half.toml", 2),
+    ] {
         let doc = json(&["analyze", file, "--measure", "paper", "--format", "json"]);
         assert_eq!(doc["measure"], "paper");
         assert_eq!(doc["units"]["length"], "mm");
@@ -46,12 +53,22 @@ fn analyze_reproduces_table_3_and_repeatability() {
         assert!(rounds_to(rep, "0.1034"), "{file}: repeatability {rep}");
         let rows = doc["degree_of_influence"].as_array().unwrap();
         for (row, (groups, printed)) in rows.iter().zip(TABLE_3) {
-            let names: Vec<&str> =
-                row["parameters"].as_array().unwrap().iter().map(|g| g.as_str().unwrap()).collect();
+            let names: Vec<&str> = row["parameters"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|g| g.as_str().unwrap())
+                .collect();
             assert_eq!(names, groups, "{file}");
-            let (acc, deg) = (row["accuracy"].as_f64().unwrap(), row["degree"].as_f64().unwrap());
+            let (acc, deg) = (
+                row["accuracy"].as_f64().unwrap(),
+                row["degree"].as_f64().unwrap(),
+            );
             assert!(rounds_to(acc, printed[column]), "{file} {groups:?}: {acc}");
-            assert!(rounds_to(deg, printed[column + 1]), "{file} {groups:?}: {deg}");
+            assert!(
+                rounds_to(deg, printed[column + 1]),
+                "{file} {groups:?}: {deg}"
+            );
         }
         for key in ["accuracy", "static_accuracy"] {
             assert!(doc[key]["position"].as_f64().is_some(), "{key}");
@@ -72,8 +89,22 @@ fn table_output_prints_the_paper_rows() {
 
 #[test]
 fn worst_case_measure_is_larger_than_the_paper_measure() {
-    let paper = json(&["analyze", "problems/puma560.toml", "--measure", "paper", "--format", "json"]);
-    let wc = json(&["analyze", "problems/puma560.toml", "--measure", "worst-case", "--format", "json"]);
+    let paper = json(&[
+        "analyze",
+        "problems/puma560.toml",
+        "--measure",
+        "paper",
+        "--format",
+        "json",
+    ]);
+    let wc = json(&[
+        "analyze",
+        "problems/puma560.toml",
+        "--measure",
+        "worst-case",
+        "--format",
+        "json",
+    ]);
     assert_eq!(wc["measure"], "worst-case");
     let p = paper["static_accuracy"]["position"].as_f64().unwrap();
     let w = wc["static_accuracy"]["position"].as_f64().unwrap();
@@ -84,7 +115,12 @@ fn worst_case_measure_is_larger_than_the_paper_measure() {
 fn usage_errors_exit_64_and_missing_files_exit_2() {
     assert_eq!(tolalloc(&["analyze"]).status.code(), Some(64));
     assert_eq!(tolalloc(&["frobnicate"]).status.code(), Some(64));
-    assert_eq!(tolalloc(&["analyze", "problems/puma560.toml", "--measure", "best"]).status.code(), Some(64));
+    assert_eq!(
+        tolalloc(&["analyze", "problems/puma560.toml", "--measure", "best"])
+            .status
+            .code(),
+        Some(64)
+    );
     let out = tolalloc(&["analyze", "problems/no_such_file.toml"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("no_such_file.toml"));

@@ -184,16 +184,14 @@ mod tests {
         #[test]
         fn jacobian_matches_influence_matrix_product((chain, q) in chain_strategy()) {
             let j = parameter_jacobian(&chain, &q);
-            let n = chain.dof();
             let tool = fk(&chain, &q).to_homogeneous();
             let tool_inv = tool.try_inverse().unwrap();
             for (col, source) in sources(&chain).iter().enumerate() {
                 let SourceKind::Link { link, param } = source.kind else { continue };
                 // ⁰Tᵢ (including link i) and ⁱTₙ·tool.
                 let mut upto = chain.base.to_homogeneous();
-                for k in 0..=link {
-                    let l = &chain.links[k];
-                    let (th, d) = l.joint_values(q[k]);
+                for (l, &qk) in chain.links.iter().zip(&q).take(link + 1) {
+                    let (th, d) = l.joint_values(qk);
                     upto *= crate::kinematics::link_transform(chain.convention, l.alpha, l.a, th, d).to_homogeneous();
                 }
                 let dt = upto * influence_matrix(chain.convention, param, &chain.links[link], q[link])
@@ -205,7 +203,6 @@ mod tests {
                 let v = s.fixed_view::<3, 1>(0, 3).into_owned() + w.cross(&p);
                 assert_relative_eq!(j.column(col).fixed_rows::<3>(0).into_owned(), v, epsilon = 1e-10);
                 assert_relative_eq!(j.column(col).fixed_rows::<3>(3).into_owned(), w, epsilon = 1e-10);
-                let _ = n;
             }
         }
     }

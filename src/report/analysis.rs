@@ -267,7 +267,7 @@ pub fn to_text(problem: &Problem, a: &Analysis) -> String {
     let f = |x: f64| format_sig(x, 4);
     let opt = |x: Option<f64>| x.map_or("-".to_string(), f);
     let mut out = String::new();
-    out.push_str(&format!("{}", problem.name));
+    out.push_str(&problem.name);
     if let Some(p) = &j.file {
         out.push_str(&format!(" ({p})"));
     }
@@ -308,9 +308,17 @@ pub fn to_text(problem: &Problem, a: &Analysis) -> String {
     if j.poses.len() > 1 {
         const SHOWN: usize = 10;
         let mut order: Vec<usize> = (0..j.poses.len()).collect();
-        order.sort_by(|&x, &y| j.poses[y].accuracy.position.total_cmp(&j.poses[x].accuracy.position));
+        order.sort_by(|&x, &y| {
+            j.poses[y]
+                .accuracy
+                .position
+                .total_cmp(&j.poses[x].accuracy.position)
+        });
         let title = if j.poses.len() > SHOWN {
-            format!("The {SHOWN} poses of largest accuracy error (of {}; all are in --format json)\n", j.poses.len())
+            format!(
+                "The {SHOWN} poses of largest accuracy error (of {}; all are in --format json)\n",
+                j.poses.len()
+            )
         } else {
             "Every pose\n".to_string()
         };
