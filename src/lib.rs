@@ -19,9 +19,13 @@
 //! | [`kinematics`] | DH conventions, chains, forward kinematics |
 //! | [`error_model`] | error sources, influence matrices, the parameter Jacobian |
 //! | [`measures`] | repeatability, accuracy and degree of influence |
+//! | [`cost`] | tolerance-cost models and their cone encodings |
+//! | [`allocate`] | the conic program of the cheapest tolerances, its solution and check |
 //! | [`report`] | tables and JSON for people and scripts |
 #![warn(missing_docs)]
 
+pub mod allocate;
+pub mod cost;
 pub mod error_model;
 pub mod kinematics;
 pub mod measures;

@@ -1,0 +1,204 @@
+//! The allocation as a conic program over a subset of the cases.
+//!
+//! Variables, all O(1): the scaled tolerance `u_f = t_f / σ_f` of every free source (`σ_f` the
+//! geometric mean of its bounds), its normalised cost epigraph `z_f` (see [`crate::cost`]), and the
+//! auxiliaries some cost encodings need. The objective is `Σ c₀_f z_f / C` with `C = Σ c₀_f`, so
+//! that it is O(1) too; the cost is `C · objective + constants`.
+//!
+//! Constraints, every row divided by its target `T` so that the bound entry is 1:
+//!
+//! * bounds `u_min ≤ u ≤ u_max`: two nonnegative rows per free source;
+//! * per case and targeted measure, one second-order cone `(1, e/T)`:
+//!   * worst-case `‖ |R| t ‖ ≤ T`: `e_a = Σ_s |R_as| t_s` per row `a` (dimension m + 1);
+//!   * paper `‖ R t ‖ ≤ T`: `e_a = Σ_s R_as t_s` (the paper's measure exactly when t ≥ 0);
+//!   * rss `√(Σ_s ‖R_s‖² σ(t_s)²) ≤ T`: one entry per free source `‖R_s‖ σ(t_s)` and one for the
+//!     fixed sources together (dimension F + 2).
+//!
+//!   Position uses the position rows and every source, orientation the orientation rows,
+//!   repeatability the position rows and the joint resolutions only (section 3.4).
+
+use super::Targets;
+use super::rows::Evaluator;
+use crate::allocate::program::{Affine, Cone, ConicProgram};
+use crate::cost;
+use crate::measures::Measure;
+use crate::problem::CostModel;
+use nalgebra::DMatrix;
+use serde::Serialize;
+
+/// Which target a constraint block states.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TargetKind {
+    /// Tool position accuracy (m).
+    Position,
+    /// Tool orientation accuracy (rad).
+    Orientation,
+    /// Repeatability (m, joint resolutions only).
+    Repeatability,
+}
+
+/// One free source as a variable of the program.
+#[derive(Clone, Debug)]
+pub(crate) struct Var {
+    pub source: usize,
+    pub sigma: f64,
+    pub bounds: (f64, f64),
+    pub u: usize,
+    /// Rows of `u − u_min ≥ 0` and `u_max − u ≥ 0`.
+    pub lower_row: usize,
+    pub upper_row: usize,
+}
+
+/// One accuracy constraint of the program.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Block {
+    pub case: usize,
+    pub kind: TargetKind,
+    /// The cone's first row (the bound, 1 after scaling).
+    pub row: usize,
+    pub target: f64,
+}
+
+/// A built program and what its rows and columns mean.
+pub(crate) struct Built {
+    pub program: ConicProgram,
+    pub vars: Vec<Var>,
+    pub blocks: Vec<Block>,
+    /// `C`: cost units per unit of objective.
+    pub norm: f64,
+}
+
+/// Free sources, their scales, and the fixed part of the tolerance vector.
+pub(crate) struct Layout {
+    /// `(source, σ, (t_min, t_max), cost)` of each variable.
+    pub free: Vec<(usize, f64, (f64, f64), CostModel)>,
+    /// The tolerance vector with 0 at the variables (S, SI).
+    pub t_const: Vec<f64>,
+}
+
+/// Build the program over `cases` (indices into the evaluator's case set).
+pub(crate) fn build(eval: &Evaluator, layout: &Layout, cases: &[usize]) -> Built {
+    let mut program = ConicProgram::new();
+    let cols: Vec<usize> = layout
+        .free
+        .iter()
+        .map(|_| program.add_variable(0.0))
+        .collect();
+    let scales: Vec<f64> = layout
+        .free
+        .iter()
+        .map(|&(_, sigma, _, c)| cost::variable_part(&c, sigma))
+        .collect();
+    let total: f64 = scales.iter().filter(|c| c.is_finite() && **c > 0.0).sum();
+    let norm = if total > 0.0 { total } else { 1.0 };
+    let mut vars = Vec::with_capacity(layout.free.len());
+    for (&(source, sigma, bounds, cost_model), &u) in layout.free.iter().zip(&cols) {
+        cost::encode(&cost_model, sigma, u, 1.0 / norm, &mut program);
+        vars.push(Var {
+            source,
+            sigma,
+            bounds,
+            u,
+            lower_row: 0,
+            upper_row: 0,
+        });
+    }
+    for var in &mut vars {
+        let (lo, hi) = (var.bounds.0 / var.sigma, var.bounds.1 / var.sigma);
+        let rows = program.push_cone(
+            Cone::Nonnegative(2),
+            &[
+                Affine::new(-lo, &[(var.u, 1.0)]),
+                Affine::new(hi, &[(var.u, -1.0)]),
+            ],
+        );
+        var.lower_row = rows.start;
+        var.upper_row = rows.start + 1;
+    }
+
+    let mut blocks = Vec::new();
+    let mut buf = eval.buffer();
+    let targets: Targets = eval.targets;
+    for &case in cases {
+        eval.with_rows(case, &mut buf, |pos, ori| {
+            let mut push =
+                |kind: TargetKind, rows: &DMatrix<f64>, target: f64, joint_only: bool| {
+                    let entries = cone_entries(eval, layout, &vars, rows, target, joint_only);
+                    let range = program.push_cone(Cone::SecondOrder(entries.len()), &entries);
+                    blocks.push(Block {
+                        case,
+                        kind,
+                        row: range.start,
+                        target,
+                    });
+                };
+            push(TargetKind::Position, pos, targets.position, false);
+            if let (Some(t), Some(o)) = (targets.orientation, ori) {
+                push(TargetKind::Orientation, o, t, false);
+            }
+            if let Some(t) = targets.repeatability {
+                push(TargetKind::Repeatability, pos, t, true);
+            }
+        });
+    }
+    Built {
+        program,
+        vars,
+        blocks,
+        norm,
+    }
+}
+
+/// The slack entries `(1, e/T)` of one accuracy cone (see the module docs).
+fn cone_entries(
+    eval: &Evaluator,
+    layout: &Layout,
+    vars: &[Var],
+    rows: &DMatrix<f64>,
+    target: f64,
+    joint_only: bool,
+) -> Vec<Affine> {
+    let keep = |s: usize| !joint_only || eval.joint[s];
+    let mut out = vec![Affine::constant(1.0)];
+    match eval.settings.measure {
+        Measure::WorstCase | Measure::Paper => {
+            let signed = eval.settings.measure == Measure::Paper;
+            let coef = |x: f64| if signed { x } else { x.abs() };
+            for r in rows.row_iter() {
+                let constant = (0..rows.ncols())
+                    .filter(|&s| keep(s))
+                    .map(|s| coef(r[s]) * layout.t_const[s])
+                    .sum::<f64>()
+                    / target;
+                let terms = vars
+                    .iter()
+                    .filter(|v| keep(v.source))
+                    .map(|v| (v.u, coef(r[v.source]) * v.sigma / target))
+                    .collect();
+                out.push(Affine { constant, terms });
+            }
+            if out.len() == 1 {
+                out.push(Affine::constant(0.0));
+            }
+        }
+        Measure::Rss => {
+            // σ(t) is linear in t for both distributions.
+            let k = eval.settings.distribution.sigma(1.0);
+            for v in vars.iter().filter(|v| keep(v.source)) {
+                out.push(Affine::new(
+                    0.0,
+                    &[(v.u, rows.column(v.source).norm() * k * v.sigma / target)],
+                ));
+            }
+            let fixed: f64 = (0..rows.ncols())
+                .filter(|&s| keep(s))
+                .map(|s| (rows.column(s).norm() * layout.t_const[s]).powi(2))
+                .sum();
+            if fixed > 0.0 || out.len() == 1 {
+                out.push(Affine::constant(fixed.sqrt() * k / target));
+            }
+        }
+    }
+    out
+}

@@ -1,0 +1,272 @@
+//! The check of an allocation: the allocated tolerances re-evaluated by the analysis code, at
+//! every case with the linear model and at a documented set of poses with the nonlinear one, and
+//! the degree of influence at the worst pose.
+
+use super::{AllocateOptions, Allocation, case_name};
+use crate::error_model::JacobianWorkspace;
+use crate::measures::{self, Case, ErrorValue, InfluenceRow, Settings, analyze_cases, evaluate};
+use crate::problem::{Model, Problem};
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// Relative margin by which a re-evaluated measure may exceed its target: the solver's
+/// feasibility tolerance, with room.
+pub const CHECK_TOLERANCE: f64 = 1e-6;
+
+/// Cases per parallel chunk of the re-evaluation.
+const CHUNK: usize = 1024;
+
+/// Which cases the nonlinear re-evaluation covered.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "kebab-case", tag = "scope")]
+pub enum NonlinearScope {
+    /// A linear model: there is no nonlinear model.
+    None,
+    /// Every pose.
+    All {
+        /// Number of poses.
+        cases: usize,
+    },
+    /// The poses with the largest linear position error, and evenly spaced poses of the rest.
+    Subset {
+        /// How many of the worst by the linear measure.
+        worst: usize,
+        /// How many evenly spaced (every `stride`-th pose), beyond those.
+        spread: usize,
+        /// The spacing of the spread poses.
+        stride: usize,
+        /// Poses in the problem.
+        of: usize,
+    },
+}
+
+impl NonlinearScope {
+    /// A sentence for reports.
+    pub fn describe(&self) -> String {
+        match self {
+            NonlinearScope::None => "no nonlinear model (linear sensitivities)".into(),
+            NonlinearScope::All { cases } => format!("all {cases} poses"),
+            NonlinearScope::Subset {
+                worst,
+                spread,
+                stride,
+                of,
+            } => {
+                format!(
+                    "{worst} worst poses by the linear measure and {spread} more, every {stride}th, of {of}"
+                )
+            }
+        }
+    }
+}
+
+/// The re-evaluation of an allocation by [`crate::measures`].
+#[derive(Clone, Debug, Serialize)]
+pub struct Check {
+    /// Largest linear values over every case (position m, orientation rad).
+    pub linear_max: ErrorValue,
+    /// Largest linear repeatability (joint resolutions only) over every case, if targeted.
+    pub linear_repeatability_max: Option<f64>,
+    /// Largest nonlinear values over the cases of `nonlinear_scope` (chains only).
+    pub nonlinear_max: Option<ErrorValue>,
+    /// Which cases the nonlinear values cover.
+    pub nonlinear_scope: NonlinearScope,
+    /// The case with the largest linear position error.
+    pub worst_case: usize,
+    /// Its name.
+    pub worst_pose: String,
+    /// The relative margin allowed over a target ([`CHECK_TOLERANCE`]).
+    pub tolerance: f64,
+    /// Every targeted linear measure within its target · (1 + tolerance).
+    pub passed: bool,
+    /// What failed, if anything.
+    pub failures: Vec<String>,
+    /// Degree of influence at the worst pose with the allocated tolerances ([`analyze_cases`]).
+    pub degree_of_influence: Vec<InfluenceRow>,
+}
+
+/// Run the check of a solved allocation.
+pub(crate) fn run(problem: &Problem, allocation: &Allocation, options: &AllocateOptions) -> Check {
+    let settings: Settings = allocation.settings;
+    let targets = allocation.targets;
+    let t: Vec<f64> = allocation.tolerances.iter().map(|r| r.value).collect();
+    let t_joint: Vec<f64> = problem
+        .sources
+        .iter()
+        .zip(&t)
+        .map(|(s, &t)| if s.is_joint_resolution() { t } else { 0.0 })
+        .collect();
+    let (chain, count) = match &problem.model {
+        Model::Chain { chain, poses } => (Some(chain), poses.len()),
+        Model::Linear { cases } => (None, cases.len()),
+    };
+    let build_cases = |indices: &mut dyn Iterator<Item = usize>| -> Vec<Case> {
+        let mut ws = JacobianWorkspace::new();
+        indices
+            .map(|i| measures::case(problem, i, &mut ws))
+            .collect()
+    };
+    let repeatability = targets.repeatability.is_some();
+
+    // Linear, every case: the analysis code on chunks of cases built on the fly.
+    let parts: Vec<(Vec<f64>, ErrorValue, Option<f64>)> = (0..count.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|k| {
+            let cases = build_cases(&mut (k * CHUNK..((k + 1) * CHUNK).min(count)));
+            let figures = evaluate(&settings, chain, &cases, &t, false);
+            let rep = repeatability.then(|| {
+                evaluate(&settings, chain, &cases, &t_joint, false)
+                    .max_linear
+                    .position
+            });
+            (
+                figures.cases.iter().map(|c| c.linear.position).collect(),
+                figures.max_linear,
+                rep,
+            )
+        })
+        .collect();
+    let mut positions = Vec::with_capacity(count);
+    let mut linear_max = ErrorValue {
+        position: 0.0,
+        orientation: chain.map(|_| 0.0),
+    };
+    let mut rep_max: Option<f64> = repeatability.then_some(0.0);
+    for (p, m, r) in parts {
+        positions.extend(p);
+        linear_max.position = linear_max.position.max(m.position);
+        if let (Some(o), Some(mo)) = (linear_max.orientation.as_mut(), m.orientation) {
+            *o = o.max(mo);
+        }
+        if let (Some(a), Some(b)) = (rep_max.as_mut(), r) {
+            *a = a.max(b);
+        }
+    }
+    let worst_case = (0..count)
+        .max_by(|&a, &b| positions[a].total_cmp(&positions[b]))
+        .unwrap_or(0);
+
+    // Nonlinear: every pose up to the limit, else the worst half of the limit by the linear
+    // measure (where a violation would show first) plus evenly spaced poses.
+    let (nonlinear_max, nonlinear_scope) = match chain {
+        None => (None, NonlinearScope::None),
+        Some(_) => {
+            let limit = options.nonlinear_limit.max(2);
+            let (subset, scope) = if count <= limit {
+                (
+                    (0..count).collect::<Vec<_>>(),
+                    NonlinearScope::All { cases: count },
+                )
+            } else {
+                let worst = limit / 2;
+                let mut order: Vec<usize> = (0..count).collect();
+                order.select_nth_unstable_by(worst - 1, |&a, &b| {
+                    positions[b].total_cmp(&positions[a])
+                });
+                let mut subset: Vec<usize> = order[..worst].to_vec();
+                let stride = count.div_ceil(limit - worst);
+                let mut chosen = vec![false; count];
+                for &i in &subset {
+                    chosen[i] = true;
+                }
+                let spread: Vec<usize> =
+                    (0..count).step_by(stride).filter(|&i| !chosen[i]).collect();
+                let scope = NonlinearScope::Subset {
+                    worst,
+                    spread: spread.len(),
+                    stride,
+                    of: count,
+                };
+                subset.extend(spread);
+                subset.sort_unstable();
+                (subset, scope)
+            };
+            let maxima: Vec<ErrorValue> = subset
+                .par_chunks(CHUNK / 8)
+                .map(|chunk| {
+                    let cases = build_cases(&mut chunk.iter().copied());
+                    let f = evaluate(&settings, chain, &cases, &t, true);
+                    f.max_nonlinear.expect("chains have a nonlinear model")
+                })
+                .collect();
+            let max = maxima.iter().fold(
+                ErrorValue {
+                    position: 0.0,
+                    orientation: Some(0.0),
+                },
+                |m, v| ErrorValue {
+                    position: m.position.max(v.position),
+                    orientation: Some(
+                        m.orientation
+                            .unwrap_or(0.0)
+                            .max(v.orientation.unwrap_or(0.0)),
+                    ),
+                },
+            );
+            (Some(max), scope)
+        }
+    };
+
+    let mut failures = Vec::new();
+    let over = |value: f64, target: f64| value > target * (1.0 + CHECK_TOLERANCE);
+    if over(linear_max.position, targets.position) {
+        failures.push(format!(
+            "position {:e} m exceeds target {:e} m",
+            linear_max.position, targets.position
+        ));
+    }
+    if let (Some(target), Some(value)) = (targets.orientation, linear_max.orientation)
+        && over(value, target)
+    {
+        failures.push(format!(
+            "orientation {value:e} rad exceeds target {target:e} rad"
+        ));
+    }
+    if let (Some(target), Some(value)) = (targets.repeatability, rep_max)
+        && over(value, target)
+    {
+        failures.push(format!(
+            "repeatability {value:e} m exceeds target {target:e} m"
+        ));
+    }
+
+    // Degree of influence at the worst pose: the analysis of a copy of the problem whose
+    // tolerances are the allocated ones and whose only case is the worst.
+    let single = match &problem.model {
+        Model::Chain { chain, poses } => Model::Chain {
+            chain: chain.clone(),
+            poses: vec![poses[worst_case].clone()],
+        },
+        Model::Linear { cases } => Model::Linear {
+            cases: vec![cases[worst_case].clone()],
+        },
+    };
+    let copy = Problem {
+        name: problem.name.clone(),
+        description: None,
+        source: None,
+        path: None,
+        units: problem.units,
+        model: single,
+        sources: problem.sources.clone(),
+        tolerances: t.iter().map(|&t| (t > 0.0).then_some(t)).collect(),
+        analysis: problem.analysis,
+        allocation: None,
+    };
+    let case = measures::case(&copy, 0, &mut JacobianWorkspace::new());
+    let degree_of_influence =
+        analyze_cases(&copy, &settings, std::slice::from_ref(&case)).degree_of_influence;
+
+    Check {
+        linear_max,
+        linear_repeatability_max: rep_max,
+        nonlinear_max,
+        nonlinear_scope,
+        worst_case,
+        worst_pose: case_name(problem, worst_case),
+        tolerance: CHECK_TOLERANCE,
+        passed: failures.is_empty(),
+        failures,
+        degree_of_influence,
+    }
+}

@@ -1,0 +1,946 @@
+//! Tolerance allocation: the cheapest tolerances that meet the accuracy targets at every case.
+//!
+//! With `F` the free sources, `t_f ∈ [t_min,f, t_max,f]` their tolerances and `c_f` their cost
+//! models ([`crate::problem::CostModel`]), the allocation solves
+//!
+//! ```text
+//! minimise   Σ_f c_f(t_f)
+//! subject to m(R_p, t) ≤ T_position            at every case p (position rows R_p)
+//!            m(O_p, t) ≤ T_orientation         at every pose, if targeted (orientation rows)
+//!            m(R_p, t_joint) ≤ T_repeatability at every pose, if targeted (joint resolutions only)
+//!            t_min ≤ t ≤ t_max
+//! ```
+//!
+//! where `m` is the linear measure of [`crate::measures::linear_error`] (worst-case, paper or
+//! RSS), fixed sources enter `t` as constants, and every constraint is a second-order cone and every
+//! cost an exponential, power or second-order cone ([`crate::cost`]). The program is built as plain
+//! data ([`program::ConicProgram`]) in scaled variables so that tolerances from 10⁻⁶ rad to 10⁻³ m
+//! are all O(1) ([`build`](self) module docs); only one private module talks to the solver.
+//!
+//! **Constraint generation.** A large pose set is not put into one program: the program starts
+//! with the poses that are worst at the midpoint tolerances, every pose is re-evaluated at each
+//! solution (in parallel, Jacobians recomputed on the fly), the worst violated poses are added,
+//! and the loop ends when no pose is violated. Each program is a relaxation of the full one, so
+//! its optimum is a lower bound on the full optimum; a solution feasible at every pose is
+//! therefore optimal for the full program.
+//!
+//! **Outcomes are data.** An unreachable target is [`Status::Infeasible`] with the best accuracy
+//! the bounds allow; a solver that gives up is [`Status::SolverFailure`]. Only bad input is an
+//! [`AllocateError`].
+
+mod build;
+mod check;
+mod clarabel;
+mod pareto;
+pub mod program;
+mod rows;
+
+#[cfg(test)]
+mod tests;
+
+pub use build::TargetKind;
+pub use check::{Check, NonlinearScope};
+pub use pareto::{ParetoPoint, pareto};
+
+use crate::error_model::{Dimension, Group};
+use crate::measures::{Distribution, Measure, Settings};
+use crate::problem::{Model, Problem};
+use build::{Layout, build};
+use program::{ConicProgram, ConicSolution, SolveStatus, SolverSettings};
+use rows::{CaseValues, Evaluator};
+use serde::Serialize;
+use std::time::Instant;
+
+/// Why an allocation could not be attempted: the input is wrong. Outcomes of an attempted
+/// allocation (an infeasible target, a solver that gave up) are a [`Status`] instead.
+#[derive(Debug, thiserror::Error)]
+pub enum AllocateError {
+    /// The problem has no `[allocation]` section.
+    #[error("problem {problem:?} has no [allocation] section: nothing to allocate")]
+    NoAllocation {
+        /// The problem's name.
+        problem: String,
+    },
+    /// The problem has no case (pose or requirement) to judge an allocation at.
+    #[error("problem {problem:?} has no pose or requirement to allocate for")]
+    NoCases {
+        /// The problem's name.
+        problem: String,
+    },
+    /// A per-source vector of the allocation has the wrong length.
+    #[error("allocation {what} has {got} entries, the problem has {expected} sources")]
+    Dimensions {
+        /// Which vector.
+        what: &'static str,
+        /// Its length.
+        got: usize,
+        /// The number of sources.
+        expected: usize,
+    },
+    /// A target that is not a positive finite number.
+    #[error("{what} target must be positive and finite, got {value}")]
+    Target {
+        /// Which target.
+        what: &'static str,
+        /// The value (SI).
+        value: f64,
+    },
+    /// A free source with unusable bounds or cost model.
+    #[error("source {name}: {reason}")]
+    Source {
+        /// The source.
+        name: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A Pareto sweep with an unusable range.
+    #[error("pareto sweep from {from} to {to} in {steps} steps: {reason}")]
+    Sweep {
+        /// First target (SI).
+        from: f64,
+        /// Last target (SI).
+        to: f64,
+        /// Number of targets.
+        steps: usize,
+        /// What is wrong.
+        reason: &'static str,
+    },
+    /// The solver rejected the program's data (a bug in the program builder).
+    #[error("the solver rejected the program: {0}")]
+    Solver(String),
+    /// A report could not be written.
+    #[error("cannot write {path}")]
+    Io {
+        /// The file.
+        path: std::path::PathBuf,
+        /// The operating system's reason.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+impl AllocateError {
+    /// The process exit code: 2 for bad input or I/O, 4 for a solver that refused the data.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            AllocateError::Solver(_) => 4,
+            _ => 2,
+        }
+    }
+}
+
+/// How to allocate. `Default` takes the measure from the problem's `[allocation]` section.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AllocateOptions {
+    /// The measure the targets are stated in; `None` takes the problem's.
+    pub measure: Option<Measure>,
+    /// The distribution of the RSS measure; `None` takes the problem's analysis default.
+    pub distribution: Option<Distribution>,
+    /// The position target (m); `None` takes the problem's. (Pareto sweeps set it.)
+    pub target_position: Option<f64>,
+    /// Cases in the first program: the worst at the midpoint tolerances. `usize::MAX` puts every
+    /// case in one program (no constraint generation).
+    pub initial_poses: usize,
+    /// Violated cases added per round, worst first.
+    pub poses_per_round: usize,
+    /// Rounds of constraint generation before giving up (a [`Status::SolverFailure`]).
+    pub max_rounds: usize,
+    /// A case is violated when its measure exceeds the target by this relative margin (the
+    /// solver's own feasibility tolerance is below it).
+    pub violation_tolerance: f64,
+    /// Gap and feasibility tolerance of the solver.
+    pub solver_tolerance: f64,
+    /// Iteration limit of each solve.
+    pub max_iterations: u32,
+    /// The check's nonlinear re-evaluation covers every case up to this many; beyond it, the
+    /// `nonlinear_limit / 2` worst cases of the linear measure and `nonlinear_limit / 2` evenly
+    /// spaced ones (see [`NonlinearScope`]).
+    pub nonlinear_limit: usize,
+}
+
+impl Default for AllocateOptions {
+    fn default() -> Self {
+        AllocateOptions {
+            measure: None,
+            distribution: None,
+            target_position: None,
+            initial_poses: 30,
+            poses_per_round: 50,
+            max_rounds: 100,
+            violation_tolerance: 1e-7,
+            solver_tolerance: 1e-9,
+            max_iterations: 200,
+            nonlinear_limit: 4000,
+        }
+    }
+}
+
+/// The targets of an allocation (SI).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Targets {
+    /// Position accuracy (m).
+    pub position: f64,
+    /// Orientation accuracy (rad).
+    pub orientation: Option<f64>,
+    /// Repeatability (m).
+    pub repeatability: Option<f64>,
+}
+
+/// How an allocation ended.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "status", content = "detail", rename_all = "kebab-case")]
+pub enum Status {
+    /// Optimal: the solver met its tolerances and every case meets the targets.
+    Solved,
+    /// Optimal to the solver's reduced tolerances only (the check says whether it is usable).
+    AlmostSolved,
+    /// No tolerances within the bounds meet the targets; see [`Allocation::infeasibility`].
+    Infeasible,
+    /// The solver gave up (its status), or constraint generation did not converge.
+    SolverFailure(String),
+}
+
+impl Status {
+    /// The name used in reports: `solved`, `almost-solved`, `infeasible`, `solver-failure`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Status::Solved => "solved",
+            Status::AlmostSolved => "almost-solved",
+            Status::Infeasible => "infeasible",
+            Status::SolverFailure(_) => "solver-failure",
+        }
+    }
+
+    /// True when the allocation holds tolerances (solved, possibly to reduced accuracy).
+    pub fn has_solution(&self) -> bool {
+        matches!(self, Status::Solved | Status::AlmostSolved)
+    }
+}
+
+/// The allocated tolerance of one source.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct AllocatedTolerance {
+    /// Source name.
+    pub name: String,
+    /// Its group.
+    pub group: Group,
+    /// Length or angle.
+    pub dimension: Dimension,
+    /// The tolerance (SI): allocated for free sources, given for fixed ones (0 if exact).
+    pub value: f64,
+    /// True for a variable of the allocation.
+    pub free: bool,
+    /// `(t_min, t_max)` (SI) of a free source.
+    pub bounds: Option<(f64, f64)>,
+    /// Its cost at `value` (free sources only).
+    pub cost: Option<f64>,
+    /// At its lower bound (within 10⁻⁶ of the bound range).
+    pub at_lower: bool,
+    /// At its upper bound.
+    pub at_upper: bool,
+    /// Moves the tool at no case (placed at `t_max`).
+    pub no_influence: bool,
+    /// Multiplier of `t ≥ t_min`: cost saved per SI unit the bound is lowered (≥ 0).
+    pub dual_lower: f64,
+    /// Multiplier of `t ≤ t_max`: cost saved per SI unit the bound is raised (≥ 0).
+    pub dual_upper: f64,
+}
+
+impl AllocatedTolerance {
+    /// At either bound.
+    pub fn at_bound(&self) -> bool {
+        self.at_lower || self.at_upper
+    }
+}
+
+/// The largest value of one measure over the case set, and where.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Worst {
+    /// The value (m or rad).
+    pub value: f64,
+    /// Index of the case.
+    pub case: usize,
+    /// Its name.
+    pub pose: String,
+}
+
+/// The achieved measures of an allocation over every case (linear model).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Achieved {
+    /// Position accuracy (m) and the worst pose.
+    pub position: Worst,
+    /// Orientation accuracy (rad), if targeted.
+    pub orientation: Option<Worst>,
+    /// Repeatability (m), if targeted.
+    pub repeatability: Option<Worst>,
+}
+
+/// A constraint of the final program with a nonzero multiplier.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BindingCase {
+    /// Index of the case.
+    pub case: usize,
+    /// Its name.
+    pub pose: String,
+    /// Which target.
+    pub kind: TargetKind,
+    /// The measure at the case (m or rad): equal to the target when the multiplier is positive.
+    pub value: f64,
+    /// The multiplier λ ≥ 0: the cost saved per unit (m or rad) this case's target is relaxed.
+    pub dual: f64,
+}
+
+/// Why the targets cannot be met.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Infeasibility {
+    /// The target that fails first (largest value / target).
+    pub kind: TargetKind,
+    /// The case where it fails.
+    pub case: usize,
+    /// Its name.
+    pub pose: String,
+    /// The best achievable value of that measure at that case: with every free tolerance at its
+    /// lower bound (exact for worst-case and RSS, which grow with every tolerance; an upper bound
+    /// of the best for the paper's signed measure).
+    pub best: f64,
+    /// The target it misses.
+    pub target: f64,
+    /// The best achievable position accuracy over the case set (max over cases, at `t_min`).
+    pub best_position: f64,
+    /// The same for orientation, if targeted.
+    pub best_orientation: Option<f64>,
+    /// The same for repeatability, if targeted.
+    pub best_repeatability: Option<f64>,
+    /// True when the solver, not the lower-bound evaluation, found the infeasibility.
+    pub from_solver: bool,
+}
+
+/// What the solver and the constraint generation did.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SolverStats {
+    /// Interior-point iterations over every round.
+    pub iterations: u32,
+    /// Solver time over every round (s).
+    pub solve_time: f64,
+    /// Wall time of the whole allocation, check included (s).
+    pub elapsed: f64,
+    /// Constraint-generation rounds (programs solved).
+    pub rounds: usize,
+    /// Cases in the final program.
+    pub poses_used: usize,
+    /// Cases in the problem.
+    pub pose_count: usize,
+    /// Variables of the final program.
+    pub variables: usize,
+    /// Rows of the final program.
+    pub rows: usize,
+}
+
+/// The result of [`allocate`].
+#[derive(Clone, Debug, Serialize)]
+pub struct Allocation {
+    /// How it ended.
+    pub status: Status,
+    /// The measure and distribution the targets are stated in.
+    pub settings: Settings,
+    /// The targets.
+    pub targets: Targets,
+    /// Every source, in source order.
+    pub tolerances: Vec<AllocatedTolerance>,
+    /// Total cost of the free sources; `None` without a solution.
+    pub total_cost: Option<f64>,
+    /// Achieved measures over every case; `None` without a solution.
+    pub achieved: Option<Achieved>,
+    /// Constraints with a positive multiplier, largest first.
+    pub binding: Vec<BindingCase>,
+    /// `d cost* / d T_position` (cost per metre; ≤ 0: a looser target is cheaper), from the
+    /// multipliers of the position constraints.
+    pub marginal_cost: Option<f64>,
+    /// `d cost* / d T_orientation` (cost per radian), if targeted.
+    pub marginal_cost_orientation: Option<f64>,
+    /// `d cost* / d T_repeatability` (cost per metre), if targeted.
+    pub marginal_cost_repeatability: Option<f64>,
+    /// Free sources that move the tool at no case; they are placed at `t_max`.
+    pub no_influence: Vec<String>,
+    /// Set when the status is [`Status::Infeasible`].
+    pub infeasibility: Option<Infeasibility>,
+    /// Solver and constraint-generation figures.
+    pub solver: SolverStats,
+    /// The independent re-evaluation of the result; `None` without a solution.
+    pub check: Option<Check>,
+}
+
+/// Allocate the tolerances of `problem`: the cheapest free tolerances within their bounds whose
+/// linear measure meets every target at every case, then the [`Check`] of the result.
+///
+/// ```
+/// use nalgebra::DMatrix;
+/// use tolalloc::allocate::{allocate, AllocateOptions, Status};
+/// use tolalloc::error_model::{Dimension, Group, Source, SourceKind};
+/// use tolalloc::measures::Measure;
+/// use tolalloc::problem::{AllocationSpec, CostModel, LinearCase, Model};
+/// use tolalloc::Problem;
+///
+/// // A stack-up gap = x1 + x2 (both lengths), worst case within 0.1 mm; x1 costs four times as
+/// // much per unit 1/t as x2, so it gets half the tolerance (t ∝ √(B/S)).
+/// let source = |name: &str| Source {
+///     kind: SourceKind::Tool { axis: 0 },
+///     name: name.into(),
+///     group: Group::Parameter,
+///     dimension: Dimension::Length,
+/// };
+/// let problem = Problem {
+///     name: "gap".into(),
+///     description: None,
+///     source: None,
+///     path: None,
+///     units: Default::default(),
+///     model: Model::Linear {
+///         cases: vec![LinearCase { name: "gap".into(), rows: DMatrix::from_row_slice(1, 2, &[1.0, 1.0]) }],
+///     },
+///     sources: vec![source("x1"), source("x2")],
+///     tolerances: vec![None, None],
+///     analysis: Default::default(),
+///     allocation: Some(AllocationSpec {
+///         measure: Measure::WorstCase,
+///         target_position: 1e-4,
+///         target_orientation: None,
+///         target_repeatability: None,
+///         free: vec![true, true],
+///         bounds: vec![(1e-6, 1e-3); 2],
+///         costs: vec![CostModel::Reciprocal { a: 0.0, b: 4e-3 }, CostModel::Reciprocal { a: 0.0, b: 1e-3 }],
+///     }),
+/// };
+/// let result = allocate(&problem, &AllocateOptions::default()).unwrap();
+/// assert_eq!(result.status, Status::Solved);
+/// let (t1, t2) = (result.tolerances[0].value, result.tolerances[1].value);
+/// assert!((t1 - 2.0 * t2).abs() < 1e-9 && (t1 + t2 - 1e-4).abs() < 1e-9);
+/// assert!(result.check.unwrap().passed);
+/// ```
+pub fn allocate(problem: &Problem, options: &AllocateOptions) -> Result<Allocation, AllocateError> {
+    let started = Instant::now();
+    let mut result = solve(problem, options)?;
+    if result.status.has_solution() {
+        result.check = Some(check::run(problem, &result, options));
+    }
+    result.solver.elapsed = started.elapsed().as_secs_f64();
+    Ok(result)
+}
+
+/// Solve a conic program with the crate's solver.
+pub fn solve_program(
+    program: &ConicProgram,
+    settings: &SolverSettings,
+) -> Result<ConicSolution, AllocateError> {
+    clarabel::solve(program, settings).map_err(AllocateError::Solver)
+}
+
+/// The allocation without its check.
+pub(crate) fn solve(
+    problem: &Problem,
+    options: &AllocateOptions,
+) -> Result<Allocation, AllocateError> {
+    let started = Instant::now();
+    let spec = problem
+        .allocation
+        .as_ref()
+        .ok_or_else(|| AllocateError::NoAllocation {
+            problem: problem.name.clone(),
+        })?;
+    let s = problem.sources.len();
+    for (what, got) in [
+        ("tolerances", problem.tolerances.len()),
+        ("free", spec.free.len()),
+        ("bounds", spec.bounds.len()),
+        ("costs", spec.costs.len()),
+    ] {
+        if got != s {
+            return Err(AllocateError::Dimensions {
+                what,
+                got,
+                expected: s,
+            });
+        }
+    }
+    let settings = Settings {
+        measure: options.measure.unwrap_or(spec.measure),
+        distribution: options
+            .distribution
+            .unwrap_or(problem.analysis.distribution),
+    };
+    let targets = Targets {
+        position: options.target_position.unwrap_or(spec.target_position),
+        orientation: spec.target_orientation,
+        repeatability: spec.target_repeatability,
+    };
+    let positive = |what, value: f64| {
+        if value > 0.0 && value.is_finite() {
+            Ok(())
+        } else {
+            Err(AllocateError::Target { what, value })
+        }
+    };
+    positive("position", targets.position)?;
+    if let Some(t) = targets.orientation {
+        positive("orientation", t)?;
+    }
+    if let Some(t) = targets.repeatability {
+        positive("repeatability", t)?;
+    }
+    if let Distribution::Normal { k } = settings.distribution
+        && !(k > 0.0 && k.is_finite())
+    {
+        return Err(AllocateError::Target {
+            what: "distribution coverage factor",
+            value: k,
+        });
+    }
+    for i in (0..s).filter(|&i| spec.free[i]) {
+        let (lo, hi) = spec.bounds[i];
+        let name = || problem.sources[i].name.clone();
+        if !(lo >= 0.0 && hi > 0.0 && lo <= hi && hi.is_finite()) {
+            return Err(AllocateError::Source {
+                name: name(),
+                reason: format!(
+                    "bounds ({lo}, {hi}) must satisfy 0 ≤ t_min ≤ t_max, t_max > 0, finite"
+                ),
+            });
+        }
+        crate::cost::validate(&spec.costs[i]).map_err(|reason| AllocateError::Source {
+            name: name(),
+            reason,
+        })?;
+    }
+    if let Some((i, t)) = problem.tolerances.iter().enumerate().find_map(|(i, t)| {
+        t.filter(|t| !(spec.free[i] || *t >= 0.0 && t.is_finite()))
+            .map(|t| (i, t))
+    }) {
+        return Err(AllocateError::Source {
+            name: problem.sources[i].name.clone(),
+            reason: format!("fixed tolerance {t} is not a nonnegative number"),
+        });
+    }
+    let eval = Evaluator::new(problem, settings, targets);
+    if eval.count == 0 {
+        return Err(AllocateError::NoCases {
+            problem: problem.name.clone(),
+        });
+    }
+
+    // Scales σ = √(t_min t_max): the variable u = t/σ runs over [√(t_min/t_max), √(t_max/t_min)].
+    let sigma: Vec<f64> = (0..s)
+        .map(|i| {
+            let (lo, hi) = spec.bounds[i];
+            if spec.free[i] && lo > 0.0 {
+                (lo * hi).sqrt()
+            } else if spec.free[i] {
+                hi
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let fixed_t: Vec<f64> = (0..s)
+        .map(|i| {
+            if spec.free[i] {
+                0.0
+            } else {
+                problem.tolerances[i].unwrap_or(0.0)
+            }
+        })
+        .collect();
+    let mid: Vec<f64> = (0..s)
+        .map(|i| if spec.free[i] { sigma[i] } else { fixed_t[i] })
+        .collect();
+    let (mid_values, influence) = eval.evaluate_with_influence(&mid);
+
+    // No influence: the column moves the tool by less than 10⁻¹² of the largest effect of any
+    // source at its midpoint tolerance (the rule of `measures::analyze`).
+    let effect: Vec<f64> = (0..s).map(|i| influence[i] * mid[i]).collect();
+    let tiny = 1e-12 * effect.iter().copied().fold(0.0, f64::max);
+    let no_influence: Vec<bool> = (0..s).map(|i| spec.free[i] && effect[i] <= tiny).collect();
+    // Bounds that leave no room pin the source; the program keeps only real variables.
+    let pinned: Vec<bool> = (0..s)
+        .map(|i| spec.free[i] && spec.bounds[i].1 <= spec.bounds[i].0 * (1.0 + 1e-12))
+        .collect();
+    let is_var = |i: usize| spec.free[i] && !no_influence[i] && !pinned[i];
+    let t_const: Vec<f64> = (0..s)
+        .map(|i| {
+            if no_influence[i] {
+                spec.bounds[i].1
+            } else if pinned[i] {
+                spec.bounds[i].0
+            } else {
+                fixed_t[i]
+            }
+        })
+        .collect();
+    let layout = Layout {
+        free: (0..s)
+            .filter(|&i| is_var(i))
+            .map(|i| (i, sigma[i], spec.bounds[i], spec.costs[i]))
+            .collect(),
+        t_const: t_const.clone(),
+    };
+
+    // Every tolerance at its lower bound: the most accurate the bounds allow (for measures that
+    // grow with every tolerance).
+    let mut t_lo = t_const.clone();
+    for &(i, _, (lo, _), _) in &layout.free {
+        t_lo[i] = lo;
+    }
+    let lo_values = eval.evaluate_all(&t_lo);
+    let infeasibility = |from_solver: bool| infeasibility_at(&eval, &lo_values, from_solver);
+    let monotone = settings.measure != Measure::Paper;
+    let lo_worst = lo_values.iter().map(|v| eval.ratio(v)).fold(0.0, f64::max);
+    let mut stats = SolverStats {
+        iterations: 0,
+        solve_time: 0.0,
+        elapsed: 0.0,
+        rounds: 0,
+        poses_used: 0,
+        pose_count: eval.count,
+        variables: 0,
+        rows: 0,
+    };
+    let base = Allocation {
+        status: Status::Infeasible,
+        settings,
+        targets,
+        tolerances: Vec::new(),
+        total_cost: None,
+        achieved: None,
+        binding: Vec::new(),
+        marginal_cost: None,
+        marginal_cost_orientation: None,
+        marginal_cost_repeatability: None,
+        no_influence: (0..s)
+            .filter(|&i| no_influence[i])
+            .map(|i| problem.sources[i].name.clone())
+            .collect(),
+        infeasibility: None,
+        solver: stats.clone(),
+        check: None,
+    };
+    let violated = |r: f64| r > 1.0 + options.violation_tolerance;
+    let tolerance_rows = |t: &[f64], duals: Option<(&build::Built, &ConicSolution)>| {
+        tolerances(problem, spec, t, &no_influence, &pinned, duals)
+    };
+    if (monotone && violated(lo_worst)) || (layout.free.is_empty() && violated(lo_worst)) {
+        return Ok(Allocation {
+            tolerances: tolerance_rows(&t_lo, None),
+            infeasibility: Some(infeasibility(false)),
+            ..base
+        });
+    }
+
+    let mut in_program = vec![false; eval.count];
+    let mut chosen = worst_cases(
+        &eval,
+        &mid_values,
+        options.initial_poses.max(1),
+        &in_program,
+    );
+    let solver_settings = SolverSettings {
+        tolerance: options.solver_tolerance,
+        max_iterations: options.max_iterations,
+    };
+    loop {
+        for &c in &chosen {
+            in_program[c] = true;
+        }
+        let cases: Vec<usize> = (0..eval.count).filter(|&c| in_program[c]).collect();
+        let (t, values, solved) = if layout.free.is_empty() {
+            (t_const.clone(), lo_values.clone(), None)
+        } else {
+            let built = build(&eval, &layout, &cases);
+            let solution = solve_program(&built.program, &solver_settings)?;
+            stats.rounds += 1;
+            stats.iterations += solution.iterations;
+            stats.solve_time += solution.solve_time;
+            stats.poses_used = cases.len();
+            stats.variables = built.program.variables();
+            stats.rows = built.program.rows();
+            let status = match &solution.status {
+                SolveStatus::Solved => Status::Solved,
+                SolveStatus::AlmostSolved => Status::AlmostSolved,
+                SolveStatus::PrimalInfeasible => {
+                    stats.elapsed = started.elapsed().as_secs_f64();
+                    return Ok(Allocation {
+                        tolerances: tolerance_rows(&t_lo, None),
+                        infeasibility: Some(infeasibility(true)),
+                        solver: stats,
+                        ..base
+                    });
+                }
+                SolveStatus::DualInfeasible => Status::SolverFailure("DualInfeasible".into()),
+                SolveStatus::Failed(s) => Status::SolverFailure(s.clone()),
+            };
+            if !status.has_solution() {
+                stats.elapsed = started.elapsed().as_secs_f64();
+                return Ok(Allocation {
+                    status,
+                    tolerances: tolerance_rows(&t_lo, None),
+                    solver: stats,
+                    ..base
+                });
+            }
+            let mut t = t_const.clone();
+            for v in &built.vars {
+                t[v.source] = (v.sigma * solution.x[v.u]).clamp(v.bounds.0, v.bounds.1);
+            }
+            let values = eval.evaluate_all(&t);
+            (t, values, Some((built, solution, status)))
+        };
+        let more = worst_cases(&eval, &values, options.poses_per_round.max(1), &in_program);
+        let more: Vec<usize> = more
+            .into_iter()
+            .filter(|&c| violated(eval.ratio(&values[c])))
+            .collect();
+        let Some((built, solution, status)) = solved else {
+            // Nothing to choose: every tolerance is fixed, and they meet the targets.
+            return Ok(finish(
+                problem,
+                &eval,
+                base,
+                &values,
+                None,
+                Status::Solved,
+                stats,
+                tolerance_rows(&t, None),
+                started,
+            ));
+        };
+        if more.is_empty() {
+            let rows = tolerance_rows(&t, Some((&built, &solution)));
+            return Ok(finish(
+                problem,
+                &eval,
+                base,
+                &values,
+                Some((&built, &solution)),
+                status,
+                stats,
+                rows,
+                started,
+            ));
+        }
+        if stats.rounds >= options.max_rounds {
+            let rows = tolerance_rows(&t, Some((&built, &solution)));
+            let status = Status::SolverFailure(format!(
+                "constraint generation stopped after {} rounds with {} or more cases still violated",
+                stats.rounds,
+                more.len()
+            ));
+            return Ok(finish(
+                problem,
+                &eval,
+                base,
+                &values,
+                Some((&built, &solution)),
+                status,
+                stats,
+                rows,
+                started,
+            ));
+        }
+        chosen = more;
+    }
+}
+
+/// The `count` cases with the largest value / target not yet in the program, worst first.
+fn worst_cases(
+    eval: &Evaluator,
+    values: &[CaseValues],
+    count: usize,
+    exclude: &[bool],
+) -> Vec<usize> {
+    let mut idx: Vec<(f64, usize)> = (0..values.len())
+        .filter(|&c| !exclude[c])
+        .map(|c| (eval.ratio(&values[c]), c))
+        .collect();
+    let by_ratio = |a: &(f64, usize), b: &(f64, usize)| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1));
+    if idx.len() > count {
+        idx.select_nth_unstable_by(count - 1, by_ratio);
+        idx.truncate(count);
+    }
+    idx.sort_unstable_by(by_ratio);
+    idx.into_iter().map(|(_, c)| c).collect()
+}
+
+/// The infeasibility report from the values at the lower bounds.
+fn infeasibility_at(eval: &Evaluator, lo: &[CaseValues], from_solver: bool) -> Infeasibility {
+    let worst = worst_cases(eval, lo, 1, &vec![false; lo.len()])[0];
+    let v = lo[worst];
+    let t = eval.targets;
+    let mut candidates = vec![(TargetKind::Position, v.position, t.position)];
+    if let Some(to) = t.orientation.filter(|_| eval.orientation_targeted()) {
+        candidates.push((TargetKind::Orientation, v.orientation, to));
+    }
+    if let Some(tr) = t.repeatability {
+        candidates.push((TargetKind::Repeatability, v.repeatability, tr));
+    }
+    let (kind, best, target) = candidates
+        .into_iter()
+        .max_by(|a, b| (a.1 / a.2).total_cmp(&(b.1 / b.2)))
+        .unwrap_or((TargetKind::Position, v.position, t.position));
+    let max = |f: fn(&CaseValues) -> f64| lo.iter().map(f).fold(0.0, f64::max);
+    Infeasibility {
+        kind,
+        case: worst,
+        pose: case_name(eval.problem, worst),
+        best,
+        target,
+        best_position: max(|v| v.position),
+        best_orientation: eval.orientation_targeted().then(|| max(|v| v.orientation)),
+        best_repeatability: t.repeatability.map(|_| max(|v| v.repeatability)),
+        from_solver,
+    }
+}
+
+/// The name of case `i`.
+pub(crate) fn case_name(problem: &Problem, i: usize) -> String {
+    match &problem.model {
+        Model::Chain { poses, .. } => poses[i].name.clone(),
+        Model::Linear { cases } => cases[i].name.clone(),
+    }
+}
+
+/// Per-source rows of the result.
+fn tolerances(
+    problem: &Problem,
+    spec: &crate::problem::AllocationSpec,
+    t: &[f64],
+    no_influence: &[bool],
+    pinned: &[bool],
+    duals: Option<(&build::Built, &ConicSolution)>,
+) -> Vec<AllocatedTolerance> {
+    let mut rows: Vec<AllocatedTolerance> = problem
+        .sources
+        .iter()
+        .enumerate()
+        .map(|(i, src)| {
+            let free = spec.free[i];
+            let (lo, hi) = spec.bounds[i];
+            // Within 10⁻⁶ of the bound range: an interior-point solution approaches an active
+            // bound only to the solver tolerance.
+            let near = 1e-6 * (hi - lo).max(hi * 1e-12);
+            AllocatedTolerance {
+                name: src.name.clone(),
+                group: src.group,
+                dimension: src.dimension,
+                value: t[i],
+                free,
+                bounds: free.then_some((lo, hi)),
+                cost: free.then(|| spec.costs[i].cost(t[i])),
+                at_lower: free && (t[i] - lo <= near || pinned[i]),
+                at_upper: free && (hi - t[i] <= near || pinned[i] || no_influence[i]),
+                no_influence: no_influence[i],
+                dual_lower: 0.0,
+                dual_upper: 0.0,
+            }
+        })
+        .collect();
+    for (i, row) in rows.iter_mut().enumerate() {
+        if no_influence[i] {
+            // Nothing but its bound holds it: raising t_max saves −c'(t_max).
+            row.dual_upper = -crate::cost::derivative(&spec.costs[i], spec.bounds[i].1).min(0.0);
+        }
+    }
+    if let Some((built, solution)) = duals {
+        for v in &built.vars {
+            // Row `u − u_min ≥ 0` scaled by 1/σ and the objective by 1/C: λ_t = C z / σ.
+            rows[v.source].dual_lower = built.norm * solution.z[v.lower_row] / v.sigma;
+            rows[v.source].dual_upper = built.norm * solution.z[v.upper_row] / v.sigma;
+        }
+    }
+    rows
+}
+
+/// Assemble a solved allocation from the final tolerances and program.
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    problem: &Problem,
+    eval: &Evaluator,
+    base: Allocation,
+    values: &[CaseValues],
+    program: Option<(&build::Built, &ConicSolution)>,
+    status: Status,
+    mut stats: SolverStats,
+    tolerances: Vec<AllocatedTolerance>,
+    started: Instant,
+) -> Allocation {
+    let worst_of = |f: fn(&CaseValues) -> f64| {
+        let (case, value) =
+            values
+                .iter()
+                .map(f)
+                .enumerate()
+                .fold((0, f64::NEG_INFINITY), |best, (i, v)| {
+                    if v > best.1 { (i, v) } else { best }
+                });
+        Worst {
+            value,
+            case,
+            pose: case_name(problem, case),
+        }
+    };
+    let achieved = Achieved {
+        position: worst_of(|v| v.position),
+        orientation: eval
+            .orientation_targeted()
+            .then(|| worst_of(|v| v.orientation)),
+        repeatability: eval
+            .targets
+            .repeatability
+            .map(|_| worst_of(|v| v.repeatability)),
+    };
+    let total_cost = tolerances.iter().filter_map(|r| r.cost).sum();
+    let mut binding = Vec::new();
+    let mut marginal = [0.0f64; 3];
+    if let Some((built, solution)) = program {
+        // The scaled cone (1, e/T) carries multiplier z₀ on its constant 1; in cost units per
+        // unit of target this is λ = C z₀ / T, and d cost*/dT = −Σ λ over the target's cases.
+        let duals: Vec<f64> = built
+            .blocks
+            .iter()
+            .map(|b| built.norm * solution.z[b.row] / b.target)
+            .collect();
+        let largest = duals.iter().copied().fold(0.0, f64::max);
+        for (b, &dual) in built.blocks.iter().zip(&duals) {
+            let k = b.kind as usize;
+            marginal[k] -= dual;
+            if dual > 1e-7 * largest && dual > 0.0 {
+                let v = values[b.case];
+                binding.push(BindingCase {
+                    case: b.case,
+                    pose: case_name(problem, b.case),
+                    kind: b.kind,
+                    value: match b.kind {
+                        TargetKind::Position => v.position,
+                        TargetKind::Orientation => v.orientation,
+                        TargetKind::Repeatability => v.repeatability,
+                    },
+                    dual,
+                });
+            }
+        }
+        binding.sort_by(|a, b| b.dual.total_cmp(&a.dual));
+    }
+    let has_program = program.is_some();
+    stats.elapsed = started.elapsed().as_secs_f64();
+    Allocation {
+        status,
+        tolerances,
+        total_cost: Some(total_cost),
+        achieved: Some(achieved),
+        binding,
+        marginal_cost: has_program.then_some(marginal[0]),
+        marginal_cost_orientation: (has_program && eval.orientation_targeted())
+            .then_some(marginal[1]),
+        marginal_cost_repeatability: (has_program && eval.targets.repeatability.is_some())
+            .then_some(marginal[2]),
+        solver: stats,
+        ..base
+    }
+}

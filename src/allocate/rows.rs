@@ -1,0 +1,220 @@
+//! The sensitivity rows of each case, produced on the fly, and the measures over a whole case
+//! set evaluated in parallel.
+//!
+//! A chain's rows come from its parameter Jacobian at the pose (a few hundred nanoseconds), so a
+//! 100,000-pose set is never stored as Jacobians: each pass recomputes them, chunk by chunk, on
+//! every core.
+
+use super::Targets;
+use crate::error_model::{JacobianWorkspace, parameter_jacobian_into, source_count};
+use crate::measures::{Settings, linear_error};
+use crate::problem::{Model, Problem};
+use nalgebra::{DMatrix, Matrix6xX};
+use rayon::prelude::*;
+use std::ops::Range;
+
+/// Cases per parallel work item: large enough to amortise the buffers, small enough to balance.
+const CHUNK: usize = 1024;
+
+/// The linear measures of one case at one tolerance vector (0 where not targeted).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct CaseValues {
+    /// Position (m).
+    pub position: f64,
+    /// Orientation (rad), if targeted.
+    pub orientation: f64,
+    /// Repeatability (m, joint resolutions only), if targeted.
+    pub repeatability: f64,
+}
+
+/// Per-thread buffers.
+pub(crate) struct Buffer {
+    ws: JacobianWorkspace,
+    jacobian: Matrix6xX<f64>,
+    position: DMatrix<f64>,
+    orientation: DMatrix<f64>,
+}
+
+/// The case set of a problem seen through the measure and the targets of an allocation.
+pub(crate) struct Evaluator<'a> {
+    pub problem: &'a Problem,
+    pub settings: Settings,
+    pub targets: Targets,
+    /// Number of cases.
+    pub count: usize,
+    /// Per source: true for joint resolutions (the repeatability sources).
+    pub joint: Vec<bool>,
+}
+
+impl<'a> Evaluator<'a> {
+    pub fn new(problem: &'a Problem, settings: Settings, targets: Targets) -> Self {
+        let count = match &problem.model {
+            Model::Chain { poses, .. } => poses.len(),
+            Model::Linear { cases } => cases.len(),
+        };
+        let joint = problem
+            .sources
+            .iter()
+            .map(|s| s.is_joint_resolution())
+            .collect();
+        Evaluator {
+            problem,
+            settings,
+            targets,
+            count,
+            joint,
+        }
+    }
+
+    /// Whether orientation rows exist and are targeted.
+    pub fn orientation_targeted(&self) -> bool {
+        self.targets.orientation.is_some() && matches!(self.problem.model, Model::Chain { .. })
+    }
+
+    pub fn buffer(&self) -> Buffer {
+        let s = self.problem.sources.len();
+        let n = match &self.problem.model {
+            Model::Chain { chain, .. } => source_count(chain.dof()),
+            Model::Linear { .. } => 0,
+        };
+        Buffer {
+            ws: JacobianWorkspace::new(),
+            jacobian: Matrix6xX::zeros(n),
+            position: DMatrix::zeros(3, s),
+            orientation: DMatrix::zeros(3, s),
+        }
+    }
+
+    /// Call `f` with the position rows (m × S) and orientation rows (3 × S, chains only) of case `i`.
+    pub fn with_rows<R>(
+        &self,
+        i: usize,
+        buf: &mut Buffer,
+        f: impl FnOnce(&DMatrix<f64>, Option<&DMatrix<f64>>) -> R,
+    ) -> R {
+        match &self.problem.model {
+            Model::Chain { chain, poses } => {
+                parameter_jacobian_into(chain, &poses[i].q, &mut buf.ws, &mut buf.jacobian);
+                let j = buf.jacobian.as_slice();
+                let (p, o) = (buf.position.as_mut_slice(), buf.orientation.as_mut_slice());
+                // Column-major 6 × S into two column-major 3 × S.
+                for c in 0..j.len() / 6 {
+                    p[3 * c..3 * c + 3].copy_from_slice(&j[6 * c..6 * c + 3]);
+                    o[3 * c..3 * c + 3].copy_from_slice(&j[6 * c + 3..6 * c + 6]);
+                }
+                f(&buf.position, Some(&buf.orientation))
+            }
+            Model::Linear { cases } => f(&cases[i].rows, None),
+        }
+    }
+
+    /// The targeted linear measures of case `i` at tolerances `t` (S, SI). `t_joint` is `t` with
+    /// every source but the joint resolutions at 0.
+    pub fn values(&self, i: usize, buf: &mut Buffer, t: &[f64], t_joint: &[f64]) -> CaseValues {
+        self.with_rows(i, buf, |pos, ori| self.values_of(pos, ori, t, t_joint))
+    }
+
+    /// [`Self::values`] from rows already at hand.
+    fn values_of(
+        &self,
+        pos: &DMatrix<f64>,
+        ori: Option<&DMatrix<f64>>,
+        t: &[f64],
+        t_joint: &[f64],
+    ) -> CaseValues {
+        CaseValues {
+            position: linear_error(&self.settings, pos, t),
+            orientation: match ori {
+                Some(o) if self.orientation_targeted() => linear_error(&self.settings, o, t),
+                _ => 0.0,
+            },
+            repeatability: if self.targets.repeatability.is_some() {
+                linear_error(&self.settings, pos, t_joint)
+            } else {
+                0.0
+            },
+        }
+    }
+
+    /// The largest ratio value / target over the targeted measures: > 1 is a violation.
+    pub fn ratio(&self, v: &CaseValues) -> f64 {
+        let mut r = v.position / self.targets.position;
+        if let Some(t) = self
+            .targets
+            .orientation
+            .filter(|_| self.orientation_targeted())
+        {
+            r = r.max(v.orientation / t);
+        }
+        if let Some(t) = self.targets.repeatability {
+            r = r.max(v.repeatability / t);
+        }
+        r
+    }
+
+    /// `t` with everything but the joint resolutions zeroed.
+    pub fn joint_only(&self, t: &[f64]) -> Vec<f64> {
+        t.iter()
+            .zip(&self.joint)
+            .map(|(&t, &j)| if j { t } else { 0.0 })
+            .collect()
+    }
+
+    /// Run `f` over the case set in parallel chunks; results in case order.
+    pub fn par_chunks<R: Send>(&self, f: impl Fn(Range<usize>, &mut Buffer) -> R + Sync) -> Vec<R> {
+        let chunks = self.count.div_ceil(CHUNK);
+        (0..chunks)
+            .into_par_iter()
+            .map(|k| {
+                let mut buf = self.buffer();
+                f(k * CHUNK..((k + 1) * CHUNK).min(self.count), &mut buf)
+            })
+            .collect()
+    }
+
+    /// The targeted measures of every case at `t`.
+    pub fn evaluate_all(&self, t: &[f64]) -> Vec<CaseValues> {
+        let t_joint = self.joint_only(t);
+        self.par_chunks(|range, buf| {
+            range
+                .map(|i| self.values(i, buf, t, &t_joint))
+                .collect::<Vec<_>>()
+        })
+        .concat()
+    }
+
+    /// [`Self::evaluate_all`], and per source the largest norm of its column over the targeted rows
+    /// of every case (how far one unit of that source can move the tool anywhere).
+    pub fn evaluate_with_influence(&self, t: &[f64]) -> (Vec<CaseValues>, Vec<f64>) {
+        let t_joint = self.joint_only(t);
+        let orientation = self.orientation_targeted();
+        let s = self.problem.sources.len();
+        let parts = self.par_chunks(|range, buf| {
+            let mut influence = vec![0.0f64; s];
+            let values: Vec<CaseValues> = range
+                .map(|i| {
+                    self.with_rows(i, buf, |pos, ori| {
+                        for (c, m) in influence.iter_mut().enumerate() {
+                            let mut n2 = pos.column(c).norm_squared();
+                            if let (Some(o), true) = (ori, orientation) {
+                                n2 += o.column(c).norm_squared();
+                            }
+                            *m = m.max(n2.sqrt());
+                        }
+                        self.values_of(pos, ori, t, &t_joint)
+                    })
+                })
+                .collect();
+            (values, influence)
+        });
+        let mut influence = vec![0.0f64; s];
+        let mut values = Vec::with_capacity(self.count);
+        for (v, inf) in parts {
+            values.extend(v);
+            for (m, x) in influence.iter_mut().zip(inf) {
+                *m = m.max(x);
+            }
+        }
+        (values, influence)
+    }
+}
