@@ -30,6 +30,7 @@ pub mod error_model;
 pub mod kinematics;
 pub mod measures;
 pub mod problem;
+pub mod report;
 pub mod units;
 
 pub use problem::Problem;
