@@ -552,7 +552,18 @@ pub(crate) fn solve(
     let mid: Vec<f64> = (0..s)
         .map(|i| if spec.free[i] { sigma[i] } else { fixed_t[i] })
         .collect();
-    let (mid_values, influence) = eval.evaluate_with_influence(&mid);
+    // Every free tolerance at its lower bound: the most accurate the bounds allow (for measures
+    // that grow with every tolerance). Evaluated in the same pass as the midpoint.
+    let lo: Vec<f64> = (0..s)
+        .map(|i| {
+            if spec.free[i] {
+                spec.bounds[i].0
+            } else {
+                fixed_t[i]
+            }
+        })
+        .collect();
+    let (mid_values, lo_values, influence) = eval.evaluate_two_with_influence(&mid, &lo);
 
     // No influence: the column moves the tool by less than 10⁻¹² of the largest effect of any
     // source at its midpoint tolerance (the rule of `measures::analyze`).
@@ -583,13 +594,7 @@ pub(crate) fn solve(
         t_const: t_const.clone(),
     };
 
-    // Every tolerance at its lower bound: the most accurate the bounds allow (for measures that
-    // grow with every tolerance).
-    let mut t_lo = t_const.clone();
-    for &(i, _, (lo, _), _) in &layout.free {
-        t_lo[i] = lo;
-    }
-    let lo_values = eval.evaluate_all(&t_lo);
+    let t_lo = lo;
     let infeasibility = |from_solver: bool| infeasibility_at(&eval, &lo_values, from_solver);
     let monotone = settings.measure != Measure::Paper;
     let lo_worst = lo_values.iter().map(|v| eval.ratio(v)).fold(0.0, f64::max);
@@ -834,7 +839,7 @@ fn tolerances(
                 bounds: free.then_some((lo, hi)),
                 cost: free.then(|| spec.costs[i].cost(t[i])),
                 at_lower: free && (t[i] - lo <= near || pinned[i]),
-                at_upper: free && (hi - t[i] <= near || pinned[i] || no_influence[i]),
+                at_upper: free && (hi - t[i] <= near || pinned[i]),
                 no_influence: no_influence[i],
                 dual_lower: 0.0,
                 dual_upper: 0.0,

@@ -7,7 +7,7 @@
 
 use super::Targets;
 use crate::error_model::{JacobianWorkspace, parameter_jacobian_into, source_count};
-use crate::measures::{Settings, linear_error};
+use crate::measures::{Measure, Settings, linear_error};
 use crate::problem::{Model, Problem};
 use nalgebra::{DMatrix, Matrix6xX};
 use rayon::prelude::*;
@@ -111,7 +111,59 @@ impl<'a> Evaluator<'a> {
     /// The targeted linear measures of case `i` at tolerances `t` (S, SI). `t_joint` is `t` with
     /// every source but the joint resolutions at 0.
     pub fn values(&self, i: usize, buf: &mut Buffer, t: &[f64], t_joint: &[f64]) -> CaseValues {
-        self.with_rows(i, buf, |pos, ori| self.values_of(pos, ori, t, t_joint))
+        match &self.problem.model {
+            Model::Chain { chain, poses } => {
+                parameter_jacobian_into(chain, &poses[i].q, &mut buf.ws, &mut buf.jacobian);
+                self.values_of_jacobian(buf.jacobian.as_slice(), t, t_joint)
+            }
+            Model::Linear { cases } => self.values_of(&cases[i].rows, None, t, t_joint),
+        }
+    }
+
+    /// [`Self::values`] of a chain pose straight from its 6 × S Jacobian (column-major): one pass
+    /// over the columns for position, orientation and repeatability together. The same sums as
+    /// [`linear_error`] (which the check uses), without copying rows out: this is the inner loop
+    /// of every constraint-generation round.
+    fn values_of_jacobian(&self, j: &[f64], t: &[f64], t_joint: &[f64]) -> CaseValues {
+        let mut acc = [0.0f64; 9]; // position xyz, orientation xyz, repeatability xyz
+        let k = self.settings.distribution.sigma(1.0);
+        match self.settings.measure {
+            Measure::WorstCase | Measure::Paper => {
+                let signed = self.settings.measure == Measure::Paper;
+                for (s, col) in j.chunks_exact(6).enumerate() {
+                    let (ts, tj) = (t[s], t_joint[s]);
+                    for a in 0..6 {
+                        let v = if signed { col[a] } else { col[a].abs() };
+                        acc[a] += v * ts;
+                    }
+                    for a in 0..3 {
+                        let v = if signed { col[a] } else { col[a].abs() };
+                        acc[6 + a] += v * tj;
+                    }
+                }
+                let norm = |x: &[f64]| x.iter().map(|v| v * v).sum::<f64>().sqrt();
+                CaseValues {
+                    position: norm(&acc[0..3]),
+                    orientation: norm(&acc[3..6]),
+                    repeatability: norm(&acc[6..9]),
+                }
+            }
+            Measure::Rss => {
+                // Σ_s ‖J_s‖² σ_s² with σ = k t.
+                for (s, col) in j.chunks_exact(6).enumerate() {
+                    let p2 = col[0] * col[0] + col[1] * col[1] + col[2] * col[2];
+                    let o2 = col[3] * col[3] + col[4] * col[4] + col[5] * col[5];
+                    acc[0] += p2 * t[s] * t[s];
+                    acc[1] += o2 * t[s] * t[s];
+                    acc[2] += p2 * t_joint[s] * t_joint[s];
+                }
+                CaseValues {
+                    position: k * acc[0].sqrt(),
+                    orientation: k * acc[1].sqrt(),
+                    repeatability: k * acc[2].sqrt(),
+                }
+            }
+        }
     }
 
     /// [`Self::values`] from rows already at hand.
@@ -183,15 +235,20 @@ impl<'a> Evaluator<'a> {
         .concat()
     }
 
-    /// [`Self::evaluate_all`], and per source the largest norm of its column over the targeted rows
-    /// of every case (how far one unit of that source can move the tool anywhere).
-    pub fn evaluate_with_influence(&self, t: &[f64]) -> (Vec<CaseValues>, Vec<f64>) {
-        let t_joint = self.joint_only(t);
+    /// [`Self::evaluate_all`] at two tolerance vectors `t` and `u` in one pass, and per source the
+    /// largest norm of its column over the targeted rows of every case (how far one unit of that
+    /// source can move the tool anywhere).
+    pub fn evaluate_two_with_influence(
+        &self,
+        t: &[f64],
+        u: &[f64],
+    ) -> (Vec<CaseValues>, Vec<CaseValues>, Vec<f64>) {
+        let (t_joint, u_joint) = (self.joint_only(t), self.joint_only(u));
         let orientation = self.orientation_targeted();
         let s = self.problem.sources.len();
         let parts = self.par_chunks(|range, buf| {
             let mut influence = vec![0.0f64; s];
-            let values: Vec<CaseValues> = range
+            let (tv, uv): (Vec<CaseValues>, Vec<CaseValues>) = range
                 .map(|i| {
                     self.with_rows(i, buf, |pos, ori| {
                         for (c, m) in influence.iter_mut().enumerate() {
@@ -201,20 +258,27 @@ impl<'a> Evaluator<'a> {
                             }
                             *m = m.max(n2.sqrt());
                         }
-                        self.values_of(pos, ori, t, &t_joint)
+                        (
+                            self.values_of(pos, ori, t, &t_joint),
+                            self.values_of(pos, ori, u, &u_joint),
+                        )
                     })
                 })
-                .collect();
-            (values, influence)
+                .unzip();
+            (tv, uv, influence)
         });
         let mut influence = vec![0.0f64; s];
-        let mut values = Vec::with_capacity(self.count);
-        for (v, inf) in parts {
-            values.extend(v);
+        let (mut tv, mut uv) = (
+            Vec::with_capacity(self.count),
+            Vec::with_capacity(self.count),
+        );
+        for (a, b, inf) in parts {
+            tv.extend(a);
+            uv.extend(b);
             for (m, x) in influence.iter_mut().zip(inf) {
                 *m = m.max(x);
             }
         }
-        (values, influence)
+        (tv, uv, influence)
     }
 }

@@ -740,3 +740,49 @@ fn constraint_generation_matches_full_program() {
     );
     assert!(cg.check.unwrap().passed);
 }
+
+/// The constraint-generation kernel (one pass over the Jacobian) agrees with the analysis code's
+/// `linear_error` for every measure, on position, orientation and repeatability.
+#[test]
+fn fast_pose_values_match_linear_error() {
+    let p = puma_problem(20, 5e-4, (1e-6, 1e-3), (1e-6, 1e-3));
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+    let t: Vec<f64> = (0..33).map(|_| rng.random_range(1e-6..1e-3)).collect();
+    let targets = Targets {
+        position: 1.0,
+        orientation: Some(1.0),
+        repeatability: Some(1.0),
+    };
+    for measure in [Measure::WorstCase, Measure::Paper, Measure::Rss] {
+        for distribution in [Distribution::Uniform, Distribution::Normal { k: 3.0 }] {
+            let settings = Settings {
+                measure,
+                distribution,
+            };
+            let eval = Evaluator::new(&p, settings, targets);
+            let t_joint = eval.joint_only(&t);
+            let mut buf = eval.buffer();
+            let mut ws = crate::error_model::JacobianWorkspace::new();
+            for i in 0..20 {
+                let v = eval.values(i, &mut buf, &t, &t_joint);
+                let c = case(&p, i, &mut ws);
+                let o = c.orientation.as_ref().unwrap();
+                assert_relative_eq!(
+                    v.position,
+                    linear_error(&settings, &c.position, &t),
+                    max_relative = 1e-12
+                );
+                assert_relative_eq!(
+                    v.orientation,
+                    linear_error(&settings, o, &t),
+                    max_relative = 1e-12
+                );
+                assert_relative_eq!(
+                    v.repeatability,
+                    linear_error(&settings, &c.position, &t_joint),
+                    max_relative = 1e-12
+                );
+            }
+        }
+    }
+}
