@@ -656,7 +656,7 @@ pub(crate) fn solve(
         }
         let cases: Vec<usize> = (0..eval.count).filter(|&c| in_program[c]).collect();
         let (t, values, solved) = if layout.free.is_empty() {
-            (t_const.clone(), lo_values.clone(), None)
+            (t_const.clone(), eval.evaluate_all(&t_const), None)
         } else {
             let built = build(&eval, &layout, &cases);
             let solution = solve_program(&built.program, &solver_settings)?;

@@ -249,20 +249,29 @@ impl<'a> Evaluator<'a> {
         let parts = self.par_chunks(|range, buf| {
             let mut influence = vec![0.0f64; s];
             let (tv, uv): (Vec<CaseValues>, Vec<CaseValues>) = range
-                .map(|i| {
-                    self.with_rows(i, buf, |pos, ori| {
-                        for (c, m) in influence.iter_mut().enumerate() {
-                            let mut n2 = pos.column(c).norm_squared();
-                            if let (Some(o), true) = (ori, orientation) {
-                                n2 += o.column(c).norm_squared();
-                            }
-                            *m = m.max(n2.sqrt());
+                .map(|i| match &self.problem.model {
+                    Model::Chain { chain, poses } => {
+                        parameter_jacobian_into(chain, &poses[i].q, &mut buf.ws, &mut buf.jacobian);
+                        let j = buf.jacobian.as_slice();
+                        let rows = if orientation { 6 } else { 3 };
+                        for (col, m) in j.chunks_exact(6).zip(influence.iter_mut()) {
+                            *m = m.max(col[..rows].iter().map(|v| v * v).sum::<f64>().sqrt());
                         }
                         (
-                            self.values_of(pos, ori, t, &t_joint),
-                            self.values_of(pos, ori, u, &u_joint),
+                            self.values_of_jacobian(j, t, &t_joint),
+                            self.values_of_jacobian(j, u, &u_joint),
                         )
-                    })
+                    }
+                    Model::Linear { cases } => {
+                        let rows = &cases[i].rows;
+                        for (c, m) in influence.iter_mut().enumerate() {
+                            *m = m.max(rows.column(c).norm());
+                        }
+                        (
+                            self.values_of(rows, None, t, &t_joint),
+                            self.values_of(rows, None, u, &u_joint),
+                        )
+                    }
                 })
                 .unzip();
             (tv, uv, influence)
