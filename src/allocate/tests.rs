@@ -786,3 +786,33 @@ fn fast_pose_values_match_linear_error() {
         }
     }
 }
+
+/// With nothing free there is no program: the given tolerances are judged as they are.
+#[test]
+fn all_fixed_sources_are_judged_without_a_program() {
+    let mut spec = spec(
+        Measure::WorstCase,
+        1e-4,
+        vec![(1e-7, 1e-2); 2],
+        vec![CostModel::Reciprocal { a: 0.0, b: 1e-3 }; 2],
+    );
+    spec.free = vec![false, false];
+    let mut p = linear_problem(
+        DMatrix::from_row_slice(1, 2, &[1.0, 2.0]),
+        &[Dimension::Length; 2],
+        spec,
+    );
+    p.tolerances = vec![Some(2e-5), Some(3e-5)];
+    let a = allocate(&p, &AllocateOptions::default()).unwrap();
+    assert_eq!((a.status.clone(), a.solver.rounds), (Status::Solved, 0));
+    assert_relative_eq!(
+        a.achieved.unwrap().position.value,
+        8e-5,
+        max_relative = 1e-12
+    );
+    assert_eq!(a.total_cost, Some(0.0));
+    p.tolerances = vec![Some(2e-5), Some(5e-5)];
+    let a = allocate(&p, &AllocateOptions::default()).unwrap();
+    assert_eq!(a.status, Status::Infeasible);
+    assert_relative_eq!(a.infeasibility.unwrap().best, 1.2e-4, max_relative = 1e-12);
+}
