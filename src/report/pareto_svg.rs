@@ -20,11 +20,12 @@ pub fn ticks(lo: f64, hi: f64, count: usize) -> Vec<f64> {
     }
     let raw = (hi - lo) / count.max(1) as f64;
     let mag = 10f64.powf(raw.log10().floor());
+    // The 1-2-5 step nearest to the raw step (in ratio), so that about `count` ticks result.
     let step = [1.0, 2.0, 5.0, 10.0]
         .into_iter()
         .map(|m| m * mag)
-        .find(|s| *s >= raw)
-        .unwrap_or(10.0 * mag);
+        .min_by(|a, b| (a / raw).ln().abs().total_cmp(&(b / raw).ln().abs()))
+        .unwrap_or(mag);
     let first = (lo / step).ceil() as i64;
     let last = (hi / step).floor() as i64;
     (first..=last).map(|k| k as f64 * step).collect()
@@ -212,14 +213,15 @@ mod tests {
 
     #[test]
     fn ticks_are_round_and_cover_the_range() {
-        assert_eq!(
-            ticks(0.0, 1.0, 5),
-            vec![0.0, 0.2, 0.4, 0.6000000000000001, 0.8, 1.0]
-        );
-        assert_eq!(
-            ticks(0.13, 0.97, 4),
-            vec![0.2, 0.4, 0.6000000000000001, 0.8]
-        );
+        let close = |a: Vec<f64>, b: &[f64]| {
+            a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-12)
+        };
+        assert!(close(ticks(0.0, 1.0, 5), &[0.0, 0.2, 0.4, 0.6, 0.8, 1.0]));
+        assert!(close(ticks(0.13, 0.97, 4), &[0.2, 0.4, 0.6, 0.8]));
+        assert!(close(
+            ticks(15.0, 101.0, 6),
+            &[20.0, 40.0, 60.0, 80.0, 100.0]
+        ));
         assert_eq!(ticks(3.0, 3.0, 5), vec![3.0]);
     }
 
