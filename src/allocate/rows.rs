@@ -1,0 +1,293 @@
+//! The sensitivity rows of each case, produced on the fly, and the measures over a whole case
+//! set evaluated in parallel.
+//!
+//! A chain's rows come from its parameter Jacobian at the pose (a few hundred nanoseconds), so a
+//! 100,000-pose set is never stored as Jacobians: each pass recomputes them, chunk by chunk, on
+//! every core.
+
+use super::Targets;
+use crate::error_model::{JacobianWorkspace, parameter_jacobian_into, source_count};
+use crate::measures::{Measure, Settings, linear_error};
+use crate::problem::{Model, Problem};
+use nalgebra::{DMatrix, Matrix6xX};
+use rayon::prelude::*;
+use std::ops::Range;
+
+/// Cases per parallel work item: large enough to amortise the buffers, small enough to balance.
+const CHUNK: usize = 1024;
+
+/// The linear measures of one case at one tolerance vector (0 where not targeted).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct CaseValues {
+    /// Position (m).
+    pub position: f64,
+    /// Orientation (rad), if targeted.
+    pub orientation: f64,
+    /// Repeatability (m, joint resolutions only), if targeted.
+    pub repeatability: f64,
+}
+
+/// Per-thread buffers.
+pub(crate) struct Buffer {
+    ws: JacobianWorkspace,
+    jacobian: Matrix6xX<f64>,
+    position: DMatrix<f64>,
+    orientation: DMatrix<f64>,
+}
+
+/// The case set of a problem seen through the measure and the targets of an allocation.
+pub(crate) struct Evaluator<'a> {
+    pub problem: &'a Problem,
+    pub settings: Settings,
+    pub targets: Targets,
+    /// Number of cases.
+    pub count: usize,
+    /// Per source: true for joint resolutions (the repeatability sources).
+    pub joint: Vec<bool>,
+}
+
+impl<'a> Evaluator<'a> {
+    pub fn new(problem: &'a Problem, settings: Settings, targets: Targets) -> Self {
+        let count = match &problem.model {
+            Model::Chain { poses, .. } => poses.len(),
+            Model::Linear { cases } => cases.len(),
+        };
+        let joint = problem
+            .sources
+            .iter()
+            .map(|s| s.is_joint_resolution())
+            .collect();
+        Evaluator {
+            problem,
+            settings,
+            targets,
+            count,
+            joint,
+        }
+    }
+
+    /// Whether orientation rows exist and are targeted.
+    pub fn orientation_targeted(&self) -> bool {
+        self.targets.orientation.is_some() && matches!(self.problem.model, Model::Chain { .. })
+    }
+
+    pub fn buffer(&self) -> Buffer {
+        let s = self.problem.sources.len();
+        let n = match &self.problem.model {
+            Model::Chain { chain, .. } => source_count(chain.dof()),
+            Model::Linear { .. } => 0,
+        };
+        Buffer {
+            ws: JacobianWorkspace::new(),
+            jacobian: Matrix6xX::zeros(n),
+            position: DMatrix::zeros(3, s),
+            orientation: DMatrix::zeros(3, s),
+        }
+    }
+
+    /// Call `f` with the position rows (m × S) and orientation rows (3 × S, chains only) of case `i`.
+    pub fn with_rows<R>(
+        &self,
+        i: usize,
+        buf: &mut Buffer,
+        f: impl FnOnce(&DMatrix<f64>, Option<&DMatrix<f64>>) -> R,
+    ) -> R {
+        match &self.problem.model {
+            Model::Chain { chain, poses } => {
+                parameter_jacobian_into(chain, &poses[i].q, &mut buf.ws, &mut buf.jacobian);
+                let j = buf.jacobian.as_slice();
+                let (p, o) = (buf.position.as_mut_slice(), buf.orientation.as_mut_slice());
+                // Column-major 6 × S into two column-major 3 × S.
+                for c in 0..j.len() / 6 {
+                    p[3 * c..3 * c + 3].copy_from_slice(&j[6 * c..6 * c + 3]);
+                    o[3 * c..3 * c + 3].copy_from_slice(&j[6 * c + 3..6 * c + 6]);
+                }
+                f(&buf.position, Some(&buf.orientation))
+            }
+            Model::Linear { cases } => f(&cases[i].rows, None),
+        }
+    }
+
+    /// The targeted linear measures of case `i` at tolerances `t` (S, SI). `t_joint` is `t` with
+    /// every source but the joint resolutions at 0.
+    pub fn values(&self, i: usize, buf: &mut Buffer, t: &[f64], t_joint: &[f64]) -> CaseValues {
+        match &self.problem.model {
+            Model::Chain { chain, poses } => {
+                parameter_jacobian_into(chain, &poses[i].q, &mut buf.ws, &mut buf.jacobian);
+                self.values_of_jacobian(buf.jacobian.as_slice(), t, t_joint)
+            }
+            Model::Linear { cases } => self.values_of(&cases[i].rows, None, t, t_joint),
+        }
+    }
+
+    /// [`Self::values`] of a chain pose straight from its 6 × S Jacobian (column-major): one pass
+    /// over the columns for position, orientation and repeatability together. The same sums as
+    /// [`linear_error`] (which the check uses), without copying rows out: this is the inner loop
+    /// of every constraint-generation round.
+    fn values_of_jacobian(&self, j: &[f64], t: &[f64], t_joint: &[f64]) -> CaseValues {
+        let mut acc = [0.0f64; 9]; // position xyz, orientation xyz, repeatability xyz
+        let k = self.settings.distribution.sigma(1.0);
+        match self.settings.measure {
+            Measure::WorstCase | Measure::Paper => {
+                let signed = self.settings.measure == Measure::Paper;
+                for (s, col) in j.chunks_exact(6).enumerate() {
+                    let (ts, tj) = (t[s], t_joint[s]);
+                    for a in 0..6 {
+                        let v = if signed { col[a] } else { col[a].abs() };
+                        acc[a] += v * ts;
+                    }
+                    for a in 0..3 {
+                        let v = if signed { col[a] } else { col[a].abs() };
+                        acc[6 + a] += v * tj;
+                    }
+                }
+                let norm = |x: &[f64]| x.iter().map(|v| v * v).sum::<f64>().sqrt();
+                CaseValues {
+                    position: norm(&acc[0..3]),
+                    orientation: norm(&acc[3..6]),
+                    repeatability: norm(&acc[6..9]),
+                }
+            }
+            Measure::Rss => {
+                // Σ_s ‖J_s‖² σ_s² with σ = k t.
+                for (s, col) in j.chunks_exact(6).enumerate() {
+                    let p2 = col[0] * col[0] + col[1] * col[1] + col[2] * col[2];
+                    let o2 = col[3] * col[3] + col[4] * col[4] + col[5] * col[5];
+                    acc[0] += p2 * t[s] * t[s];
+                    acc[1] += o2 * t[s] * t[s];
+                    acc[2] += p2 * t_joint[s] * t_joint[s];
+                }
+                CaseValues {
+                    position: k * acc[0].sqrt(),
+                    orientation: k * acc[1].sqrt(),
+                    repeatability: k * acc[2].sqrt(),
+                }
+            }
+        }
+    }
+
+    /// [`Self::values`] from rows already at hand.
+    fn values_of(
+        &self,
+        pos: &DMatrix<f64>,
+        ori: Option<&DMatrix<f64>>,
+        t: &[f64],
+        t_joint: &[f64],
+    ) -> CaseValues {
+        CaseValues {
+            position: linear_error(&self.settings, pos, t),
+            orientation: match ori {
+                Some(o) if self.orientation_targeted() => linear_error(&self.settings, o, t),
+                _ => 0.0,
+            },
+            repeatability: if self.targets.repeatability.is_some() {
+                linear_error(&self.settings, pos, t_joint)
+            } else {
+                0.0
+            },
+        }
+    }
+
+    /// The largest ratio value / target over the targeted measures: > 1 is a violation.
+    pub fn ratio(&self, v: &CaseValues) -> f64 {
+        let mut r = v.position / self.targets.position;
+        if let Some(t) = self
+            .targets
+            .orientation
+            .filter(|_| self.orientation_targeted())
+        {
+            r = r.max(v.orientation / t);
+        }
+        if let Some(t) = self.targets.repeatability {
+            r = r.max(v.repeatability / t);
+        }
+        r
+    }
+
+    /// `t` with everything but the joint resolutions zeroed.
+    pub fn joint_only(&self, t: &[f64]) -> Vec<f64> {
+        t.iter()
+            .zip(&self.joint)
+            .map(|(&t, &j)| if j { t } else { 0.0 })
+            .collect()
+    }
+
+    /// Run `f` over the case set in parallel chunks; results in case order.
+    pub fn par_chunks<R: Send>(&self, f: impl Fn(Range<usize>, &mut Buffer) -> R + Sync) -> Vec<R> {
+        let chunks = self.count.div_ceil(CHUNK);
+        (0..chunks)
+            .into_par_iter()
+            .map(|k| {
+                let mut buf = self.buffer();
+                f(k * CHUNK..((k + 1) * CHUNK).min(self.count), &mut buf)
+            })
+            .collect()
+    }
+
+    /// The targeted measures of every case at `t`.
+    pub fn evaluate_all(&self, t: &[f64]) -> Vec<CaseValues> {
+        let t_joint = self.joint_only(t);
+        self.par_chunks(|range, buf| {
+            range
+                .map(|i| self.values(i, buf, t, &t_joint))
+                .collect::<Vec<_>>()
+        })
+        .concat()
+    }
+
+    /// [`Self::evaluate_all`] at two tolerance vectors `t` and `u` in one pass, and per source the
+    /// largest norm of its column over the targeted rows of every case (how far one unit of that
+    /// source can move the tool anywhere).
+    pub fn evaluate_two_with_influence(
+        &self,
+        t: &[f64],
+        u: &[f64],
+    ) -> (Vec<CaseValues>, Vec<CaseValues>, Vec<f64>) {
+        let (t_joint, u_joint) = (self.joint_only(t), self.joint_only(u));
+        let orientation = self.orientation_targeted();
+        let s = self.problem.sources.len();
+        let parts = self.par_chunks(|range, buf| {
+            let mut influence = vec![0.0f64; s];
+            let (tv, uv): (Vec<CaseValues>, Vec<CaseValues>) = range
+                .map(|i| match &self.problem.model {
+                    Model::Chain { chain, poses } => {
+                        parameter_jacobian_into(chain, &poses[i].q, &mut buf.ws, &mut buf.jacobian);
+                        let j = buf.jacobian.as_slice();
+                        let rows = if orientation { 6 } else { 3 };
+                        for (col, m) in j.chunks_exact(6).zip(influence.iter_mut()) {
+                            *m = m.max(col[..rows].iter().map(|v| v * v).sum::<f64>().sqrt());
+                        }
+                        (
+                            self.values_of_jacobian(j, t, &t_joint),
+                            self.values_of_jacobian(j, u, &u_joint),
+                        )
+                    }
+                    Model::Linear { cases } => {
+                        let rows = &cases[i].rows;
+                        for (c, m) in influence.iter_mut().enumerate() {
+                            *m = m.max(rows.column(c).norm());
+                        }
+                        (
+                            self.values_of(rows, None, t, &t_joint),
+                            self.values_of(rows, None, u, &u_joint),
+                        )
+                    }
+                })
+                .unzip();
+            (tv, uv, influence)
+        });
+        let mut influence = vec![0.0f64; s];
+        let (mut tv, mut uv) = (
+            Vec::with_capacity(self.count),
+            Vec::with_capacity(self.count),
+        );
+        for (a, b, inf) in parts {
+            tv.extend(a);
+            uv.extend(b);
+            for (m, x) in influence.iter_mut().zip(inf) {
+                *m = m.max(x);
+            }
+        }
+        (tv, uv, influence)
+    }
+}
