@@ -20,6 +20,7 @@
 //! | [`error_model`] | error sources, influence matrices, the parameter Jacobian |
 //! | [`measures`] | repeatability, accuracy and degree of influence |
 //! | [`report`] | tables and JSON for people and scripts |
+//! | [`verify`] | Monte Carlo of the nonlinear kinematics against the linear predictions |
 #![warn(missing_docs)]
 
 pub mod error_model;
@@ -27,5 +28,6 @@ pub mod kinematics;
 pub mod measures;
 pub mod problem;
 pub mod units;
+pub mod verify;
 
 pub use problem::Problem;

@@ -1,0 +1,191 @@
+//! A hand-written SVG histogram of the Monte Carlo position error.
+
+use super::MonteCarloReport;
+use crate::units::LengthUnit;
+use std::fmt::Write;
+
+const WIDTH: f64 = 760.0;
+const HEIGHT: f64 = 440.0;
+const LEFT: f64 = 70.0;
+const RIGHT: f64 = 20.0;
+const TOP: f64 = 40.0;
+const BOTTOM: f64 = 60.0;
+
+/// A "nice" tick step (1, 2 or 5 × 10ᵏ) giving about `count` ticks over `[0, span]`.
+fn tick_step(span: f64, count: f64) -> f64 {
+    let raw = span / count;
+    let p = 10f64.powf(raw.log10().floor());
+    let m = raw / p;
+    let nice = if m <= 1.0 {
+        1.0
+    } else if m <= 2.0 {
+        2.0
+    } else if m <= 5.0 {
+        5.0
+    } else {
+        10.0
+    };
+    nice * p
+}
+
+/// A tick label with just enough decimals for `step`.
+fn label(x: f64, step: f64) -> String {
+    let decimals = (-step.log10().floor()).max(0.0) as usize;
+    format!("{x:.decimals$}")
+}
+
+/// The histogram of the overall position error as an SVG document: bars, axes with ticks and
+/// labels in `units`, vertical lines for `target` (m) and for the linear worst-case bound and RSS
+/// prediction (maxima over poses), and a legend.
+pub fn histogram_svg(report: &MonteCarloReport, target: Option<f64>, units: LengthUnit) -> String {
+    let h = &report.histogram;
+    let lin = &report.linear;
+    let u = |x: f64| units.from_si(x);
+    let data_end = h.bin_width * h.counts.len() as f64;
+    let x_span = u([
+        data_end,
+        lin.position_worst_case,
+        lin.position_rss,
+        target.unwrap_or(0.0),
+    ]
+    .into_iter()
+    .fold(0.0, f64::max)
+        * 1.05)
+    .max(f64::MIN_POSITIVE);
+    let x_step = tick_step(x_span, 8.0);
+    let x_max = (x_span / x_step).ceil() * x_step;
+    let peak = h.counts.iter().copied().max().unwrap_or(0).max(1) as f64;
+    let y_step = tick_step(peak, 5.0).max(1.0);
+    let y_max = (peak / y_step).ceil() * y_step;
+    let (pw, ph) = (WIDTH - LEFT - RIGHT, HEIGHT - TOP - BOTTOM);
+    let sx = |x: f64| LEFT + x / x_max * pw;
+    let sy = |y: f64| TOP + ph - y / y_max * ph;
+
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{WIDTH}" height="{HEIGHT}" viewBox="0 0 {WIDTH} {HEIGHT}" font-family="sans-serif" font-size="12">"#
+    );
+    let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
+    let _ = writeln!(
+        s,
+        r#"<text x="{}" y="22" text-anchor="middle" font-size="14">Tool position error: {} robots × {} poses</text>"#,
+        WIDTH / 2.0,
+        report.samples,
+        report.poses.len()
+    );
+    // Bars.
+    let bw = u(h.bin_width);
+    for (i, &c) in h.counts.iter().enumerate() {
+        if c == 0 {
+            continue;
+        }
+        let (x0, x1) = (sx(i as f64 * bw), sx((i + 1) as f64 * bw));
+        let y = sy(c as f64);
+        let _ = writeln!(
+            s,
+            r##"<rect x="{x0:.2}" y="{y:.2}" width="{:.2}" height="{:.2}" fill="#9ab8d8" stroke="#4a6f96" stroke-width="0.5"/>"##,
+            (x1 - x0).max(0.5),
+            TOP + ph - y
+        );
+    }
+    // Axes, ticks, labels.
+    let _ = writeln!(
+        s,
+        r#"<path d="M{LEFT},{TOP} V{} H{}" fill="none" stroke="black"/>"#,
+        TOP + ph,
+        LEFT + pw
+    );
+    let mut x = 0.0;
+    while x <= x_max * (1.0 + 1e-9) {
+        let px = sx(x);
+        let _ = writeln!(
+            s,
+            r#"<line x1="{px:.2}" y1="{}" x2="{px:.2}" y2="{}" stroke="black"/><text x="{px:.2}" y="{}" text-anchor="middle">{}</text>"#,
+            TOP + ph,
+            TOP + ph + 5.0,
+            TOP + ph + 18.0,
+            label(x, x_step)
+        );
+        x += x_step;
+    }
+    let mut y = 0.0;
+    while y <= y_max * (1.0 + 1e-9) {
+        let py = sy(y);
+        let _ = writeln!(
+            s,
+            r#"<line x1="{}" y1="{py:.2}" x2="{LEFT}" y2="{py:.2}" stroke="black"/><text x="{}" y="{:.2}" text-anchor="end">{}</text>"#,
+            LEFT - 5.0,
+            LEFT - 8.0,
+            py + 4.0,
+            y
+        );
+        y += y_step;
+    }
+    let _ = writeln!(
+        s,
+        r#"<text x="{}" y="{}" text-anchor="middle">position error ({units})</text>"#,
+        LEFT + pw / 2.0,
+        HEIGHT - 18.0
+    );
+    let _ = writeln!(
+        s,
+        r#"<text x="16" y="{}" text-anchor="middle" transform="rotate(-90 16 {})">(robot, pose) pairs per bin</text>"#,
+        TOP + ph / 2.0,
+        TOP + ph / 2.0
+    );
+    // Vertical lines and the legend.
+    let mut lines = vec![
+        (
+            "linear worst case",
+            lin.position_worst_case,
+            "#000000",
+            "none",
+        ),
+        ("linear RSS", lin.position_rss, "#1f5fbf", "6,3"),
+    ];
+    if let Some(t) = target {
+        lines.push(("target", t, "#c0392b", "2,2"));
+    }
+    let legend_x = LEFT + pw - 190.0;
+    for (k, (name, value, colour, dash)) in lines.into_iter().enumerate() {
+        let px = sx(u(value));
+        let _ = writeln!(
+            s,
+            r#"<line x1="{px:.2}" y1="{TOP}" x2="{px:.2}" y2="{}" stroke="{colour}" stroke-width="1.5" stroke-dasharray="{dash}"/>"#,
+            TOP + ph
+        );
+        let ly = TOP + 14.0 + 18.0 * k as f64;
+        let _ = writeln!(
+            s,
+            r#"<line x1="{legend_x}" y1="{ly}" x2="{}" y2="{ly}" stroke="{colour}" stroke-width="1.5" stroke-dasharray="{dash}"/><text x="{}" y="{}">{name} {} {units}</text>"#,
+            legend_x + 24.0,
+            legend_x + 30.0,
+            ly + 4.0,
+            label(u(value), x_step / 100.0)
+        );
+    }
+    if h.overflow > 0 {
+        let _ = writeln!(
+            s,
+            r#"<text x="{}" y="{}" text-anchor="end">{} beyond the last bar</text>"#,
+            LEFT + pw,
+            TOP + ph - 6.0,
+            h.overflow
+        );
+    }
+    s.push_str("</svg>\n");
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nice_steps() {
+        assert_eq!(tick_step(1.0, 5.0), 0.2);
+        assert_eq!(tick_step(0.07, 8.0), 0.01);
+        assert_eq!(tick_step(300.0, 5.0), 100.0);
+    }
+}

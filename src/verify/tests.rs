@@ -1,0 +1,396 @@
+//! Tests of the Monte Carlo against the nonlinear worst case and the linear model.
+
+use super::*;
+use crate::error_model::{parameter_jacobian, perturb, sources};
+use crate::kinematics::{Convention, Link, fk};
+use crate::problem::{AnalysisSettings, Pose};
+use nalgebra::{Matrix3, Matrix6xX};
+use std::f64::consts::FRAC_PI_2;
+
+fn problem(chain: Chain, poses: Vec<Vec<f64>>, tolerances: Vec<Option<f64>>) -> Problem {
+    let sources = sources(&chain);
+    assert_eq!(tolerances.len(), sources.len());
+    Problem {
+        name: "test".into(),
+        description: None,
+        source: None,
+        path: None,
+        units: Default::default(),
+        model: Model::Chain {
+            chain,
+            poses: poses
+                .into_iter()
+                .enumerate()
+                .map(|(i, q)| Pose {
+                    name: format!("pose {}", i + 1),
+                    q,
+                })
+                .collect(),
+        },
+        sources,
+        tolerances,
+        analysis: AnalysisSettings::default(),
+        allocation: None,
+    }
+}
+
+/// The PUMA 560 in modified DH (Craig's table; the paper's Table 2), every static source and
+/// joint resolution toleranced at 0.005 mm / 0.005 deg (the paper's section 4 starting values),
+/// at four poses.
+pub(crate) fn puma560() -> Problem {
+    let (a2, a3, d3, d4) = (0.4318, 0.02032, 0.12446, 0.4318);
+    let chain = Chain::new(
+        Convention::Modified,
+        vec![
+            Link::revolute(0.0, 0.0, 0.0, 0.0),
+            Link::revolute(-FRAC_PI_2, 0.0, 0.0, 0.0),
+            Link::revolute(0.0, a2, d3, 0.0),
+            Link::revolute(-FRAC_PI_2, a3, d4, 0.0),
+            Link::revolute(FRAC_PI_2, 0.0, 0.0, 0.0),
+            Link::revolute(-FRAC_PI_2, 0.0, 0.0, 0.0),
+        ],
+    );
+    let tolerances = sources(&chain)
+        .iter()
+        .map(|s| {
+            Some(match s.dimension {
+                crate::error_model::Dimension::Length => 0.005e-3,
+                crate::error_model::Dimension::Angle => 0.005f64.to_radians(),
+            })
+        })
+        .collect();
+    let poses = vec![
+        vec![0.0; 6],
+        vec![0.3, -0.7, 0.4, 1.0, -0.5, 2.0],
+        vec![-1.2, 0.4, -0.9, 0.2, 1.1, -0.4],
+        vec![2.0, -1.5, 1.2, -2.2, 0.6, 0.9],
+    ];
+    problem(chain, poses, tolerances)
+}
+
+/// A planar 3R arm (standard DH, links 0.5, 0.4, 0.3 m) with `tolerances` on its three lengths
+/// and three joint resolutions: 6 toleranced sources, 2⁶ = 64 vertices.
+fn planar_3r(t_len: f64, t_ang: f64) -> Problem {
+    let chain = Chain::new(
+        Convention::Standard,
+        vec![
+            Link::revolute(0.0, 0.5, 0.0, 0.0),
+            Link::revolute(0.0, 0.4, 0.0, 0.0),
+            Link::revolute(0.0, 0.3, 0.0, 0.0),
+        ],
+    );
+    let mut t = vec![None; source_count(3)];
+    for j in 0..3 {
+        t[4 * j + 1] = Some(t_len);
+        t[4 * 3 + 3 + j] = Some(t_ang);
+    }
+    problem(chain, vec![vec![0.3, 0.9, -0.6], vec![1.0, -1.2, 2.0]], t)
+}
+
+fn chain_and_poses(p: &Problem) -> (&Chain, Vec<Vec<f64>>) {
+    let Model::Chain { chain, poses } = &p.model else {
+        unreachable!()
+    };
+    (chain, poses.iter().map(|p| p.q.clone()).collect())
+}
+
+/// The largest nonlinear position and orientation errors over the 2^S vertices of the box.
+fn vertex_worst_case(p: &Problem, q: &[f64]) -> (f64, f64) {
+    let (chain, _) = chain_and_poses(p);
+    let toleranced: Vec<(usize, f64)> = p
+        .tolerances
+        .iter()
+        .enumerate()
+        .filter_map(|(i, t)| t.map(|t| (i, t)))
+        .collect();
+    let nominal = fk(chain, q);
+    let mut worst = (0.0f64, 0.0f64);
+    for signs in 0u32..1 << toleranced.len() {
+        let mut delta = vec![0.0; p.sources.len()];
+        for (bit, &(i, t)) in toleranced.iter().enumerate() {
+            delta[i] = if signs >> bit & 1 == 1 { t } else { -t };
+        }
+        let (c, qc) = perturb(chain, q, &delta);
+        let actual = fk(&c, &qc);
+        worst.0 = worst.0.max((actual.p - nominal.p).norm());
+        worst.1 = worst.1.max(actual.rotation_error(&nominal).norm());
+    }
+    worst
+}
+
+/// (a) The Monte Carlo maximum never exceeds the nonlinear worst case over the tolerance box.
+///
+/// For a linear error map `e(δ) = ‖Lδ‖` is convex, so its maximum over the box is at a vertex.
+/// The kinematics are linear only to first order: `e(δ) = ‖Lδ + r(δ)‖` with a second-order
+/// remainder `‖r(δ)‖ ≤ ½ Σₛₜ |δₛ||δₜ| ‖∂²p/∂xₛ∂xₜ‖`, so an interior point can beat the best vertex
+/// by at most `2 max‖r‖`. For this arm the second derivatives are bounded by the reach `R`
+/// (angle × angle) and by 1 (angle × length), lengths enter linearly: `max‖r‖ ≤ ½ R (Σ t_θ)² +
+/// (Σ t_θ)(Σ t_a)`. With `t = 10 µm, 0.1 mrad` that margin is about 2 × 10⁻⁸ m against a worst
+/// case near 10⁻⁴ m. The orientation of a planar arm is exactly linear in the joint angles.
+#[test]
+fn mc_maximum_is_within_the_vertex_worst_case() {
+    let (t_len, t_ang) = (10e-6, 1e-4);
+    let p = planar_3r(t_len, t_ang);
+    let report = monte_carlo(&p, &p.tolerances, &MonteCarloOptions::new(20_000, 3)).unwrap();
+    let (_, poses) = chain_and_poses(&p);
+    let reach = 1.2;
+    let margin = 2.0 * (0.5 * reach * (3.0 * t_ang).powi(2) + 3.0 * t_ang * 3.0 * t_len);
+    for (q, pose) in poses.iter().zip(&report.poses) {
+        let (pos, ori) = vertex_worst_case(&p, q);
+        assert!(
+            pose.position.max <= pos + margin,
+            "{} > {pos} + {margin}",
+            pose.position.max
+        );
+        assert!(
+            pose.orientation.max <= ori * (1.0 + 1e-12),
+            "{} > {ori}",
+            pose.orientation.max
+        );
+        // The per-axis worst-case bound need not be reached by one vertex (each axis may want
+        // different signs), but no vertex exceeds it by more than the remainder.
+        assert!(pos <= pose.linear.position_worst_case + margin);
+    }
+    assert!(
+        report.position.max
+            <= report
+                .poses
+                .iter()
+                .map(|p| p.position.max)
+                .fold(0.0, f64::max)
+    );
+}
+
+/// E‖e‖⁴ of the linear error `e = J_rows δ` with independent zero-mean sources of variance `σₛ²`
+/// and fourth moment `m4ₛ`: with `C = J Σ Jᵀ` (rows of the chosen block),
+/// `E[yₐ² y_b²] = C_aa C_bb + 2 C_ab² + Σₛ (m4ₛ − 3σₛ⁴) J_as² J_bs²` (Isserlis' theorem plus the
+/// fourth cumulant of each source), summed over a, b.
+fn linear_fourth_moment(j: &Matrix6xX<f64>, rows: usize, sigma: &[f64], m4: &[f64]) -> f64 {
+    let block = j.rows(rows, 3);
+    let mut c = Matrix3::zeros();
+    for (s, &sd) in sigma.iter().enumerate() {
+        let col = block.column(s);
+        c += col * col.transpose() * sd * sd;
+    }
+    let mut e4 = 0.0;
+    for a in 0..3 {
+        for b in 0..3 {
+            e4 += c[(a, a)] * c[(b, b)] + 2.0 * c[(a, b)] * c[(a, b)];
+            for (s, (sd, m4)) in sigma.iter().zip(m4).enumerate() {
+                let cumulant = m4 - 3.0 * sd.powi(4);
+                e4 += cumulant * (block[(a, s)] * block[(b, s)]).powi(2);
+            }
+        }
+    }
+    e4
+}
+
+/// Checks pose by pose that the Monte Carlo mean square error equals the linear RSS² within five
+/// standard errors. The mean of N independent copies of `‖e‖²` has standard error
+/// `sqrt((E‖e‖⁴ − (E‖e‖²)²) / N)`, with both moments of the linear model computed exactly by
+/// [`linear_fourth_moment`]. The nonlinear remainder shifts `E‖e‖²` by a relative O(t) ≈ 10⁻⁴
+/// here, far below the band (≈ 5/√N ≈ 3 % of RSS²).
+fn assert_rms_matches_rss(p: &Problem, report: &MonteCarloReport, fourth: impl Fn(f64) -> f64) {
+    let (chain, poses) = chain_and_poses(p);
+    let t: Vec<f64> = p.tolerances.iter().map(|t| t.unwrap_or(0.0)).collect();
+    let sigma: Vec<f64> = t.iter().map(|&t| report.distribution.sigma(t)).collect();
+    let m4: Vec<f64> = t.iter().map(|&t| fourth(t)).collect();
+    let n = report.samples as f64;
+    for (q, pose) in poses.iter().zip(&report.poses) {
+        let j = parameter_jacobian(chain, q);
+        for (rows, stats, rss) in [
+            (0, &pose.position, pose.linear.position_rss),
+            (3, &pose.orientation, pose.linear.orientation_rss),
+        ] {
+            let e2 = rss * rss;
+            let var = linear_fourth_moment(&j, rows, &sigma, &m4) - e2 * e2;
+            let band = 5.0 * (var / n).sqrt();
+            let ms = stats.rms * stats.rms;
+            assert!(
+                (ms - e2).abs() <= band,
+                "{}: rms² {ms} vs rss² {e2} ± {band}",
+                pose.name
+            );
+        }
+    }
+}
+
+/// (b) Uniform sources: the Monte Carlo RMS matches the linear RSS (σ = t/√3, m4 = t⁴/5).
+#[test]
+fn uniform_rms_matches_linear_rss() {
+    let p = puma560();
+    let report = monte_carlo(&p, &p.tolerances, &MonteCarloOptions::new(20_000, 11)).unwrap();
+    assert_rms_matches_rss(&p, &report, |t| t.powi(4) / 5.0);
+    // The uniform RSS is below the worst case, and the samples never exceed it by more than the
+    // second-order remainder (see the vertex test; here the tolerances are smaller still).
+    assert!(report.linear.position_rss < report.linear.position_worst_case);
+    assert!(report.position.max < report.linear.position_worst_case * (1.0 + 1e-3));
+}
+
+/// (d) Normal sources with t = kσ: RMS matches RSS with σ = t/k (m4 = 3σ⁴, no fourth cumulant).
+#[test]
+fn normal_rms_matches_linear_rss() {
+    let p = puma560();
+    let k = 3.0;
+    let options = MonteCarloOptions {
+        distribution: Distribution::Normal { k },
+        ..MonteCarloOptions::new(20_000, 5)
+    };
+    let report = monte_carlo(&p, &p.tolerances, &options).unwrap();
+    assert_rms_matches_rss(&p, &report, |t| 3.0 * (t / k).powi(4));
+    let uniform = monte_carlo(&p, &p.tolerances, &MonteCarloOptions::new(1, 5)).unwrap();
+    // σ = t/3 against t/√3: the predictions differ by exactly √3 (ratio of the two σ).
+    let ratio = uniform.linear.position_rss / report.linear.position_rss;
+    assert!((ratio - 3f64.sqrt()).abs() < 1e-12, "{ratio}");
+}
+
+/// (c) The same seed gives bit-identical reports on one thread and on two, with several chunks
+/// and a partial last chunk.
+#[test]
+fn same_seed_same_report_whatever_the_threads() {
+    let p = planar_3r(10e-6, 1e-4);
+    let options = MonteCarloOptions {
+        target_position: Some(80e-6),
+        ..MonteCarloOptions::new(3 * CHUNK + 17, 42)
+    };
+    let run = |threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| monte_carlo(&p, &p.tolerances, &options).unwrap())
+    };
+    let (one, two) = (run(1), run(2));
+    assert_eq!(one, two);
+    assert_eq!(one.samples, 3 * CHUNK + 17);
+    // And a different seed gives different robots.
+    let other = monte_carlo(
+        &p,
+        &p.tolerances,
+        &MonteCarloOptions {
+            seed: 43,
+            ..options
+        },
+    )
+    .unwrap();
+    assert_ne!(one.position.mean, other.position.mean);
+}
+
+/// The progress callback ends at the number of samples.
+#[test]
+fn progress_reaches_the_sample_count() {
+    let p = planar_3r(10e-6, 1e-4);
+    let last = AtomicU64::new(0);
+    let progress = |n: u64| {
+        last.fetch_max(n, Ordering::Relaxed);
+    };
+    let options = MonteCarloOptions {
+        progress: Some(&progress),
+        ..MonteCarloOptions::new(2 * CHUNK + 5, 1)
+    };
+    monte_carlo(&p, &p.tolerances, &options).unwrap();
+    assert_eq!(last.load(Ordering::Relaxed), 2 * CHUNK + 5);
+}
+
+/// With every tolerance zero the as-built robots are the nominal one: errors are exactly zero
+/// (the nominal pose comes from the same arithmetic) and every pair is within any target.
+#[test]
+fn exact_chain_has_no_error() {
+    let mut p = planar_3r(1e-6, 1e-6);
+    p.tolerances = vec![None; p.tolerances.len()];
+    let options = MonteCarloOptions {
+        target_position: Some(1e-9),
+        ..MonteCarloOptions::new(100, 1)
+    };
+    let report = monte_carlo(&p, &p.tolerances, &options).unwrap();
+    assert_eq!(report.position.max, 0.0);
+    assert_eq!(report.orientation.max, 0.0);
+    assert_eq!(report.within_target, Some(1.0));
+    assert_eq!(report.histogram.counts.iter().sum::<u64>(), 200);
+}
+
+/// The within-target fraction and the histogram count every (robot, pose) pair; targets at the
+/// linear worst case are met by every robot of a uniform box (up to the second-order remainder,
+/// which the 1 % slack covers) and a zero-width target by none.
+#[test]
+fn fractions_and_histogram_count_every_pair() {
+    let p = planar_3r(10e-6, 1e-4);
+    let base = monte_carlo(&p, &p.tolerances, &MonteCarloOptions::new(5000, 9)).unwrap();
+    let generous = MonteCarloOptions {
+        target_position: Some(base.linear.position_worst_case * 1.01),
+        target_orientation: Some(base.linear.orientation_worst_case * 1.01),
+        ..MonteCarloOptions::new(5000, 9)
+    };
+    let report = monte_carlo(&p, &p.tolerances, &generous).unwrap();
+    assert_eq!(report.within_target, Some(1.0));
+    let tight = MonteCarloOptions {
+        target_position: Some(1e-12),
+        ..generous
+    };
+    assert_eq!(
+        monte_carlo(&p, &p.tolerances, &tight)
+            .unwrap()
+            .within_target,
+        Some(0.0)
+    );
+    let h = &report.histogram;
+    assert_eq!(
+        h.counts.iter().sum::<u64>() + h.overflow,
+        report.evaluations
+    );
+    assert!(h.counts.len() <= PLOT_BINS);
+    assert!(h.bin_width * h.counts.len() as f64 >= report.position.max);
+    // Percentiles are ordered and bounded by the max.
+    let s = report.position;
+    assert!(s.p95 <= s.p99 && s.p99 <= s.p99_73 && s.p99_73 <= s.max);
+    assert!(s.mean <= s.rms);
+}
+
+#[test]
+fn bad_inputs_are_errors() {
+    let p = planar_3r(10e-6, 1e-4);
+    let o = MonteCarloOptions::new(10, 1);
+    assert!(matches!(
+        monte_carlo(&p, &p.tolerances[1..], &o),
+        Err(VerifyError::ToleranceCount { .. })
+    ));
+    let mut t = p.tolerances.clone();
+    t[1] = Some(-1.0);
+    assert!(matches!(
+        monte_carlo(&p, &t, &o),
+        Err(VerifyError::BadTolerance { .. })
+    ));
+    assert!(matches!(
+        monte_carlo(&p, &p.tolerances, &MonteCarloOptions::new(0, 1)),
+        Err(VerifyError::NoSamples)
+    ));
+    let normal = MonteCarloOptions {
+        distribution: Distribution::Normal { k: 0.0 },
+        ..o
+    };
+    assert!(matches!(
+        monte_carlo(&p, &p.tolerances, &normal),
+        Err(VerifyError::BadCoverage(_))
+    ));
+}
+
+/// The report serialises, and the table and SVG mention what they should.
+#[test]
+fn table_json_and_svg_render() {
+    let p = puma560();
+    let options = MonteCarloOptions {
+        target_position: Some(0.05e-3),
+        ..MonteCarloOptions::new(2000, 1)
+    };
+    let report = monte_carlo(&p, &p.tolerances, &options).unwrap();
+    let json = serde_json::to_string(&report).unwrap();
+    assert!(json.contains("\"p99_73\""));
+    let table = format_table(&report, Default::default());
+    assert!(
+        table.contains("all poses") && table.contains("within target"),
+        "{table}"
+    );
+    let svg = histogram_svg(&report, Some(0.05e-3), crate::units::LengthUnit::Mm);
+    assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+    assert!(svg.contains("linear worst case") && svg.contains("target"));
+}
