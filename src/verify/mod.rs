@@ -16,7 +16,14 @@
 //! Xoshiro256++ generator, seeded through SplitMix64 from `mix(seed) ⊕ c` (`mix` the SplitMix64
 //! output function, so that nearby seeds do not share chunk streams). Chunks run in parallel on
 //! the current rayon pool, and their statistics are merged in chunk order, so a report is
-//! bit-identical for a given seed whatever the number of threads.
+//! bit-identical for a given seed whatever the number of threads. The AVX build of the inner loop
+//! (chosen at run time) performs the same operations as the portable one, so the processor does
+//! not matter either.
+//!
+//! # Speed
+//! Per robot the link sines and cosines are computed once; per pose the nominal ones are shared
+//! by every robot; [`LANES`] robots are evaluated side by side so the link products vectorise
+//! (see the `robot` submodule).
 //!
 //! # Memory
 //! Independent of `N`: percentiles come from fixed fine histograms (see [`ErrorStats`] for the
@@ -33,7 +40,7 @@ pub use svg::histogram_svg;
 pub use table::format_table;
 
 use crate::error_model::{JacobianWorkspace, parameter_jacobian_into, source_count};
-use crate::kinematics::Chain;
+use crate::kinematics::{Chain, Convention};
 use crate::measures::Distribution;
 use crate::problem::{Model, Problem};
 use nalgebra::Matrix6xX;
@@ -45,12 +52,14 @@ use robot::{PoseLink, RobotLink, ToolPose};
 use serde::Serialize;
 use std::fmt;
 use std::sync::atomic::{AtomicU64, Ordering};
-use stream::Stream;
+use stream::{Bins, Moments};
 
 /// Robots per chunk: the unit of parallel work and of random streams. Part of the definition of a
 /// seed's results, so changing it changes every report.
-pub const CHUNK: u64 = 4096;
+pub const CHUNK: u64 = 1024;
 
+/// Robots evaluated side by side at each pose (see [`robot::Lanes`]).
+const LANES: usize = 4;
 /// Histogram bins of the statistics over all poses.
 const OVERALL_BINS: usize = 8192;
 /// Histogram bins of the statistics of one pose.
@@ -353,12 +362,24 @@ struct Simulation<'p> {
 }
 
 /// Statistics of a run of robots: one chunk, or the merge of chunks.
+///
+/// The moments over all poses are the per-pose moments summed in pose order, so only the
+/// all-pose histograms are accumulated separately.
 struct Accumulator {
     robots: u64,
-    position: Stream,
-    orientation: Stream,
-    /// Per pose: (position, orientation, pairs within every target).
-    poses: Vec<(Stream, Stream, u64)>,
+    position: Bins,
+    orientation: Bins,
+    poses: Vec<PoseAccumulator>,
+}
+
+/// Statistics of one pose.
+struct PoseAccumulator {
+    position: Moments,
+    orientation: Moments,
+    position_bins: Bins,
+    orientation_bins: Bins,
+    /// Robots meeting every target at this pose.
+    within: u64,
 }
 
 impl Accumulator {
@@ -367,9 +388,11 @@ impl Accumulator {
         self.position.merge(&other.position);
         self.orientation.merge(&other.orientation);
         for (a, b) in self.poses.iter_mut().zip(&other.poses) {
-            a.0.merge(&b.0);
-            a.1.merge(&b.1);
-            a.2 += b.2;
+            a.position.merge(&b.position);
+            a.orientation.merge(&b.orientation);
+            a.position_bins.merge(&b.position_bins);
+            a.orientation_bins.merge(&b.orientation_bins);
+            a.within += b.within;
         }
     }
 }
@@ -440,16 +463,17 @@ impl<'p> Simulation<'p> {
         let qs: Vec<&[f64]> = poses.iter().map(|p| p.q.as_slice()).collect();
         let pose_links = robot::pose_links(chain, &qs);
         let n = chain.dof();
-        let mut exact = vec![RobotLink::default(); n];
-        let tool = robot::robot_links(chain, &vec![0.0; s], &mut exact);
+        let mut exact = vec![RobotLink::<1>::default(); n];
+        let mut tool = [[0.0]; 3];
+        robot::robot_links(chain, &vec![0.0; s], 0, &mut exact, &mut tool);
         let nominal = (0..poses.len())
             .map(|k| {
-                robot::tool_pose(
-                    chain.convention,
-                    &exact,
-                    tool,
-                    &pose_links[k * n..k * n + n],
-                )
+                let pl = &pose_links[k * n..k * n + n];
+                let pose = match chain.convention {
+                    Convention::Modified => robot::tool_pose::<true, 1>(&exact, &tool, pl),
+                    Convention::Standard => robot::tool_pose::<false, 1>(&exact, &tool, pl),
+                };
+                robot::lane_pose(&pose, 0)
             })
             .collect();
 
@@ -496,12 +520,18 @@ impl<'p> Simulation<'p> {
     fn accumulator(&self) -> Accumulator {
         Accumulator {
             robots: 0,
-            position: Stream::new(self.overall_range.0, OVERALL_BINS),
-            orientation: Stream::new(self.overall_range.1, OVERALL_BINS),
+            position: Bins::new(self.overall_range.0, OVERALL_BINS),
+            orientation: Bins::new(self.overall_range.1, OVERALL_BINS),
             poses: self
                 .pose_range
                 .iter()
-                .map(|&(p, o)| (Stream::new(p, POSE_BINS), Stream::new(o, POSE_BINS), 0))
+                .map(|&(p, o)| PoseAccumulator {
+                    position: Moments::default(),
+                    orientation: Moments::default(),
+                    position_bins: Bins::new(p, POSE_BINS),
+                    orientation_bins: Bins::new(o, POSE_BINS),
+                    within: 0,
+                })
                 .collect(),
         }
     }
@@ -510,8 +540,36 @@ impl<'p> Simulation<'p> {
         8 * (2 * OVERALL_BINS + 2 * POSE_BINS * self.nominal.len()) + 1
     }
 
-    /// Simulates the robots of chunk `c`.
+    /// Simulates the robots of chunk `c`, with AVX instructions where the processor has them.
     fn run_chunk(&self, c: u64) -> Accumulator {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: the processor supports AVX, checked just above.
+            return unsafe { self.run_chunk_avx(c) };
+        }
+        self.run_chunk_portable(c)
+    }
+
+    /// [`Self::run_chunk`] compiled for AVX: the lane loops run 4 wide instead of 2. Rust never
+    /// fuses a multiply and an add on its own, so the arithmetic, and every result, is the same
+    /// as the portable build's.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    fn run_chunk_avx(&self, c: u64) -> Accumulator {
+        self.run_chunk_portable(c)
+    }
+
+    #[inline(always)]
+    fn run_chunk_portable(&self, c: u64) -> Accumulator {
+        match self.chain.convention {
+            Convention::Modified => self.run_chunk_with::<true>(c),
+            Convention::Standard => self.run_chunk_with::<false>(c),
+        }
+    }
+
+    /// [`Self::run_chunk`] for one convention (`MODIFIED`), fixed at compile time.
+    #[inline(always)]
+    fn run_chunk_with<const MODIFIED: bool>(&self, c: u64) -> Accumulator {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(mix(self.options.seed) ^ c);
         let first = c * CHUNK;
         let robots = (self.options.samples - first).min(CHUNK);
@@ -519,7 +577,8 @@ impl<'p> Simulation<'p> {
         let mut acc = self.accumulator();
         acc.robots = robots;
         let mut delta = vec![0.0; source_count(n)];
-        let mut links = vec![RobotLink::default(); n];
+        let mut links = vec![RobotLink::<LANES>::default(); n];
+        let mut tool = [[0.0; LANES]; 3];
         let uniform = self.options.distribution == Distribution::Uniform;
         let (tp, to) = (
             self.options.target_position,
@@ -527,24 +586,39 @@ impl<'p> Simulation<'p> {
         );
         let has_target = tp.is_some() || to.is_some();
         let (tp, to) = (tp.unwrap_or(f64::INFINITY), to.unwrap_or(f64::INFINITY));
-        for _ in 0..robots {
-            for &(i, scale) in &self.drawn {
-                delta[i] = if uniform {
-                    scale * (2.0 * rng.random::<f64>() - 1.0)
+        let mut left = robots;
+        while left > 0 {
+            // Robots are drawn one after another from the chunk's stream, whatever the lanes;
+            // unused lanes of the last group hold the exact robot and are not counted.
+            let live = left.min(LANES as u64) as usize;
+            left -= live as u64;
+            for lane in 0..LANES {
+                if lane < live {
+                    for &(i, scale) in &self.drawn {
+                        delta[i] = if uniform {
+                            scale * (2.0 * rng.random::<f64>() - 1.0)
+                        } else {
+                            scale * rng.sample::<f64, _>(StandardNormal)
+                        };
+                    }
                 } else {
-                    scale * rng.sample::<f64, _>(StandardNormal)
-                };
+                    delta.fill(0.0);
+                }
+                robot::robot_links(self.chain, &delta, lane, &mut links, &mut tool);
             }
-            let tool = robot::robot_links(self.chain, &delta, &mut links);
             for (k, (nominal, stats)) in self.nominal.iter().zip(&mut acc.poses).enumerate() {
                 let pl = &self.pose_links[k * n..k * n + n];
-                let actual = robot::tool_pose(self.chain.convention, &links, tool, pl);
+                let actual = robot::tool_pose::<MODIFIED, LANES>(&links, &tool, pl);
                 let (pos, ori) = robot::pose_error(&actual, nominal);
-                acc.position.push(pos);
-                acc.orientation.push(ori);
-                stats.0.push(pos);
-                stats.1.push(ori);
-                stats.2 += u64::from(has_target && pos <= tp && ori <= to);
+                for (&pos, &ori) in pos.iter().zip(&ori).take(live) {
+                    acc.position.push(pos);
+                    acc.orientation.push(ori);
+                    stats.position.push(pos);
+                    stats.orientation.push(ori);
+                    stats.position_bins.push(pos);
+                    stats.orientation_bins.push(ori);
+                    stats.within += u64::from(has_target && pos <= tp && ori <= to);
+                }
             }
         }
         acc
@@ -561,21 +635,30 @@ impl<'p> Simulation<'p> {
             .zip(&self.linear)
             .map(|((stats, name), linear)| PoseReport {
                 name: name.clone(),
-                position: stats.0.stats(),
-                orientation: stats.1.stats(),
-                within_target: has_target.then(|| stats.2 as f64 / robots),
+                position: stream::stats(&stats.position, &stats.position_bins, total.robots),
+                orientation: stream::stats(
+                    &stats.orientation,
+                    &stats.orientation_bins,
+                    total.robots,
+                ),
+                within_target: has_target.then(|| stats.within as f64 / robots),
                 linear: *linear,
             })
             .collect();
-        let within: u64 = total.poses.iter().map(|p| p.2).sum();
+        let within: u64 = total.poses.iter().map(|p| p.within).sum();
         let evaluations = total.robots * self.nominal.len() as u64;
+        let (mut position, mut orientation) = (Moments::default(), Moments::default());
+        for p in &total.poses {
+            position.merge(&p.position);
+            orientation.merge(&p.orientation);
+        }
         MonteCarloReport {
             samples: total.robots,
             seed: self.options.seed,
             distribution: self.options.distribution,
             evaluations,
-            position: total.position.stats(),
-            orientation: total.orientation.stats(),
+            position: stream::stats(&position, &total.position, evaluations),
+            orientation: stream::stats(&orientation, &total.orientation, evaluations),
             target_position: self.options.target_position,
             target_orientation: self.options.target_orientation,
             within_target: has_target.then(|| within as f64 / evaluations.max(1) as f64),
@@ -637,8 +720,8 @@ fn max_prediction(per_pose: &[LinearPrediction]) -> LinearPrediction {
 }
 
 /// [`PLOT_BINS`] bars covering the observed maximum, each an exact sum of whole fine bins.
-fn plot_histogram(position: &Stream) -> Histogram {
-    let (fine, overflow) = position.bins();
+fn plot_histogram(position: &Bins) -> Histogram {
+    let (fine, overflow) = position.counts();
     let used = fine.iter().rposition(|&c| c > 0).map_or(1, |i| i + 1);
     let group = used.div_ceil(PLOT_BINS);
     let counts = fine

@@ -1,4 +1,5 @@
-//! Streaming statistics of one error quantity: memory fixed in advance, whatever the sample count.
+//! Streaming statistics of one error quantity: memory fixed in advance, whatever the sample
+//! count.
 //!
 //! Mean and RMS come from running sums, the maximum is exact, and percentiles come from a
 //! histogram of fixed bins on `[0, hi)` chosen before sampling (the linear worst-case bound times a
@@ -9,78 +10,69 @@
 
 use super::ErrorStats;
 
-/// Running statistics of one quantity.
-#[derive(Clone, Debug)]
-pub(super) struct Stream {
-    count: u64,
+/// Exact running moments and maximum of one quantity.
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct Moments {
     sum: f64,
     sum_sq: f64,
     max: f64,
-    width: f64,
-    inv_width: f64,
-    bins: Vec<u64>,
-    overflow: u64,
 }
 
-impl Stream {
-    /// Empty statistics with `bins` bins on `[0, hi)`; `hi` must be finite and > 0.
-    pub fn new(hi: f64, bins: usize) -> Self {
-        debug_assert!(hi.is_finite() && hi > 0.0);
-        let width = hi / bins as f64;
-        Stream {
-            count: 0,
-            sum: 0.0,
-            sum_sq: 0.0,
-            max: 0.0,
-            width,
-            inv_width: 1.0 / width,
-            bins: vec![0; bins],
-            overflow: 0,
-        }
-    }
-
+impl Moments {
     /// Adds one value (≥ 0).
-    #[inline]
+    #[inline(always)]
     pub fn push(&mut self, x: f64) {
-        self.count += 1;
         self.sum += x;
         self.sum_sq += x * x;
         self.max = self.max.max(x);
-        // The cast saturates, so huge values land past the end and count as overflow.
-        let i = (x * self.inv_width) as usize;
-        match self.bins.get_mut(i) {
-            Some(b) => *b += 1,
-            None => self.overflow += 1,
-        }
     }
 
-    /// Adds another stream with the same bins. Sums are floating-point, so the result depends on
-    /// the order of merging; callers merge in a fixed order.
-    pub fn merge(&mut self, other: &Stream) {
-        debug_assert_eq!(self.bins.len(), other.bins.len());
-        self.count += other.count;
+    /// Adds another run's moments. Sums are floating-point, so the result depends on the order of
+    /// merging; callers merge in a fixed order.
+    pub fn merge(&mut self, other: &Moments) {
         self.sum += other.sum;
         self.sum_sq += other.sum_sq;
         self.max = self.max.max(other.max);
-        for (a, b) in self.bins.iter_mut().zip(&other.bins) {
-            *a += b;
+    }
+}
+
+/// A histogram of fixed bins on `[0, hi)` plus one overflow bin.
+#[derive(Clone, Debug)]
+pub(super) struct Bins {
+    width: f64,
+    inv_width: f64,
+    /// `bins + 1` counts, the last one the overflow.
+    counts: Vec<u64>,
+}
+
+impl Bins {
+    /// `bins` empty bins on `[0, hi)`; `hi` must be finite and > 0.
+    pub fn new(hi: f64, bins: usize) -> Self {
+        debug_assert!(hi.is_finite() && hi > 0.0);
+        let width = hi / bins as f64;
+        Bins {
+            width,
+            inv_width: 1.0 / width,
+            counts: vec![0; bins + 1],
         }
-        self.overflow += other.overflow;
     }
 
-    /// The `q`-quantile (0 < q ≤ 1), interpolated inside its bin.
-    pub fn quantile(&self, q: f64) -> f64 {
-        let rank = q * self.count as f64;
-        let mut below = 0.0;
-        for (i, &c) in self.bins.iter().enumerate() {
-            let c = c as f64;
-            if c > 0.0 && below + c >= rank {
-                let x = (i as f64 + (rank - below) / c) * self.width;
-                return x.min(self.max);
-            }
-            below += c;
+    /// Counts one value (≥ 0).
+    #[inline(always)]
+    pub fn push(&mut self, x: f64) {
+        // `as i32` saturates (and sends NaN to 0) in a few instructions, where `as usize` takes a
+        // dozen without 64-bit unsigned conversion; the integer clamp then picks the overflow slot.
+        let last = self.counts.len() - 1;
+        let i = (x * self.inv_width) as i32 as usize;
+        self.counts[i.min(last)] += 1;
+    }
+
+    /// Adds another histogram with the same bins (integer counts: order does not matter).
+    pub fn merge(&mut self, other: &Bins) {
+        debug_assert_eq!(self.counts.len(), other.counts.len());
+        for (a, b) in self.counts.iter_mut().zip(&other.counts) {
+            *a += b;
         }
-        self.max
     }
 
     /// Bin width (the percentile resolution).
@@ -88,24 +80,41 @@ impl Stream {
         self.width
     }
 
-    /// The bin counts and the overflow count.
-    pub fn bins(&self) -> (&[u64], u64) {
-        (&self.bins, self.overflow)
+    /// The in-range bin counts and the overflow count.
+    pub fn counts(&self) -> (&[u64], u64) {
+        let (last, bins) = self.counts.split_last().expect("an overflow slot");
+        (bins, *last)
     }
 
-    /// The summary statistics.
-    pub fn stats(&self) -> ErrorStats {
-        let n = self.count.max(1) as f64;
-        ErrorStats {
-            max: self.max,
-            p99_73: self.quantile(0.9973),
-            p99: self.quantile(0.99),
-            p95: self.quantile(0.95),
-            mean: self.sum / n,
-            rms: (self.sum_sq / n).sqrt(),
-            resolution: self.width,
-            overflow: self.overflow,
+    /// The `q`-quantile (0 < q ≤ 1) of `count` values whose maximum is `max`, interpolated inside
+    /// its bin; `max` if it falls in the overflow.
+    pub fn quantile(&self, q: f64, count: u64, max: f64) -> f64 {
+        let rank = q * count as f64;
+        let mut below = 0.0;
+        for (i, &c) in self.counts().0.iter().enumerate() {
+            let c = c as f64;
+            if c > 0.0 && below + c >= rank {
+                let x = (i as f64 + (rank - below) / c) * self.width;
+                return x.min(max);
+            }
+            below += c;
         }
+        max
+    }
+}
+
+/// The summary statistics of `count` values with these moments and bins.
+pub(super) fn stats(m: &Moments, bins: &Bins, count: u64) -> ErrorStats {
+    let n = count.max(1) as f64;
+    ErrorStats {
+        max: m.max,
+        p99_73: bins.quantile(0.9973, count, m.max),
+        p99: bins.quantile(0.99, count, m.max),
+        p95: bins.quantile(0.95, count, m.max),
+        mean: m.sum / n,
+        rms: (m.sum_sq / n).sqrt(),
+        resolution: bins.width,
+        overflow: bins.counts().1,
     }
 }
 
@@ -113,22 +122,26 @@ impl Stream {
 mod tests {
     use super::*;
 
+    fn run(values: impl Iterator<Item = f64>, hi: f64, bins: usize) -> (Moments, Bins, u64) {
+        let (mut m, mut b, mut n) = (Moments::default(), Bins::new(hi, bins), 0);
+        for x in values {
+            m.push(x);
+            b.push(x);
+            n += 1;
+        }
+        (m, b, n)
+    }
+
     /// 0, 1, ..., 9999 (scaled): the exact q-quantile of a uniform grid is q · 10⁴, and the
     /// histogram value must lie within one bin width of it.
     #[test]
     fn quantiles_are_within_one_bin() {
-        let mut s = Stream::new(1.5, 512);
-        for i in 0..10_000 {
-            s.push(i as f64 * 1e-4);
-        }
+        let (m, b, n) = run((0..10_000).map(|i| i as f64 * 1e-4), 1.5, 512);
         for q in [0.5, 0.95, 0.99, 0.9973] {
-            assert!(
-                (s.quantile(q) - q).abs() <= s.width(),
-                "q = {q}: {}",
-                s.quantile(q)
-            );
+            let x = b.quantile(q, n, m.max);
+            assert!((x - q).abs() <= b.width(), "q = {q}: {x}");
         }
-        let st = s.stats();
+        let st = stats(&m, &b, n);
         assert_eq!(st.max, 0.9999);
         assert!((st.mean - 0.49995).abs() < 1e-12);
         assert_eq!(st.overflow, 0);
@@ -137,11 +150,10 @@ mod tests {
     /// A quantile that falls in the overflow is reported as the exact maximum.
     #[test]
     fn overflow_quantile_is_the_max() {
-        let mut s = Stream::new(1.0, 10);
-        for x in [0.1, 5.0, 7.0, 9.0] {
-            s.push(x);
-        }
-        assert_eq!(s.stats().overflow, 3);
-        assert_eq!(s.quantile(0.99), 9.0);
+        let (m, b, n) = run([0.1, 5.0, 7.0, 9.0, f64::INFINITY].into_iter(), 1.0, 10);
+        let st = stats(&m, &b, n);
+        assert_eq!(st.overflow, 4);
+        assert_eq!(st.p99, f64::INFINITY);
+        assert_eq!(b.counts().0[1], 1);
     }
 }

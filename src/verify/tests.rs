@@ -394,3 +394,26 @@ fn table_json_and_svg_render() {
     assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
     assert!(svg.contains("linear worst case") && svg.contains("target"));
 }
+
+/// The AVX build of the chunk loop gives the same bits as the portable one, so reports do not
+/// depend on the processor either.
+#[cfg(target_arch = "x86_64")]
+#[test]
+fn avx_and_portable_chunks_agree() {
+    if !std::arch::is_x86_feature_detected!("avx") {
+        return;
+    }
+    for p in [puma560(), planar_3r(10e-6, 1e-4)] {
+        let Model::Chain { chain, poses } = &p.model else {
+            unreachable!()
+        };
+        let options = MonteCarloOptions::new(CHUNK + 3, 8);
+        let sim = Simulation::new(&p, chain, poses, &p.tolerances, &options).unwrap();
+        for c in 0..2 {
+            // SAFETY: AVX support checked above.
+            let avx = unsafe { sim.run_chunk_avx(c) };
+            let portable = sim.run_chunk_portable(c);
+            assert_eq!(sim.report(&avx), sim.report(&portable));
+        }
+    }
+}
