@@ -22,7 +22,7 @@
 //!
 //! # Speed
 //! Per robot the link sines and cosines are computed once; per pose the nominal ones are shared
-//! by every robot; [`LANES`] robots are evaluated side by side so the link products vectorise
+//! by every robot; four robots are evaluated side by side so the link products vectorise
 //! (see the `robot` submodule).
 //!
 //! # Memory
