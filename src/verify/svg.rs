@@ -147,14 +147,24 @@ pub fn histogram_svg(report: &MonteCarloReport, target: Option<f64>, units: Leng
     if let Some(t) = target {
         lines.push(("target", t, "#c0392b", "2,2"));
     }
-    let legend_x = LEFT + pw - 190.0;
-    for (k, (name, value, colour, dash)) in lines.into_iter().enumerate() {
+    for &(_, value, colour, dash) in &lines {
         let px = sx(u(value));
         let _ = writeln!(
             s,
             r#"<line x1="{px:.2}" y1="{TOP}" x2="{px:.2}" y2="{}" stroke="{colour}" stroke-width="1.5" stroke-dasharray="{dash}"/>"#,
             TOP + ph
         );
+    }
+    // The legend sits on a white box so the lines it names don't cross its text.
+    let legend_x = LEFT + pw - 190.0;
+    let _ = writeln!(
+        s,
+        r##"<rect x="{}" y="{}" width="188" height="{}" fill="white" fill-opacity="0.9" stroke="#999999"/>"##,
+        legend_x - 8.0,
+        TOP + 2.0,
+        18.0 * lines.len() as f64 + 6.0
+    );
+    for (k, (name, value, colour, dash)) in lines.into_iter().enumerate() {
         let ly = TOP + 14.0 + 18.0 * k as f64;
         let _ = writeln!(
             s,
