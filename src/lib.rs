@@ -22,6 +22,7 @@
 //! | [`cost`] | tolerance-cost models and their cone encodings |
 //! | [`allocate`] | the conic program of the cheapest tolerances, its solution and check |
 //! | [`report`] | tables and JSON for people and scripts |
+//! | [`verify`] | Monte Carlo of the nonlinear kinematics against the linear predictions |
 #![warn(missing_docs)]
 
 pub mod allocate;
@@ -33,6 +34,8 @@ pub mod measures;
 pub mod problem;
 pub mod report;
 pub mod units;
+pub mod verify;
+pub mod verify;
 
 pub use error::{Error, InputError};
 pub use problem::Problem;
