@@ -5,8 +5,9 @@ use std::path::PathBuf;
 
 /// Everything that can go wrong in the library.
 ///
-/// Bad input is an error; so, for the command line, are an infeasible target, a failed solve and
-/// a failed check, each with its own exit code ([`Error::exit_code`]).
+/// Bad input and unusable data are errors. An infeasible target, a solver that stops without an
+/// answer and a failed check are *outcomes*, reported in an [`crate::allocate::Allocation`]; the
+/// command line gives each its own exit code (1 check failed, 3 infeasible, 4 solver failure).
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// A problem file or tolerance file that is not valid.
@@ -21,31 +22,27 @@ pub enum Error {
         #[source]
         source: std::io::Error,
     },
-    /// The solver stopped without an answer (iteration limit, numerical trouble).
-    #[error("solver failed: {0}")]
-    Solver(String),
-    /// The targets cannot be met within the bounds.
-    #[error("infeasible: {0}")]
-    Infeasible(String),
-    /// A check of an allocation (re-evaluation, Monte Carlo) did not pass.
-    #[error("check failed: {0}")]
-    CheckFailed(String),
+    /// An allocation that could not be set up or solved.
+    #[error(transparent)]
+    Allocate(#[from] crate::allocate::AllocateError),
+    /// A Monte Carlo run that could not be set up.
+    #[error(transparent)]
+    Verify(#[from] crate::verify::VerifyError),
 }
 
 impl Error {
-    /// The process exit code for this error: 1 check failed, 2 bad input or I/O, 3 infeasible,
-    /// 4 solver failure (0 is success).
+    /// The process exit code for this error: 2 for bad input or I/O, 4 for data the solver
+    /// refused.
     ///
     /// ```
-    /// use tolalloc::Error;
-    /// assert_eq!(Error::Infeasible("target 0.01 mm".into()).exit_code(), 3);
+    /// use tolalloc::{Error, Problem};
+    /// let e = Problem::from_toml_str("[chain]\nconvention = \"sideways\"", "p.toml").unwrap_err();
+    /// assert_eq!(e.exit_code(), 2);
     /// ```
     pub fn exit_code(&self) -> u8 {
         match self {
-            Error::CheckFailed(_) => 1,
-            Error::Input(_) | Error::Io { .. } => 2,
-            Error::Infeasible(_) => 3,
-            Error::Solver(_) => 4,
+            Error::Input(_) | Error::Io { .. } | Error::Verify(_) => 2,
+            Error::Allocate(e) => e.exit_code(),
         }
     }
 }
@@ -125,7 +122,7 @@ mod tests {
             source: std::io::Error::from(std::io::ErrorKind::NotFound),
         };
         assert_eq!(io.exit_code(), 2);
-        assert_eq!(Error::CheckFailed(String::new()).exit_code(), 1);
-        assert_eq!(Error::Solver(String::new()).exit_code(), 4);
+        let solver = crate::allocate::AllocateError::Solver("refused".into());
+        assert_eq!(Error::from(solver).exit_code(), 4);
     }
 }

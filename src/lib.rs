@@ -35,7 +35,6 @@ pub mod problem;
 pub mod report;
 pub mod units;
 pub mod verify;
-pub mod verify;
 
 pub use error::{Error, InputError};
 pub use problem::Problem;

@@ -126,3 +126,155 @@ fn usage_errors_exit_64_and_missing_files_exit_2() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("no_such_file.toml"));
     assert_eq!(tolalloc(&["--help"]).status.code(), Some(0));
 }
+
+/// A scratch file under the target directory, removed when dropped.
+struct Scratch(std::path::PathBuf);
+
+impl Scratch {
+    fn new(name: &str, text: &str) -> Scratch {
+        let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"));
+        let path = dir.join(format!("{}-{name}", std::process::id()));
+        std::fs::write(&path, text).unwrap();
+        Scratch(path)
+    }
+    fn path(&self) -> &str {
+        self.0.to_str().unwrap()
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
+#[test]
+fn allocate_meets_the_target_and_feeds_back_into_analyze() {
+    let doc = json(&[
+        "allocate",
+        "problems/puma560_alloc.toml",
+        "--format",
+        "json",
+    ]);
+    assert_eq!(doc["status"], "solved");
+    assert_eq!(doc["check"]["passed"], true);
+    // The file's target: 0.5 mm worst case.
+    let achieved = doc["achieved"]["position"].as_f64().unwrap();
+    assert!(achieved <= 0.5 * (1.0 + 1e-6), "{achieved}");
+    assert!(doc["marginal_cost"].as_f64().unwrap() < 0.0);
+    for t in doc["tolerances"].as_array().unwrap() {
+        for key in ["name", "value", "unit", "cost", "at_bound"] {
+            assert!(t.get(key).is_some(), "{key} missing in {t}");
+        }
+    }
+    // Re-evaluated by the analysis code, the allocated design has the achieved accuracy.
+    let alloc = Scratch::new("alloc.json", &doc.to_string());
+    let analysis = json(&[
+        "analyze",
+        "problems/puma560_alloc.toml",
+        "--tolerances",
+        alloc.path(),
+        "--measure",
+        "worst-case",
+        "--format",
+        "json",
+    ]);
+    let reevaluated = analysis["accuracy"]["position"].as_f64().unwrap();
+    assert!(
+        (reevaluated - achieved).abs() < 1e-6 * achieved,
+        "{reevaluated} vs {achieved}"
+    );
+    // The simulated robots stay within the first-order worst-case bound.
+    let mc = json(&[
+        "verify",
+        "problems/puma560_alloc.toml",
+        "--tolerances",
+        alloc.path(),
+        "--samples",
+        "2000",
+        "--format",
+        "json",
+    ]);
+    assert_eq!(mc["units"]["length"], "mm");
+    let max = mc["position"]["max"].as_f64().unwrap();
+    let bound = mc["linear"]["position_worst_case"].as_f64().unwrap();
+    assert!(
+        max > 0.0 && max <= bound * (1.0 + 1e-3),
+        "MC max {max} vs bound {bound}"
+    );
+}
+
+#[test]
+fn allocate_with_verify_adds_the_monte_carlo() {
+    // A linear model has no kinematics to simulate: said before anything is solved.
+    let out = tolalloc(&["allocate", "problems/stackup.toml", "--verify", "1000"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("kinematic chain"));
+    let doc = json(&[
+        "allocate",
+        "problems/ur5_alloc.toml",
+        "--format",
+        "json",
+        "--verify",
+        "500",
+    ]);
+    assert!(doc["monte_carlo"]["position"]["max"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn infeasible_target_exits_3_with_a_diagnosis() {
+    // The fixed bearing tolerance alone (0.012 mm, sensitivity 1) exceeds a 0.001 mm target.
+    let text = std::fs::read_to_string("problems/stackup.toml")
+        .unwrap()
+        .replace("target = \"0.1 mm\"", "target = \"0.001 mm\"");
+    let file = Scratch::new("tight.toml", &text);
+    let out = tolalloc(&["allocate", file.path()]);
+    assert_eq!(out.status.code(), Some(3));
+    let report = String::from_utf8_lossy(&out.stdout);
+    assert!(report.contains("infeasible"), "{report}");
+}
+
+#[test]
+fn allocate_without_an_allocation_section_is_bad_input() {
+    let out = tolalloc(&["allocate", "problems/puma560.toml"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("[allocation]"));
+}
+
+#[test]
+fn pareto_writes_table_and_svg() {
+    let svg = Scratch::new("pareto.svg", "");
+    let out = tolalloc(&[
+        "pareto",
+        "problems/stackup.toml",
+        "--from",
+        "0.05 mm",
+        "--to",
+        "0.2",
+        "--steps",
+        "4",
+        "--format",
+        "csv",
+        "--svg",
+        svg.path(),
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(String::from_utf8_lossy(&out.stdout).lines().count(), 5);
+    let plot = std::fs::read_to_string(svg.path()).unwrap();
+    assert!(plot.starts_with("<svg") && plot.contains("<polyline"));
+    let bad = tolalloc(&[
+        "pareto",
+        "problems/stackup.toml",
+        "--from",
+        "0.05 deg",
+        "--to",
+        "1",
+    ]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--from"));
+}

@@ -370,6 +370,33 @@ pub struct Allocation {
     pub check: Option<Check>,
 }
 
+impl Allocation {
+    /// The command line's exit code for this outcome: 0 allocated and checked, 1 the check
+    /// failed, 3 infeasible, 4 solver failure.
+    pub fn exit_code(&self) -> u8 {
+        match &self.status {
+            Status::Solved | Status::AlmostSolved => {
+                if self.check.as_ref().is_some_and(|c| c.passed) {
+                    0
+                } else {
+                    1
+                }
+            }
+            Status::Infeasible => 3,
+            Status::SolverFailure(_) => 4,
+        }
+    }
+
+    /// The allocated tolerances as a per-source vector for the analysis and the Monte Carlo
+    /// (`None` where a source is exact).
+    pub fn tolerance_vector(&self) -> Vec<Option<f64>> {
+        self.tolerances
+            .iter()
+            .map(|t| (t.value > 0.0).then_some(t.value))
+            .collect()
+    }
+}
+
 /// Allocate the tolerances of `problem`: the cheapest free tolerances within their bounds whose
 /// linear measure meets every target at every case, then the [`Check`] of the result.
 ///

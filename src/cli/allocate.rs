@@ -1,67 +1,37 @@
-//! `tolalloc allocate` and `tolalloc pareto`: argument parsing and printing around
+//! `tolalloc allocate` and `tolalloc pareto`: arguments and printing around
 //! [`tolalloc::allocate`]; the reports themselves are [`tolalloc::report::allocation`].
-//!
-//! Exit codes: 0 allocated and checked, 1 the check failed, 3 infeasible, 4 solver failure (2,
-//! bad input, comes from the caller's error path via `AllocateError::exit_code`).
 
-use clap::{Args, ValueEnum};
-use std::path::{Path, PathBuf};
-use tolalloc::Problem;
-use tolalloc::allocate::{
-    AllocateError, AllocateOptions, Allocation, ParetoPoint, Status, allocate, pareto,
-};
+use super::{FormatArg, MeasureArg, emit, length_option, load, write};
+use clap::Args;
+use std::path::PathBuf;
+use tolalloc::Error;
+use tolalloc::allocate::{AllocateOptions, ParetoPoint, Status, allocate, pareto};
 use tolalloc::measures::Measure;
+use tolalloc::problem::Model;
 use tolalloc::report::allocation as report;
 use tolalloc::report::pareto_svg::pareto_svg;
-use tolalloc::units::LengthUnit;
-
-/// The measure a target is stated in.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum MeasureArg {
-    /// Independent signs per source: a guaranteed first-order bound.
-    WorstCase,
-    /// Root-sum-square with independent source errors.
-    Rss,
-    /// The paper's measure: every source at +t together.
-    Paper,
-}
-
-impl From<MeasureArg> for Measure {
-    fn from(m: MeasureArg) -> Measure {
-        match m {
-            MeasureArg::WorstCase => Measure::WorstCase,
-            MeasureArg::Rss => Measure::Rss,
-            MeasureArg::Paper => Measure::Paper,
-        }
-    }
-}
-
-/// Output format of a report.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, ValueEnum)]
-pub enum Format {
-    /// Aligned text for people.
-    #[default]
-    Table,
-    /// JSON for scripts (schema in `tolalloc::report::allocation`).
-    Json,
-    /// One row per tolerance (per target for `pareto`).
-    Csv,
-}
 
 /// Allocate the cheapest tolerances that meet the problem's accuracy targets.
 #[derive(Args, Debug, Clone)]
 pub struct AllocateArgs {
     /// The problem file (TOML) with an [allocation] section.
     pub file: PathBuf,
-    /// The measure the targets are stated in (default: the file's).
+    /// The measure the targets are stated in (default: the file's, else worst-case).
     #[arg(long, value_enum)]
     pub measure: Option<MeasureArg>,
     /// Report format.
-    #[arg(long, value_enum, default_value_t = Format::Table)]
-    pub format: Format,
+    #[arg(long, value_enum, default_value = "table")]
+    pub format: FormatArg,
     /// Write the report to this file instead of standard output.
     #[arg(long, value_name = "PATH")]
     pub out: Option<PathBuf>,
+    /// Also simulate N as-built robots with the allocated tolerances (Monte Carlo on the
+    /// nonlinear kinematics, errors uniform on ±t).
+    #[arg(long, value_name = "N")]
+    pub verify: Option<u64>,
+    /// Seed of the Monte Carlo of `--verify`.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
 }
 
 /// Sweep the position target and report the cost of accuracy.
@@ -78,124 +48,99 @@ pub struct ParetoArgs {
     /// Number of targets, both ends included.
     #[arg(long, value_name = "N", default_value_t = 10)]
     pub steps: usize,
-    /// The measure the targets are stated in (default: the file's).
+    /// The measure the targets are stated in (default: the file's, else worst-case).
     #[arg(long, value_enum)]
     pub measure: Option<MeasureArg>,
     /// Report format.
-    #[arg(long, value_enum, default_value_t = Format::Table)]
-    pub format: Format,
+    #[arg(long, value_enum, default_value = "table")]
+    pub format: FormatArg,
     /// Also write the cost-of-accuracy curve as SVG to this file.
     #[arg(long, value_name = "PATH")]
     pub svg: Option<PathBuf>,
 }
 
-/// The exit code of an allocation outcome.
-pub fn exit_code(a: &Allocation) -> u8 {
-    match &a.status {
-        Status::Solved | Status::AlmostSolved => {
-            if a.check.as_ref().is_some_and(|c| c.passed) {
-                0
-            } else {
-                1
-            }
-        }
-        Status::Infeasible => 3,
-        Status::SolverFailure(_) => 4,
+/// `tolalloc allocate`: print (or write) the report; returns the exit code of the outcome.
+pub fn run_allocate(args: &AllocateArgs) -> Result<u8, Error> {
+    let problem = load(&args.file, None)?;
+    if args.verify.is_some() && matches!(problem.model, Model::Linear { .. }) {
+        // Fail before the solve: the Monte Carlo simulates kinematic chains only.
+        return Err(tolalloc::verify::VerifyError::LinearModel(problem.name.clone()).into());
     }
-}
-
-/// Allocate and render the report; returns (report, exit code).
-pub fn allocate_report(
-    args: &AllocateArgs,
-    problem: &Problem,
-) -> Result<(String, u8), AllocateError> {
     let options = AllocateOptions {
         measure: args.measure.map(Measure::from),
         ..AllocateOptions::default()
     };
-    let a = allocate(problem, &options)?;
+    let a = allocate(&problem, &options)?;
+    let monte_carlo = match args.verify {
+        Some(samples) if a.status.has_solution() => Some(super::verify::simulate(
+            &problem,
+            &a.tolerance_vector(),
+            samples,
+            args.seed,
+            problem.analysis.distribution,
+        )?),
+        _ => None,
+    };
     let text = match args.format {
-        Format::Table => report::table(problem, &a),
-        Format::Json => report::json(problem, &a),
-        Format::Csv => report::csv(problem, &a),
+        FormatArg::Table => {
+            let mut text = report::table(&problem, &a);
+            if let Some(mc) = &monte_carlo {
+                text.push_str("\nMonte Carlo of the allocated tolerances\n");
+                text.push_str(&tolalloc::report::monte_carlo::format_table(
+                    mc,
+                    problem.units,
+                ));
+            }
+            text
+        }
+        FormatArg::Json => {
+            let mut doc: serde_json::Value =
+                serde_json::from_str(&report::json(&problem, &a)).expect("the report is JSON");
+            if let Some(mc) = &monte_carlo {
+                doc["monte_carlo"] = tolalloc::report::monte_carlo::json(mc, problem.units);
+            }
+            serde_json::to_string_pretty(&doc).expect("JSON serialises") + "\n"
+        }
+        FormatArg::Csv => report::csv(&problem, &a),
     };
-    Ok((text, exit_code(&a)))
-}
-
-/// `tolalloc allocate`: print (or write) the report; returns the exit code.
-pub fn run_allocate(args: &AllocateArgs, problem: &Problem) -> Result<u8, AllocateError> {
-    let (text, code) = allocate_report(args, problem)?;
     emit(&text, args.out.as_deref())?;
-    Ok(code)
+    Ok(a.exit_code())
 }
 
-/// A length from the command line: a quantity such as "0.2 mm" or "0.008 in", or a bare number
-/// in the problem's display length unit. Unit symbols are read with [`LengthUnit`]'s own names.
-pub fn parse_length(text: &str, default: LengthUnit) -> Result<f64, String> {
-    let text = text.trim();
-    let split = text
-        .find(|c: char| !(c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'e' | 'E')))
-        .unwrap_or(text.len());
-    // "1e-3mm" splits after the exponent; "5em" would not parse as a number and is rejected.
-    let (number, unit) = text.split_at(split);
-    let value: f64 = number
-        .trim()
-        .parse()
-        .map_err(|_| format!("{text:?} is not a length such as \"0.2 mm\""))?;
-    let unit = unit.trim();
-    let unit = if unit.is_empty() {
-        default
-    } else {
-        serde_json::from_value::<LengthUnit>(serde_json::Value::String(unit.to_string()))
-            .map_err(|_| format!("{unit:?} in {text:?} is not a length unit (m, mm, um, in)"))?
-    };
-    let si = value * unit.metres();
-    if si.is_finite() && si > 0.0 {
-        Ok(si)
-    } else {
-        Err(format!("{text:?} must be a positive length"))
-    }
-}
-
-/// Sweep and render the report; returns (report, SVG, exit code).
-pub fn pareto_report(
-    args: &ParetoArgs,
-    problem: &Problem,
-) -> Result<(String, String, u8), AllocateError> {
-    let unit = problem.units.length;
-    let parse = |text: &str| {
-        parse_length(text, unit).map_err(|reason| AllocateError::Source {
-            name: "pareto target".into(),
-            reason,
-        })
-    };
-    let (from, to) = (parse(&args.from)?, parse(&args.to)?);
+/// `tolalloc pareto`: print the sweep, write the SVG if asked; returns the exit code.
+pub fn run_pareto(args: &ParetoArgs) -> Result<u8, Error> {
+    let problem = load(&args.file, None)?;
+    let from = length_option("--from", &args.from, &problem)?;
+    let to = length_option("--to", &args.to, &problem)?;
     let options = AllocateOptions {
         measure: args.measure.map(Measure::from),
         ..AllocateOptions::default()
     };
-    let points = pareto(problem, &options, from, to, args.steps)?;
+    let points = pareto(&problem, &options, from, to, args.steps)?;
     let measure = options
         .measure
         .or(problem.allocation.as_ref().map(|s| s.measure))
         .unwrap_or(Measure::WorstCase);
     let text = match args.format {
-        Format::Table => report::pareto_table(problem, measure, &points),
-        Format::Json => report::pareto_json(problem, measure, &points),
-        Format::Csv => report::pareto_csv(problem, &points),
+        FormatArg::Table => report::pareto_table(&problem, measure, &points),
+        FormatArg::Json => report::pareto_json(&problem, measure, &points),
+        FormatArg::Csv => report::pareto_csv(&problem, &points),
     };
-    let title = format!(
-        "Cost of accuracy: {} ({} measure)",
-        problem.name,
-        measure.name()
-    );
-    let svg = pareto_svg(&points, unit, &title);
-    Ok((text, svg, pareto_exit_code(&points)))
+    emit(&text, None)?;
+    if let Some(path) = &args.svg {
+        let title = format!(
+            "Cost of accuracy: {} ({} measure)",
+            problem.name,
+            measure.name()
+        );
+        write(path, &pareto_svg(&points, problem.units.length, &title))?;
+    }
+    Ok(pareto_exit_code(&points))
 }
 
-/// 0 when every target was solved or proven infeasible and at least one solved; 3 when none is
+/// 0 when at least one target was solved and the solver failed at none; 3 when none is
 /// feasible; 4 when the solver failed at any target.
-pub fn pareto_exit_code(points: &[ParetoPoint]) -> u8 {
+fn pareto_exit_code(points: &[ParetoPoint]) -> u8 {
     if points
         .iter()
         .any(|p| matches!(p.status, Status::SolverFailure(_)))
@@ -206,31 +151,4 @@ pub fn pareto_exit_code(points: &[ParetoPoint]) -> u8 {
     } else {
         3
     }
-}
-
-/// `tolalloc pareto`: print the sweep, write the SVG if asked; returns the exit code.
-pub fn run_pareto(args: &ParetoArgs, problem: &Problem) -> Result<u8, AllocateError> {
-    let (text, svg, code) = pareto_report(args, problem)?;
-    emit(&text, None)?;
-    if let Some(path) = &args.svg {
-        write(path, &svg)?;
-    }
-    Ok(code)
-}
-
-fn emit(text: &str, out: Option<&Path>) -> Result<(), AllocateError> {
-    match out {
-        Some(path) => write(path, text),
-        None => {
-            print!("{text}");
-            Ok(())
-        }
-    }
-}
-
-fn write(path: &Path, text: &str) -> Result<(), AllocateError> {
-    std::fs::write(path, text).map_err(|source| AllocateError::Io {
-        path: path.to_path_buf(),
-        source,
-    })
 }

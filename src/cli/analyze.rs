@@ -1,11 +1,11 @@
 //! `tolalloc analyze`.
 
-use super::{DistArg, FormatArg, MeasureArg, distribution};
+use super::{DistArg, FormatArg, MeasureArg, distribution, emit, load};
 use clap::Args;
 use std::path::PathBuf;
+use tolalloc::Error;
 use tolalloc::measures::{Settings, analyze};
-use tolalloc::report::analysis::{to_json, to_text};
-use tolalloc::{Error, Problem};
+use tolalloc::report::analysis::{to_csv, to_json, to_text};
 
 /// Arguments of `tolalloc analyze`.
 #[derive(Debug, Args)]
@@ -21,7 +21,7 @@ pub struct AnalyzeArgs {
     /// Coverage factor of the normal distribution (t = k σ); implies `--dist normal`.
     #[arg(long)]
     pub k: Option<f64>,
-    /// Output format.
+    /// Output format (csv: one row per pose).
     #[arg(long, value_enum, default_value = "table")]
     pub format: FormatArg,
     /// Tolerances to analyse instead of the file's: the JSON written by `tolalloc allocate`.
@@ -31,26 +31,21 @@ pub struct AnalyzeArgs {
 
 /// Run `analyze`; prints the report on standard output.
 pub fn run(args: &AnalyzeArgs) -> Result<u8, Error> {
-    let mut problem = Problem::from_path(&args.file)?;
-    if let Some(path) = &args.tolerances {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-            path: path.clone(),
-            source,
-        })?;
-        tolalloc::problem::apply_tolerances_json(&mut problem, &text, &path.display().to_string())?;
-    }
+    let problem = load(&args.file, args.tolerances.as_ref())?;
     let settings = Settings {
         measure: args.measure.map_or(problem.analysis.measure, Into::into),
         distribution: distribution(args.dist, args.k, problem.analysis.distribution),
     };
     let analysis = analyze(&problem, &settings);
-    match args.format {
-        FormatArg::Table => print!("{}", to_text(&problem, &analysis)),
+    let text = match args.format {
+        FormatArg::Table => to_text(&problem, &analysis),
         FormatArg::Json => {
-            let json = serde_json::to_string_pretty(&to_json(&problem, &analysis))
-                .expect("the analysis serialises");
-            println!("{json}");
+            serde_json::to_string_pretty(&to_json(&problem, &analysis))
+                .expect("the analysis serialises")
+                + "\n"
         }
-    }
+        FormatArg::Csv => to_csv(&problem, &analysis),
+    };
+    emit(&text, None)?;
     Ok(0)
 }

@@ -1,73 +1,42 @@
 //! `tolalloc verify`: Monte Carlo of the nonlinear kinematics against the linear predictions.
 
-use clap::{Args, ValueEnum};
+use super::{DistArg, FormatArg, distribution, emit, load, write};
+use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use std::io::{IsTerminal, Write};
+use std::io::IsTerminal;
 use std::path::PathBuf;
-use tolalloc::Problem;
 use tolalloc::measures::Distribution;
-use tolalloc::verify::{MonteCarloOptions, VerifyError, format_table, histogram_svg, monte_carlo};
+use tolalloc::report::histogram_svg::histogram_svg;
+use tolalloc::report::monte_carlo as report;
+use tolalloc::verify::{MonteCarloOptions, MonteCarloReport, monte_carlo};
+use tolalloc::{Error, Problem};
 
 /// Arguments of `tolalloc verify`.
 #[derive(Args, Debug, Clone)]
 pub struct VerifyArgs {
     /// The problem file.
     pub file: PathBuf,
+    /// Tolerances to simulate instead of the file's: the JSON written by `tolalloc allocate`.
+    #[arg(long, value_name = "PATH")]
+    pub tolerances: Option<PathBuf>,
     /// Number of simulated robots; each is evaluated at every pose.
     #[arg(long, default_value_t = 100_000)]
     pub samples: u64,
     /// Seed of the random streams (the same seed gives the same report on any thread count).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Distribution of each source error.
-    #[arg(long, value_enum, default_value_t = DistArg::Uniform)]
-    pub dist: DistArg,
-    /// Coverage factor of the normal distribution: t = k σ.
-    #[arg(long, default_value_t = 3.0)]
-    pub k: f64,
-    /// Output format.
-    #[arg(long, value_enum, default_value_t = Format::Table)]
-    pub format: Format,
+    /// Distribution of each source error (default: the file's, else uniform).
+    #[arg(long, value_enum)]
+    pub dist: Option<DistArg>,
+    /// Coverage factor of the normal distribution, t = k σ; implies `--dist normal`.
+    #[arg(long)]
+    pub k: Option<f64>,
+    /// Output format (csv: one row per pose).
+    #[arg(long, value_enum, default_value = "table")]
+    pub format: FormatArg,
     /// Write an SVG histogram of the position error to this path.
     #[arg(long, value_name = "PATH.svg")]
     pub histogram: Option<PathBuf>,
-}
-
-/// `--dist`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum DistArg {
-    /// Uniform on ±t.
-    Uniform,
-    /// Normal with t = k σ.
-    Normal,
-}
-
-/// `--format`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum Format {
-    /// Tables for people, in the problem's display units.
-    Table,
-    /// The whole report as JSON, SI units (m, rad).
-    Json,
-}
-
-/// What can go wrong in `verify` after the problem is loaded.
-#[derive(Debug, thiserror::Error)]
-pub enum VerifyCommandError {
-    /// The Monte Carlo rejected its inputs.
-    #[error(transparent)]
-    Verify(#[from] VerifyError),
-    /// The report could not be serialised.
-    #[error("cannot write the JSON report")]
-    Json(#[from] serde_json::Error),
-    /// Output could not be written.
-    #[error("cannot write {path}")]
-    Write {
-        /// Where (`stdout` or the histogram's path).
-        path: String,
-        /// Why.
-        source: std::io::Error,
-    },
 }
 
 /// A progress bar only for a person watching: stderr a terminal and not under CI.
@@ -84,11 +53,16 @@ fn progress_bar(samples: u64) -> Option<ProgressBar> {
     Some(bar)
 }
 
-/// Runs the Monte Carlo of `problem` (loaded from `args.file` by the caller) with its own
-/// tolerances, and prints the report; the targets of its `[allocation]` section, if any, give the
-/// within-target fraction.
-pub fn run(args: &VerifyArgs, problem: &Problem) -> Result<(), VerifyCommandError> {
-    let bar = progress_bar(args.samples);
+/// The Monte Carlo of `problem` with `tolerances`, with a progress bar on a terminal; the targets
+/// of its `[allocation]` section, if any, give the within-target fraction.
+pub fn simulate(
+    problem: &Problem,
+    tolerances: &[Option<f64>],
+    samples: u64,
+    seed: u64,
+    distribution: Distribution,
+) -> Result<MonteCarloReport, Error> {
+    let bar = progress_bar(samples);
     // Chunks finish slightly out of order across threads; never move the bar backwards.
     let progress = |n: u64| {
         if let Some(bar) = &bar {
@@ -97,112 +71,36 @@ pub fn run(args: &VerifyArgs, problem: &Problem) -> Result<(), VerifyCommandErro
     };
     let spec = problem.allocation.as_ref();
     let options = MonteCarloOptions {
-        samples: args.samples,
-        seed: args.seed,
-        distribution: match args.dist {
-            DistArg::Uniform => Distribution::Uniform,
-            DistArg::Normal => Distribution::Normal { k: args.k },
-        },
+        samples,
+        seed,
+        distribution,
         target_position: spec.map(|s| s.target_position),
         target_orientation: spec.and_then(|s| s.target_orientation),
         progress: bar.as_ref().map(|_| &progress as &(dyn Fn(u64) + Sync)),
     };
-    let report = monte_carlo(problem, &problem.tolerances, &options);
+    let report = monte_carlo(problem, tolerances, &options);
     if let Some(bar) = &bar {
         bar.finish_and_clear();
     }
-    let report = report?;
-
-    let text = match args.format {
-        Format::Table => format_table(&report, problem.units),
-        Format::Json => serde_json::to_string_pretty(&report)? + "\n",
-    };
-    std::io::stdout()
-        .write_all(text.as_bytes())
-        .map_err(|source| VerifyCommandError::Write {
-            path: "stdout".into(),
-            source,
-        })?;
-    if let Some(path) = &args.histogram {
-        let svg = histogram_svg(&report, options.target_position, problem.units.length);
-        std::fs::write(path, svg).map_err(|source| VerifyCommandError::Write {
-            path: path.display().to_string(),
-            source,
-        })?;
-    }
-    Ok(())
+    Ok(report?)
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use clap::Parser;
-    use tolalloc::kinematics::{Chain, Convention, Link};
-    use tolalloc::problem::{AnalysisSettings, Model, Pose};
-
-    #[derive(Parser)]
-    struct Cli {
-        #[command(flatten)]
-        verify: VerifyArgs,
-    }
-
-    /// A planar 2R arm with both joint zero offsets toleranced at 0.1 mrad.
-    fn two_link() -> Problem {
-        let chain = Chain::new(
-            Convention::Standard,
-            vec![Link::revolute(0.0, 1.0, 0.0, 0.0); 2],
-        );
-        let sources = tolalloc::error_model::sources(&chain);
-        let mut tolerances = vec![None; sources.len()];
-        tolerances[3] = Some(1e-4);
-        tolerances[7] = Some(1e-4);
-        Problem {
-            name: "2R".into(),
-            description: None,
-            source: None,
-            path: None,
-            units: Default::default(),
-            model: Model::Chain {
-                chain,
-                poses: vec![Pose {
-                    name: "bent".into(),
-                    q: vec![0.3, 1.2],
-                }],
-            },
-            sources,
-            tolerances,
-            analysis: AnalysisSettings::default(),
-            allocation: None,
+/// `tolalloc verify`: print the report, write the histogram if asked.
+pub fn run(args: &VerifyArgs) -> Result<u8, Error> {
+    let problem = load(&args.file, args.tolerances.as_ref())?;
+    let dist = distribution(args.dist, args.k, problem.analysis.distribution);
+    let mc = simulate(&problem, &problem.tolerances, args.samples, args.seed, dist)?;
+    let text = match args.format {
+        FormatArg::Table => report::format_table(&mc, problem.units),
+        FormatArg::Json => {
+            serde_json::to_string_pretty(&report::json(&mc, problem.units)).expect("JSON") + "\n"
         }
+        FormatArg::Csv => report::csv(&mc, problem.units),
+    };
+    emit(&text, None)?;
+    if let Some(path) = &args.histogram {
+        let target = problem.allocation.as_ref().map(|s| s.target_position);
+        write(path, &histogram_svg(&mc, target, problem.units.length))?;
     }
-
-    #[test]
-    fn defaults_match_the_documented_ones() {
-        let args = Cli::parse_from(["verify", "p.toml"]).verify;
-        assert_eq!((args.samples, args.seed, args.k), (100_000, 1, 3.0));
-        assert_eq!((args.dist, args.format), (DistArg::Uniform, Format::Table));
-    }
-
-    #[test]
-    fn writes_the_histogram() {
-        let svg = std::env::temp_dir().join(format!("tolalloc-verify-{}.svg", std::process::id()));
-        let svg_arg = svg.to_str().unwrap();
-        let args = Cli::parse_from([
-            "verify",
-            "p.toml",
-            "--samples",
-            "500",
-            "--dist",
-            "normal",
-            "--format",
-            "json",
-            "--histogram",
-            svg_arg,
-        ])
-        .verify;
-        run(&args, &two_link()).unwrap();
-        let text = std::fs::read_to_string(&svg).unwrap();
-        std::fs::remove_file(&svg).unwrap();
-        assert!(text.starts_with("<svg") && text.contains("linear RSS"));
-    }
+    Ok(0)
 }

@@ -14,8 +14,8 @@
 //!   "units": { "length": "mm", "angle": "deg" },
 //!   "targets": { "position": 0.5, "orientation": null | 0.01, "repeatability": null | 0.05 },
 //!   "total_cost": 123.4 | null,                            // null without a solution
-//!   "tolerances": [                                        // every source, in source order
-//!     { "name": "a2", "group": "a", "value": 0.0213, "unit": "mm", "free": true,
+//!   "tolerances": [                  // every source, in source order; value null = exact
+//!     { "name": "a2", "group": "a", "value": 0.0213 | null, "unit": "mm", "free": true,
 //!       "cost": 5.2 | null, "at_bound": false, "at_lower": false, "at_upper": false,
 //!       "no_influence": false, "bounds": [0.001, 1.0] | null }
 //!   ],
@@ -39,7 +39,7 @@
 //!                     "linear_repeatability_max": null | 0.05,
 //!                     "nonlinear_max": null | { "position": 0.5, "orientation": 0.01 },
 //!                     "nonlinear_scope": "all 200 poses", "worst_pose": "random 92",
-//!                     "degree_of_influence": [ { "groups": ["d"], "accuracy": 0.1,
+//!                     "degree_of_influence": [ { "parameters": ["d"], "accuracy": 0.1,
 //!                                                "accuracy_nonlinear": 0.1 | null,
 //!                                                "degree": 0.2 } ] }
 //! }
@@ -53,7 +53,7 @@
 //! `{ "problem", "measure", "unit", "points": [ { "target", "total_cost" | null,
 //! "marginal_cost" | null, "status" } ] }` with `target` in `unit` and `marginal_cost` per `unit`.
 
-use crate::allocate::{Allocation, ParetoPoint, Status, TargetKind};
+use crate::allocate::{AllocatedTolerance, Allocation, ParetoPoint, Status, TargetKind};
 use crate::error_model::Dimension;
 use crate::problem::Problem;
 use crate::units::DisplayUnits;
@@ -92,7 +92,8 @@ struct JsonTargets {
 struct JsonTolerance<'a> {
     name: &'a str,
     group: &'static str,
-    value: f64,
+    /// `null` for an exact source (no tolerance), so the document reads back as the same design.
+    value: Option<f64>,
     unit: &'static str,
     free: bool,
     cost: Option<f64>,
@@ -153,7 +154,7 @@ struct JsonValue {
 
 #[derive(Serialize)]
 struct JsonInfluence {
-    groups: Vec<&'static str>,
+    parameters: Vec<&'static str>,
     accuracy: f64,
     accuracy_nonlinear: Option<f64>,
     degree: f64,
@@ -233,7 +234,7 @@ pub fn json(problem: &Problem, a: &Allocation) -> String {
             .map(|t| JsonTolerance {
                 name: &t.name,
                 group: t.group.name(),
-                value: u.0.from_si(t.dimension, t.value),
+                value: (!is_exact(t)).then(|| u.0.from_si(t.dimension, t.value)),
                 unit: u.0.symbol(t.dimension),
                 free: t.free,
                 cost: t.cost,
@@ -304,7 +305,7 @@ pub fn json(problem: &Problem, a: &Allocation) -> String {
                 .degree_of_influence
                 .iter()
                 .map(|r| JsonInfluence {
-                    groups: r.groups.iter().map(|g| g.name()).collect(),
+                    parameters: r.groups.iter().map(|g| g.name()).collect(),
                     accuracy: u.len(r.accuracy),
                     accuracy_nonlinear: r.accuracy_nonlinear.map(|v| u.len(v)),
                     degree: r.degree,
@@ -315,7 +316,8 @@ pub fn json(problem: &Problem, a: &Allocation) -> String {
     serde_json::to_string_pretty(&doc).expect("plain data serialises") + "\n"
 }
 
-/// One CSV row per source: `name,group,value,unit,free,cost,at_lower,at_upper,no_influence`.
+/// One CSV row per source: `name,group,value,unit,free,cost,at_lower,at_upper,no_influence`
+/// (`value` empty for an exact source).
 pub fn csv(problem: &Problem, a: &Allocation) -> String {
     let mut out = String::from("name,group,value,unit,free,cost,at_lower,at_upper,no_influence\n");
     for t in &a.tolerances {
@@ -325,7 +327,11 @@ pub fn csv(problem: &Problem, a: &Allocation) -> String {
             "{},{},{},{},{},{},{},{},{}",
             csv_field(&t.name),
             t.group.name(),
-            problem.units.from_si(t.dimension, t.value),
+            if is_exact(t) {
+                String::new()
+            } else {
+                problem.units.from_si(t.dimension, t.value).to_string()
+            },
             problem.units.symbol(t.dimension),
             t.free,
             cost,
@@ -409,7 +415,9 @@ pub fn table(problem: &Problem, a: &Allocation) -> String {
         "source", "tolerance", "unit", "cost", "note"
     );
     for t in &a.tolerances {
-        let note = if t.no_influence {
+        let note = if is_exact(t) {
+            "exact"
+        } else if t.no_influence {
             "no influence"
         } else if !t.free {
             "fixed"
@@ -427,7 +435,11 @@ pub fn table(problem: &Problem, a: &Allocation) -> String {
             o,
             "{:<12} {:>12} {:<6} {:>12} {:<10}",
             t.name,
-            num(problem.units.from_si(t.dimension, t.value)),
+            if is_exact(t) {
+                "-".to_string()
+            } else {
+                num(problem.units.from_si(t.dimension, t.value))
+            },
             problem.units.symbol(t.dimension),
             cost,
             note
@@ -668,4 +680,9 @@ pub fn pareto_table(
         );
     }
     o
+}
+
+/// A source without a tolerance: not free and given as exact.
+fn is_exact(t: &AllocatedTolerance) -> bool {
+    !t.free && t.value == 0.0
 }

@@ -390,3 +390,34 @@ pub fn to_text(problem: &Problem, a: &Analysis) -> String {
     }
     out
 }
+
+/// One CSV row per pose: repeatability and accuracy, position and orientation, linear and
+/// nonlinear, in display units.
+pub fn to_csv(problem: &Problem, a: &Analysis) -> String {
+    let j = to_json(problem, a);
+    let (l, g) = (j.units.length, j.units.angle);
+    let mut out = String::from("pose");
+    for what in ["repeatability", "accuracy"] {
+        for (q, u) in [("position", l), ("orientation", g)] {
+            out.push_str(&format!(",{what}_{q}_{u},{what}_{q}_nonlinear_{u}"));
+        }
+    }
+    out.push('\n');
+    let cell = |x: Option<f64>| x.map_or(String::new(), |x| x.to_string());
+    for p in &j.poses {
+        out.push_str(&p.name.replace(',', ";"));
+        for v in [&p.repeatability, &p.accuracy] {
+            for x in [
+                Some(v.position),
+                v.position_nonlinear,
+                v.orientation,
+                v.orientation_nonlinear,
+            ] {
+                out.push(',');
+                out.push_str(&cell(x));
+            }
+        }
+        out.push('\n');
+    }
+    out
+}

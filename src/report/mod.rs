@@ -3,6 +3,8 @@
 
 pub mod allocation;
 pub mod analysis;
+pub mod histogram_svg;
+pub mod monte_carlo;
 pub mod pareto_svg;
 mod table;
 

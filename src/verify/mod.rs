@@ -31,13 +31,8 @@
 
 mod robot;
 mod stream;
-mod svg;
-mod table;
 #[cfg(test)]
 mod tests;
-
-pub use svg::histogram_svg;
-pub use table::format_table;
 
 use crate::error_model::{JacobianWorkspace, parameter_jacobian_into, source_count};
 use crate::kinematics::{Chain, Convention};

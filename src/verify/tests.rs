@@ -4,6 +4,8 @@ use super::*;
 use crate::error_model::{parameter_jacobian, perturb, sources};
 use crate::kinematics::{Convention, Link, fk};
 use crate::problem::{AnalysisSettings, Pose};
+use crate::report::histogram_svg::histogram_svg;
+use crate::report::monte_carlo::format_table;
 use nalgebra::{Matrix3, Matrix6xX};
 use std::f64::consts::FRAC_PI_2;
 

@@ -1,24 +1,20 @@
-//! The `allocate` and `pareto` command pieces on a stack-up built in code (the problem-file
-//! parser lives elsewhere): reports in every format, exit codes, target parsing.
+//! Allocation reports on a stack-up built in code, with closed-form numbers: every format, the
+//! outcome's exit code, the Pareto sweep and its plot.
 
-#[path = "../src/cli/allocate.rs"]
-#[allow(dead_code)]
-mod allocate_cli;
-
-use allocate_cli::{
-    AllocateArgs, Format, ParetoArgs, allocate_report, pareto_report, parse_length,
-};
 use nalgebra::DMatrix;
 use tolalloc::Problem;
+use tolalloc::allocate::{AllocateOptions, allocate, pareto};
 use tolalloc::error_model::{Dimension, Group, Source, SourceKind};
 use tolalloc::measures::Measure;
 use tolalloc::problem::{AllocationSpec, CostModel, LinearCase, Model};
+use tolalloc::report::allocation as report;
+use tolalloc::report::pareto_svg::pareto_svg;
 use tolalloc::units::LengthUnit;
 
 /// gap = x1 + 2·x2 (lengths) + 0.5 m/rad · x3 (an angle), worst case within `target` (m).
 fn stackup(target: f64) -> Problem {
-    let source = |name: &str, dimension| Source {
-        kind: SourceKind::Tool { axis: 0 },
+    let source = |index: usize, name: &str, dimension| Source {
+        kind: SourceKind::Parameter { index },
         name: name.into(),
         group: Group::Parameter,
         dimension,
@@ -36,9 +32,9 @@ fn stackup(target: f64) -> Problem {
             }],
         },
         sources: vec![
-            source("x1", Dimension::Length),
-            source("x2", Dimension::Length),
-            source("x3", Dimension::Angle),
+            source(0, "x1", Dimension::Length),
+            source(1, "x2", Dimension::Length),
+            source(2, "x3", Dimension::Angle),
         ],
         tolerances: vec![None; 3],
         analysis: Default::default(),
@@ -54,20 +50,12 @@ fn stackup(target: f64) -> Problem {
     }
 }
 
-fn args(format: Format) -> AllocateArgs {
-    AllocateArgs {
-        file: "stackup.toml".into(),
-        measure: None,
-        format,
-        out: None,
-    }
-}
-
 #[test]
 fn table_json_and_csv_reports() {
     let p = stackup(1e-4);
-    let (table, code) = allocate_report(&args(Format::Table), &p).unwrap();
-    assert_eq!(code, 0);
+    let a = allocate(&p, &AllocateOptions::default()).unwrap();
+    assert_eq!(a.exit_code(), 0);
+    let table = report::table(&p, &a);
     for needle in [
         "solved",
         "x1",
@@ -80,8 +68,7 @@ fn table_json_and_csv_reports() {
     ] {
         assert!(table.contains(needle), "{needle} missing from\n{table}");
     }
-    let (json, _) = allocate_report(&args(Format::Json), &p).unwrap();
-    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&report::json(&p, &a)).unwrap();
     assert_eq!(v["status"], "solved");
     assert_eq!(v["tolerances"].as_array().unwrap().len(), 3);
     assert_eq!(v["tolerances"][2]["unit"], "deg");
@@ -90,7 +77,7 @@ fn table_json_and_csv_reports() {
     assert!((v["achieved"]["position"].as_f64().unwrap() - 0.1).abs() < 1e-6);
     assert!(v["marginal_cost"].as_f64().unwrap() < 0.0);
     assert_eq!(v["check"]["passed"], true);
-    let (csv, _) = allocate_report(&args(Format::Csv), &p).unwrap();
+    let csv = report::csv(&p, &a);
     assert_eq!(csv.lines().count(), 4);
     assert!(csv.starts_with("name,group,value,unit,free,cost,at_lower,at_upper,no_influence\n"));
 }
@@ -98,8 +85,10 @@ fn table_json_and_csv_reports() {
 #[test]
 fn infeasible_target_exits_3() {
     // Lower bounds alone give 1 µm · (1 + 2 + 0.5) = 3.5 µm > 1 µm.
-    let (table, code) = allocate_report(&args(Format::Table), &stackup(1e-6)).unwrap();
-    assert_eq!(code, 3);
+    let p = stackup(1e-6);
+    let a = allocate(&p, &AllocateOptions::default()).unwrap();
+    assert_eq!(a.exit_code(), 3);
+    let table = report::table(&p, &a);
     assert!(
         table.contains("infeasible") && table.contains("0.003500 mm"),
         "{table}"
@@ -109,29 +98,15 @@ fn infeasible_target_exits_3() {
 #[test]
 fn pareto_sweep_and_svg() {
     let p = stackup(1e-4);
-    let a = ParetoArgs {
-        file: "stackup.toml".into(),
-        from: "0.002 mm".into(),
-        to: "0.2".into(),
-        steps: 4,
-        measure: Some(allocate_cli::MeasureArg::WorstCase),
-        format: Format::Csv,
-        svg: None,
+    let options = AllocateOptions {
+        measure: Some(Measure::WorstCase),
+        ..AllocateOptions::default()
     };
-    let (csv, svg, code) = pareto_report(&a, &p).unwrap();
-    assert_eq!(code, 0);
+    let points = pareto(&p, &options, 0.002e-3, 0.2e-3, 4).unwrap();
+    let csv = report::pareto_csv(&p, &points);
     assert_eq!(csv.lines().count(), 5);
+    // 0.002 mm is below the 3.5 µm the lower bounds alone give.
     assert!(csv.lines().nth(1).unwrap().ends_with("infeasible"));
+    let svg = pareto_svg(&points, LengthUnit::Mm, "stack-up");
     assert!(svg.contains("<polyline") && svg.contains("position target (mm)"));
-}
-
-#[test]
-fn lengths_from_the_command_line() {
-    assert_eq!(parse_length("0.2 mm", LengthUnit::Mm), Ok(0.2e-3));
-    assert_eq!(parse_length("0.2", LengthUnit::Mm), Ok(0.2e-3));
-    assert_eq!(parse_length("0.01in", LengthUnit::Mm), Ok(0.01 * 0.0254));
-    assert_eq!(parse_length("1e-3 m", LengthUnit::Mm), Ok(1e-3));
-    assert!(parse_length("0.2 deg", LengthUnit::Mm).is_err());
-    assert!(parse_length("-1 mm", LengthUnit::Mm).is_err());
-    assert!(parse_length("mm", LengthUnit::Mm).is_err());
 }

@@ -1,7 +1,7 @@
 //! A hand-written SVG histogram of the Monte Carlo position error.
 
-use super::MonteCarloReport;
 use crate::units::LengthUnit;
+use crate::verify::MonteCarloReport;
 use std::fmt::Write;
 
 const WIDTH: f64 = 760.0;

@@ -1,9 +1,9 @@
 //! A plain-text table of a Monte Carlo report, for people.
 
-use super::{ErrorStats, LinearPrediction, MonteCarloReport, PoseReport};
 use crate::error_model::Dimension;
 use crate::measures::Distribution;
 use crate::units::DisplayUnits;
+use crate::verify::{ErrorStats, LinearPrediction, MonteCarloReport, PoseReport};
 use std::fmt::Write;
 
 /// `x` with four significant digits (fixed notation), the precision the percentiles can claim.
@@ -110,7 +110,7 @@ pub fn format_table(report: &MonteCarloReport, units: DisplayUnits) -> String {
                 out,
                 "warning: {} errors beyond {} × the linear worst case; percentiles there are reported as the max",
                 overall.overflow,
-                super::range_factor(report.distribution)
+                crate::verify::range_factor(report.distribution)
             );
         }
     }
@@ -150,4 +150,114 @@ mod tests {
         assert_eq!(sig(1234.5), "1234");
         assert_eq!(sig(0.0), "0");
     }
+}
+
+/// `stats` with every value divided by `unit` (SI per display unit).
+fn scale_stats(stats: &ErrorStats, unit: f64) -> ErrorStats {
+    ErrorStats {
+        max: stats.max / unit,
+        p99_73: stats.p99_73 / unit,
+        p99: stats.p99 / unit,
+        p95: stats.p95 / unit,
+        mean: stats.mean / unit,
+        rms: stats.rms / unit,
+        resolution: stats.resolution / unit,
+        overflow: stats.overflow,
+    }
+}
+
+fn scale_linear(l: &LinearPrediction, length: f64, angle: f64) -> LinearPrediction {
+    LinearPrediction {
+        position_worst_case: l.position_worst_case / length,
+        position_rss: l.position_rss / length,
+        orientation_worst_case: l.orientation_worst_case / angle,
+        orientation_rss: l.orientation_rss / angle,
+    }
+}
+
+/// The report as JSON in display units: the fields of [`MonteCarloReport`] (position
+/// statistics, predictions, targets and histogram bin width in `units.length`, orientation ones
+/// in `units.angle`) plus `"units": {"length", "angle"}`.
+pub fn json(report: &MonteCarloReport, units: DisplayUnits) -> serde_json::Value {
+    let (length, angle) = (units.length.metres(), units.angle.radians());
+    let scaled = MonteCarloReport {
+        position: scale_stats(&report.position, length),
+        orientation: scale_stats(&report.orientation, angle),
+        target_position: report.target_position.map(|t| t / length),
+        target_orientation: report.target_orientation.map(|t| t / angle),
+        linear: scale_linear(&report.linear, length, angle),
+        poses: report
+            .poses
+            .iter()
+            .map(|p| PoseReport {
+                name: p.name.clone(),
+                position: scale_stats(&p.position, length),
+                orientation: scale_stats(&p.orientation, angle),
+                within_target: p.within_target,
+                linear: scale_linear(&p.linear, length, angle),
+            })
+            .collect(),
+        histogram: crate::verify::Histogram {
+            bin_width: report.histogram.bin_width / length,
+            ..report.histogram.clone()
+        },
+        ..report.clone()
+    };
+    let mut doc = serde_json::to_value(&scaled).expect("the report serialises");
+    doc["units"] = serde_json::json!({
+        "length": units.length.symbol(),
+        "angle": units.angle.symbol(),
+    });
+    doc
+}
+
+/// One CSV row per pose: position and orientation statistics in display units, the linear
+/// predictions beside them, and the within-target fraction.
+pub fn csv(report: &MonteCarloReport, units: DisplayUnits) -> String {
+    let (l, a) = (units.length.symbol(), units.angle.symbol());
+    let mut out = String::new();
+    let _ = write!(out, "pose");
+    for (q, u) in [("position", l), ("orientation", a)] {
+        for c in [
+            "max",
+            "p99_73",
+            "p99",
+            "p95",
+            "mean",
+            "rms",
+            "linear_worst_case",
+            "linear_rss",
+        ] {
+            let _ = write!(out, ",{q}_{c}_{u}");
+        }
+    }
+    let _ = writeln!(out, ",within_target");
+    let (length, angle) = (units.length.metres(), units.angle.radians());
+    for p in &report.poses {
+        let _ = write!(out, "{}", p.name.replace(',', ";"));
+        for (s, wc, rss, unit) in [
+            (
+                &p.position,
+                p.linear.position_worst_case,
+                p.linear.position_rss,
+                length,
+            ),
+            (
+                &p.orientation,
+                p.linear.orientation_worst_case,
+                p.linear.orientation_rss,
+                angle,
+            ),
+        ] {
+            for v in [s.max, s.p99_73, s.p99, s.p95, s.mean, s.rms, wc, rss] {
+                let _ = write!(out, ",{}", v / unit);
+            }
+        }
+        let _ = writeln!(
+            out,
+            ",{}",
+            p.within_target.map_or(String::new(), |w| w.to_string())
+        );
+    }
+    out
 }
