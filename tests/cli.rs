@@ -3,7 +3,7 @@
 use serde_json::Value;
 use std::process::{Command, Output};
 
-pub fn tolalloc(args: &[&str]) -> Output {
+fn tolalloc(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_tolalloc"))
         .args(args)
         .current_dir(env!("CARGO_MANIFEST_DIR"))

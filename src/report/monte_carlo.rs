@@ -140,18 +140,6 @@ pub fn format_table(report: &MonteCarloReport, units: DisplayUnits) -> String {
     out
 }
 
-#[cfg(test)]
-mod tests {
-    use super::sig;
-
-    #[test]
-    fn four_significant_digits() {
-        assert_eq!(sig(0.012345), "0.01235");
-        assert_eq!(sig(1234.5), "1234");
-        assert_eq!(sig(0.0), "0");
-    }
-}
-
 /// `stats` with every value divided by `unit` (SI per display unit).
 fn scale_stats(stats: &ErrorStats, unit: f64) -> ErrorStats {
     ErrorStats {
@@ -260,4 +248,16 @@ pub fn csv(report: &MonteCarloReport, units: DisplayUnits) -> String {
         );
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::sig;
+
+    #[test]
+    fn four_significant_digits() {
+        assert_eq!(sig(0.012345), "0.01235");
+        assert_eq!(sig(1234.5), "1234");
+        assert_eq!(sig(0.0), "0");
+    }
 }

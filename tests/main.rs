@@ -1,0 +1,6 @@
+//! Integration tests, one binary: the library on files in `problems/`, and the real `tolalloc`
+//! binary on them.
+
+mod allocate_reports;
+mod cli;
+mod problem_files;
