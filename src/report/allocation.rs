@@ -578,7 +578,8 @@ pub fn table(problem: &Problem, a: &Allocation) -> String {
             );
         }
     }
-    o
+    // Padded columns leave trailing blanks; a report should not.
+    o.lines().map(|l| l.trim_end().to_string() + "\n").collect()
 }
 
 #[derive(Serialize)]
