@@ -276,7 +276,9 @@ pub fn to_text(problem: &Problem, a: &Analysis) -> String {
         "measure: {}\n",
         describe(a.settings.measure, a.settings.distribution)
     ));
-    out.push_str(&format!("poses: {}\n\n", a.accuracy.cases.len()));
+    let linear = matches!(problem.model, Model::Linear { .. });
+    let cases = if linear { "cases" } else { "poses" };
+    out.push_str(&format!("{cases}: {}\n\n", a.accuracy.cases.len()));
 
     let mut t = Table::new([
         String::new(),
@@ -286,11 +288,15 @@ pub fn to_text(problem: &Problem, a: &Analysis) -> String {
         "nonlinear".into(),
         "worst pose".into(),
     ]);
+    // A stack-up has no joints: its repeatability is not a figure worth a row.
     for (name, fig) in [
         ("repeatability", &j.repeatability),
         ("accuracy", &j.accuracy),
         ("static accuracy", &j.static_accuracy),
-    ] {
+    ]
+    .into_iter()
+    .filter(|(name, _)| !(linear && *name == "repeatability"))
+    {
         let v = &fig.value;
         t.row([
             name.to_string(),
@@ -344,22 +350,27 @@ pub fn to_text(problem: &Problem, a: &Analysis) -> String {
         out.push('\n');
     }
 
+    if !j.degree_of_influence.is_empty() {
+        out.push_str(&format!(
+            "Degree of influence at pose {} (position, linear model; nonlinear beside it)\n",
+            j.degree_of_influence_pose
+        ));
+        let mut t = Table::new(["varied", &format!("accuracy ({lu})"), "nonlinear", "degree"]);
+        for r in &j.degree_of_influence {
+            t.row([
+                r.parameters.join(", "),
+                f(r.accuracy),
+                opt(r.accuracy_nonlinear),
+                format!("{:.3}", r.degree),
+            ]);
+        }
+        out.push_str(&t.render(0));
+    }
     out.push_str(&format!(
-        "Degree of influence at pose {} (position, linear model; nonlinear beside it)\n",
+        "\nParameters ranked by influence (each alone, at {} {})\n",
+        if linear { "case" } else { "pose" },
         j.degree_of_influence_pose
     ));
-    let mut t = Table::new(["varied", &format!("accuracy ({lu})"), "nonlinear", "degree"]);
-    for r in &j.degree_of_influence {
-        t.row([
-            r.parameters.join(", "),
-            f(r.accuracy),
-            opt(r.accuracy_nonlinear),
-            format!("{:.3}", r.degree),
-        ]);
-    }
-    out.push_str(&t.render(0));
-
-    out.push_str("\nParameters ranked by influence (each alone)\n");
     let mut t = Table::new(["#", "parameter", &format!("accuracy ({lu})"), "degree"]);
     t.right = vec![true, false, true, true];
     for (i, r) in j.ranking.iter().enumerate() {
