@@ -1,5 +1,6 @@
 //! A hand-written SVG histogram of the Monte Carlo position error.
 
+use super::svg::{label, nice_step};
 use crate::units::LengthUnit;
 use crate::verify::MonteCarloReport;
 use std::fmt::Write;
@@ -10,29 +11,6 @@ const LEFT: f64 = 70.0;
 const RIGHT: f64 = 20.0;
 const TOP: f64 = 40.0;
 const BOTTOM: f64 = 60.0;
-
-/// A "nice" tick step (1, 2 or 5 × 10ᵏ) giving about `count` ticks over `[0, span]`.
-fn tick_step(span: f64, count: f64) -> f64 {
-    let raw = span / count;
-    let p = 10f64.powf(raw.log10().floor());
-    let m = raw / p;
-    let nice = if m <= 1.0 {
-        1.0
-    } else if m <= 2.0 {
-        2.0
-    } else if m <= 5.0 {
-        5.0
-    } else {
-        10.0
-    };
-    nice * p
-}
-
-/// A tick label with just enough decimals for `step`.
-fn label(x: f64, step: f64) -> String {
-    let decimals = (-step.log10().floor()).max(0.0) as usize;
-    format!("{x:.decimals$}")
-}
 
 /// The histogram of the overall position error as an SVG document: bars, axes with ticks and
 /// labels in `units`, vertical lines for `target` (m) and for the linear worst-case bound and RSS
@@ -52,10 +30,10 @@ pub fn histogram_svg(report: &MonteCarloReport, target: Option<f64>, units: Leng
     .fold(0.0, f64::max)
         * 1.05)
     .max(f64::MIN_POSITIVE);
-    let x_step = tick_step(x_span, 8.0);
+    let x_step = nice_step(x_span, 8);
     let x_max = (x_span / x_step).ceil() * x_step;
     let peak = h.counts.iter().copied().max().unwrap_or(0).max(1) as f64;
-    let y_step = tick_step(peak, 5.0).max(1.0);
+    let y_step = nice_step(peak, 5).max(1.0);
     let y_max = (peak / y_step).ceil() * y_step;
     let (pw, ph) = (WIDTH - LEFT - RIGHT, HEIGHT - TOP - BOTTOM);
     let sx = |x: f64| LEFT + x / x_max * pw;
@@ -186,16 +164,4 @@ pub fn histogram_svg(report: &MonteCarloReport, target: Option<f64>, units: Leng
     }
     s.push_str("</svg>\n");
     s
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn nice_steps() {
-        assert_eq!(tick_step(1.0, 5.0), 0.2);
-        assert_eq!(tick_step(0.07, 8.0), 0.01);
-        assert_eq!(tick_step(300.0, 5.0), 100.0);
-    }
 }

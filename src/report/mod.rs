@@ -6,6 +6,7 @@ pub mod analysis;
 pub mod histogram_svg;
 pub mod monte_carlo;
 pub mod pareto_svg;
+mod svg;
 mod table;
 
 pub use table::{Table, format_sig};

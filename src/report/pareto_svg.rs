@@ -2,6 +2,9 @@
 //! position target, axes with ticks and labels in display units, points and the line through
 //! them. Targets with no solution are marked by crosses on the target axis.
 
+pub use super::svg::ticks;
+
+use super::svg::label;
 use crate::allocate::ParetoPoint;
 use crate::units::LengthUnit;
 use std::fmt::Write;
@@ -12,33 +15,6 @@ const LEFT: f64 = 80.0;
 const RIGHT: f64 = 24.0;
 const TOP: f64 = 48.0;
 const BOTTOM: f64 = 64.0;
-
-/// "Nice" tick values (1, 2, 5 × 10ⁿ) covering `[lo, hi]`, about `count` of them.
-pub fn ticks(lo: f64, hi: f64, count: usize) -> Vec<f64> {
-    if !(lo.is_finite() && hi.is_finite()) || hi <= lo {
-        return vec![lo];
-    }
-    let raw = (hi - lo) / count.max(1) as f64;
-    let mag = 10f64.powf(raw.log10().floor());
-    // The 1-2-5 step nearest to the raw step (in ratio), so that about `count` ticks result.
-    let step = [1.0, 2.0, 5.0, 10.0]
-        .into_iter()
-        .map(|m| m * mag)
-        .min_by(|a, b| (a / raw).ln().abs().total_cmp(&(b / raw).ln().abs()))
-        .unwrap_or(mag);
-    let first = (lo / step).ceil() as i64;
-    let last = (hi / step).floor() as i64;
-    (first..=last).map(|k| k as f64 * step).collect()
-}
-
-fn label(v: f64, step: f64) -> String {
-    let decimals = if step >= 1.0 {
-        0
-    } else {
-        (-step.log10().floor()) as usize
-    };
-    format!("{v:.decimals$}")
-}
 
 fn escape(s: &str) -> String {
     s.replace('&', "&amp;")

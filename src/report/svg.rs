@@ -1,0 +1,46 @@
+//! Pieces shared by the hand-written SVG plots: round axis ticks and their labels.
+
+/// The 1-2-5 × 10ᵏ step nearest (in ratio) to `span / count`: about `count` ticks over `span`.
+pub fn nice_step(span: f64, count: usize) -> f64 {
+    let raw = span / count.max(1) as f64;
+    let mag = 10f64.powf(raw.log10().floor());
+    [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .map(|m| m * mag)
+        .min_by(|a, b| (a / raw).ln().abs().total_cmp(&(b / raw).ln().abs()))
+        .unwrap_or(mag)
+}
+
+/// Round tick positions (multiples of a 1-2-5 step) within `[lo, hi]`, about `count` of them.
+pub fn ticks(lo: f64, hi: f64, count: usize) -> Vec<f64> {
+    if !(lo.is_finite() && hi.is_finite()) || hi <= lo {
+        return vec![lo];
+    }
+    let step = nice_step(hi - lo, count);
+    let first = (lo / step).ceil() as i64;
+    let last = (hi / step).floor() as i64;
+    (first..=last).map(|k| k as f64 * step).collect()
+}
+
+/// A tick label with just enough decimals for `step`.
+pub fn label(v: f64, step: f64) -> String {
+    let decimals = if step >= 1.0 {
+        0
+    } else {
+        (-step.log10().floor()) as usize
+    };
+    format!("{v:.decimals$}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The 1-2-5 step nearest in ratio to span / count.
+    #[test]
+    fn nice_steps() {
+        assert_eq!(nice_step(1.0, 5), 0.2);
+        assert_eq!(nice_step(0.07, 8), 0.01);
+        assert_eq!(nice_step(300.0, 5), 50.0);
+    }
+}
