@@ -20,6 +20,9 @@
 //! | [`error_model`] | error sources, influence matrices, the parameter Jacobian |
 //! | [`measures`] | repeatability, accuracy and degree of influence |
 //! | [`report`] | tables and JSON for people and scripts |
+//!
+//! With the `python` feature the crate also builds the native module of the Python package
+//! `tolalloc` (see `python/` and `pyproject.toml`).
 #![warn(missing_docs)]
 
 mod error;
@@ -27,6 +30,8 @@ pub mod error_model;
 pub mod kinematics;
 pub mod measures;
 pub mod problem;
+#[cfg(feature = "python")]
+mod python;
 pub mod report;
 pub mod units;
 

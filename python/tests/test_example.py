@@ -1,0 +1,14 @@
+"""The README's quick start runs as written and prints Table 3."""
+
+import runpy
+from pathlib import Path
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "quickstart.py"
+
+
+def test_quickstart_prints_table_3(capsys):
+    runpy.run_path(str(EXAMPLE), run_name="__main__")
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].split() == ["d", "0.402", "mm", "degree", "0.430"]
+    assert out[6].split() == ["d,", "a,", "alpha", "0.934", "mm", "degree", "1.000"]
+    assert out[7] == "repeatability 0.1034 mm"

@@ -1,0 +1,78 @@
+"""The exceptions of tolalloc.
+
+Each carries the message the command line prints (without its ``error:`` prefix) and the exit
+code the command line would exit with (:attr:`TolallocError.exit_code`).
+"""
+
+from typing import Optional
+
+__all__ = [
+    "TolallocError",
+    "InputError",
+    "FileError",
+    "InfeasibleError",
+    "SolverError",
+    "CheckFailedError",
+]
+
+
+class TolallocError(Exception):
+    """Base class of every error raised by tolalloc."""
+
+    #: The exit code of the command line for this error.
+    exit_code: int = 1
+
+
+class InputError(TolallocError, ValueError):
+    """A problem, a problem's data or a tolerance document that is not valid.
+
+    ``str(e)`` reads ``file:line:column: key: message``, as on the command line; the parts are
+    also attributes (``None`` where unknown). For a problem built from Python data, ``file`` is
+    ``"<dict>"`` and ``line`` refers to the generated TOML, kept in :attr:`toml`.
+    """
+
+    exit_code: int = 2
+    #: The file name as given (``"<string>"``, ``"<dict>"`` for text and data).
+    file: Optional[str] = None
+    #: 1-based line, if known.
+    line: Optional[int] = None
+    #: 1-based column, if known.
+    column: Optional[int] = None
+    #: The key path (``chain.links[2].alpha``, indices 0-based), if known.
+    key: Optional[str] = None
+    #: What was expected and what was found.
+    reason: Optional[str] = None
+    #: The TOML text that was parsed, for problems built from Python data.
+    toml: Optional[str] = None
+
+
+class FileError(TolallocError, OSError):
+    """A file that could not be read (missing, unreadable); ``filename`` names it."""
+
+    exit_code: int = 2
+
+    def __str__(self) -> str:
+        # OSError's own form ("[Errno ...] ...") would hide the command line's message.
+        return str(self.args[0]) if self.args else ""
+
+
+class InfeasibleError(TolallocError):
+    """The targets cannot be met within the bounds.
+
+    Raised only for errors the library itself reports as infeasible; an allocation whose status
+    is infeasible is a result, returned with its ``status`` (see :func:`tolalloc.allocate`).
+    """
+
+    exit_code: int = 3
+
+
+class SolverError(TolallocError):
+    """The solver stopped without an answer (iteration limit, numerical trouble)."""
+
+    exit_code: int = 4
+
+
+class CheckFailedError(TolallocError):
+    """A check of an allocation (re-evaluation, Monte Carlo) did not pass."""
+
+    exit_code: int = 1

@@ -1,0 +1,43 @@
+"""Type stubs of the native module built from the Rust crate (``src/python.rs``)."""
+
+from typing import Any, Dict, List, Optional, Tuple
+
+__version__: str
+
+class Problem:
+    """A validated problem (the library's ``Problem``); immutable."""
+
+    @staticmethod
+    def from_path(path: str) -> Problem: ...
+    @staticmethod
+    def from_toml(text: str, name: str = "<string>") -> Problem: ...
+    def with_tolerances(self, json_text: str, name: str = "<tolerances>") -> Problem: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def description(self) -> Optional[str]: ...
+    @property
+    def source(self) -> Optional[str]: ...
+    @property
+    def path(self) -> Optional[str]: ...
+    @property
+    def kind(self) -> str: ...
+    @property
+    def units(self) -> Dict[str, str]: ...
+    @property
+    def sources(self) -> List[Dict[str, Any]]: ...
+    @property
+    def poses(self) -> List[Tuple[str, List[float]]]: ...
+    @property
+    def has_allocation(self) -> bool: ...
+
+def analyze(
+    problem: Problem,
+    measure: Optional[str] = None,
+    dist: Optional[str] = None,
+    k: Optional[float] = None,
+) -> str:
+    """The JSON text of ``tolalloc analyze --format json``."""
+
+def to_toml(data: Any) -> str:
+    """Python data written as a TOML document (``None`` values of dict keys left out)."""
