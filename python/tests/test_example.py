@@ -12,3 +12,9 @@ def test_quickstart_prints_table_3(capsys):
     assert out[0].split() == ["d", "0.402", "mm", "degree", "0.430"]
     assert out[6].split() == ["d,", "a,", "alpha", "0.934", "mm", "degree", "1.000"]
     assert out[7] == "repeatability 0.1034 mm"
+
+
+def test_the_readme_shows_the_quickstart_as_it_is():
+    readme = (EXAMPLE.parents[2] / "README.md").read_text(encoding="utf-8")
+    code = EXAMPLE.read_text(encoding="utf-8").split('"""\n\n', 1)[1].rstrip()
+    assert f"```python\n{code}\n```" in readme
