@@ -17,7 +17,7 @@ Errors are :class:`TolallocError` subclasses carrying the command line's message
 from __future__ import annotations
 
 import json
-from typing import Any, Dict, Optional, Union
+from typing import Any, Dict, Literal, Optional, Union
 
 from . import _native
 from ._arrays import numpy_available, with_columns
@@ -33,10 +33,17 @@ from ._problem import PathLike, Problem, Tolerances, as_problem
 
 __version__: str = _native.__version__
 
+#: The accuracy measures (see ``tolalloc analyze --help``).
+Measure = Literal["paper", "worst-case", "rss"]
+#: Distributions of the source errors for the ``"rss"`` measure.
+Dist = Literal["uniform", "normal"]
+
 __all__ = [
     "Problem",
     "analyze",
     "numpy_available",
+    "Measure",
+    "Dist",
     "TolallocError",
     "InputError",
     "FileError",
@@ -54,8 +61,8 @@ def _prepare(problem: Union[Problem, PathLike], tolerances: Optional[Tolerances]
 
 def analyze(
     problem: Union[Problem, PathLike],
-    measure: Optional[str] = None,
-    dist: Optional[str] = None,
+    measure: Optional[Measure] = None,
+    dist: Optional[Dist] = None,
     k: Optional[float] = None,
     tolerances: Optional[Tolerances] = None,
 ) -> Dict[str, Any]:

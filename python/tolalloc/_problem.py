@@ -89,7 +89,7 @@ class Problem:
     @classmethod
     def from_dh(
         cls,
-        dh: Sequence[Union[Sequence[Any], Mapping[str, Any]]],
+        dh: Sequence[Any],
         tolerances: Mapping[str, Any],
         *,
         convention: str = "modified",
