@@ -19,12 +19,17 @@
 //! | [`kinematics`] | DH conventions, chains, forward kinematics |
 //! | [`error_model`] | error sources, influence matrices, the parameter Jacobian |
 //! | [`measures`] | repeatability, accuracy and degree of influence |
+//! | [`cost`] | tolerance-cost models and their cone encodings |
+//! | [`allocate`] | the conic program of the cheapest tolerances, its solution and check |
 //! | [`report`] | tables and JSON for people and scripts |
+//! | [`verify`] | Monte Carlo of the nonlinear kinematics against the linear predictions |
 //!
 //! With the `python` feature the crate also builds the native module of the Python package
 //! `tolalloc` (see `python/` and `pyproject.toml`).
 #![warn(missing_docs)]
 
+pub mod allocate;
+pub mod cost;
 mod error;
 pub mod error_model;
 pub mod kinematics;
@@ -34,6 +39,7 @@ pub mod problem;
 mod python;
 pub mod report;
 pub mod units;
+pub mod verify;
 
 pub use error::{Error, InputError};
 pub use problem::Problem;

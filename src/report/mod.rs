@@ -1,7 +1,9 @@
-//! Reports for people and scripts: text tables and JSON. Nothing here computes a result; it only
-//! converts SI values to display units and lays them out.
+//! Reports for people and scripts: text tables, JSON, CSV and SVG. Nothing here computes a result
+//! or prints; it converts SI values to display units and renders strings.
 
+pub mod allocation;
 pub mod analysis;
+pub mod pareto_svg;
 mod table;
 
 pub use table::{Table, format_sig};
