@@ -135,3 +135,22 @@ fn lengths_from_the_command_line() {
     assert!(parse_length("-1 mm", LengthUnit::Mm).is_err());
     assert!(parse_length("mm", LengthUnit::Mm).is_err());
 }
+
+/// An exact source used to be written as `"value": 0`, which the tolerance reader rejects, so
+/// `--tolerances alloc.json` failed on any problem with an exact source.
+#[test]
+fn json_with_an_exact_source_reads_back_as_tolerances() {
+    let mut p = stackup(1e-4);
+    if let Some(spec) = p.allocation.as_mut() {
+        spec.free[2] = false;
+    }
+    let (json, code) = allocate_report(&args(Format::Json), &p).unwrap();
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(v["tolerances"][2]["value"], serde_json::Value::Null);
+    let mut back = p.clone();
+    tolalloc::problem::apply_tolerances_json(&mut back, &json, "alloc.json").unwrap();
+    assert_eq!(back.tolerances[2], None);
+    let x1 = v["tolerances"][0]["value"].as_f64().unwrap() * 1e-3;
+    assert!((back.tolerances[0].unwrap() - x1).abs() < 1e-15);
+}

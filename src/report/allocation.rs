@@ -15,7 +15,7 @@
 //!   "targets": { "position": 0.5, "orientation": null | 0.01, "repeatability": null | 0.05 },
 //!   "total_cost": 123.4 | null,                            // null without a solution
 //!   "tolerances": [                                        // every source, in source order
-//!     { "name": "a2", "group": "a", "value": 0.0213, "unit": "mm", "free": true,
+//!     { "name": "a2", "group": "a", "value": 0.0213 | null, "unit": "mm", "free": true,
 //!       "cost": 5.2 | null, "at_bound": false, "at_lower": false, "at_upper": false,
 //!       "no_influence": false, "bounds": [0.001, 1.0] | null }
 //!   ],
@@ -44,6 +44,9 @@
 //!                                                "degree": 0.2 } ] }
 //! }
 //! ```
+//!
+//! A tolerance `value` is null for an exact source, so the document reads back as tolerances
+//! (`problem::apply_tolerances_json`, `--tolerances`) unchanged.
 //!
 //! Lengths (positions, repeatability, length tolerances) are in `units.length`, angles in
 //! `units.angle`; `degree` is a ratio.
@@ -92,7 +95,8 @@ struct JsonTargets {
 struct JsonTolerance<'a> {
     name: &'a str,
     group: &'static str,
-    value: f64,
+    /// `None` (null) for an exact source, as `problem::apply_tolerances_json` reads it back.
+    value: Option<f64>,
     unit: &'static str,
     free: bool,
     cost: Option<f64>,
@@ -233,7 +237,7 @@ pub fn json(problem: &Problem, a: &Allocation) -> String {
             .map(|t| JsonTolerance {
                 name: &t.name,
                 group: t.group.name(),
-                value: u.0.from_si(t.dimension, t.value),
+                value: (t.value > 0.0).then(|| u.0.from_si(t.dimension, t.value)),
                 unit: u.0.symbol(t.dimension),
                 free: t.free,
                 cost: t.cost,
