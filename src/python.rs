@@ -1,19 +1,23 @@
 //! Python bindings: the native module `tolalloc._native` behind the `python` feature.
 //!
 //! A thin shell like the CLI: it reads problems with [`Problem::from_toml_str`], calls the
-//! library, and hands back the JSON documents the CLI prints with `--format json` (as text; the
-//! Python package `tolalloc` parses them). Python data for a problem is written out as the TOML
+//! library ([`measures::analyze`], [`allocate::allocate`], [`allocate::pareto`],
+//! [`verify::monte_carlo`]), and hands back the JSON documents the CLI prints with `--format
+//! json` (as text; the Python package `tolalloc` parses them). Python data for a problem is written out as the TOML
 //! of the file format and parsed like a file, so validation and messages are the same.
 //!
 //! Errors become the Python exceptions of `tolalloc._errors`, carrying the CLI's message; no
 //! panic crosses into Python (library calls run under [`catch_unwind`]).
 
+use crate::allocate::{self, AllocateError, AllocateOptions};
 use crate::error::Error;
 use crate::error_model::Dimension;
 use crate::kinematics::JointKind;
 use crate::measures::{self, Distribution, Measure, Settings};
 use crate::problem::{Model, Problem, apply_tolerances_json};
 use crate::report;
+use crate::units;
+use crate::verify::{self, MonteCarloOptions, VerifyError};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
@@ -23,34 +27,80 @@ use std::path::PathBuf;
 /// The Python module of the exception classes (plain Python, so they can have two bases).
 const ERRORS_MODULE: &str = "tolalloc._errors";
 
+/// The library's error types, as the Python exception each becomes.
+trait LibraryError: std::error::Error {
+    /// The name of the exception class in [`ERRORS_MODULE`].
+    fn class(&self) -> &'static str;
+    /// The CLI's exit code.
+    fn exit_code(&self) -> u8;
+    /// The crate error, for the location of bad input and the path of a file.
+    fn as_crate_error(&self) -> Option<&Error> {
+        None
+    }
+}
+
+impl LibraryError for Error {
+    fn class(&self) -> &'static str {
+        match self {
+            Error::Input(_) => "InputError",
+            Error::Io { .. } => "FileError",
+            Error::Solver(_) => "SolverError",
+            Error::Infeasible(_) => "InfeasibleError",
+            Error::CheckFailed(_) => "CheckFailedError",
+        }
+    }
+    fn exit_code(&self) -> u8 {
+        Error::exit_code(self)
+    }
+    fn as_crate_error(&self) -> Option<&Error> {
+        Some(self)
+    }
+}
+
+impl LibraryError for AllocateError {
+    fn class(&self) -> &'static str {
+        match self {
+            AllocateError::Solver(_) => "SolverError",
+            AllocateError::Io { .. } => "FileError",
+            _ => "InputError",
+        }
+    }
+    fn exit_code(&self) -> u8 {
+        AllocateError::exit_code(self)
+    }
+}
+
+impl LibraryError for VerifyError {
+    /// Every Monte Carlo error is an input it cannot simulate.
+    fn class(&self) -> &'static str {
+        "InputError"
+    }
+    fn exit_code(&self) -> u8 {
+        2
+    }
+}
+
 /// The exception of one library error: the class by kind, the message as the CLI prints it
 /// (without `error: `), the exit code, and for bad input the location.
-fn to_py_err(py: Python<'_>, e: &Error) -> PyErr {
+fn to_py_err<E: LibraryError>(py: Python<'_>, e: &E) -> PyErr {
     let mut message = e.to_string();
-    let mut cause = std::error::Error::source(e);
+    let mut cause = e.source();
     while let Some(c) = cause {
         message.push_str(&format!(": {c}"));
         cause = c.source();
     }
-    let class = match e {
-        Error::Input(_) => "InputError",
-        Error::Io { .. } => "FileError",
-        Error::Solver(_) => "SolverError",
-        Error::Infeasible(_) => "InfeasibleError",
-        Error::CheckFailed(_) => "CheckFailedError",
-    };
     let build = || -> PyResult<PyErr> {
-        let class = py.import(ERRORS_MODULE)?.getattr(class)?;
+        let class = py.import(ERRORS_MODULE)?.getattr(e.class())?;
         let exc = class.call1((message.clone(),))?;
         exc.setattr("exit_code", e.exit_code())?;
-        if let Error::Input(input) = e {
+        if let Some(Error::Input(input)) = e.as_crate_error() {
             exc.setattr("file", &input.file)?;
             exc.setattr("line", input.line)?;
             exc.setattr("column", input.column)?;
             exc.setattr("key", input.key.as_deref())?;
             exc.setattr("reason", &input.message)?;
         }
-        if let Error::Io { path, .. } = e {
+        if let Some(Error::Io { path, .. }) = e.as_crate_error() {
             exc.setattr("filename", path.display().to_string())?;
         }
         Ok(PyErr::from_value(exc))
@@ -60,7 +110,10 @@ fn to_py_err(py: Python<'_>, e: &Error) -> PyErr {
 
 /// Runs a library call with the GIL released; a panic becomes a `TolallocError` naming it as an
 /// internal error rather than unwinding into the interpreter.
-fn run<T: Send>(py: Python<'_>, f: impl FnOnce() -> Result<T, Error> + Send) -> PyResult<T> {
+fn run<T: Send, E: LibraryError + Send>(
+    py: Python<'_>,
+    f: impl FnOnce() -> Result<T, E> + Send,
+) -> PyResult<T> {
     let outcome = py.detach(|| catch_unwind(AssertUnwindSafe(f)));
     match outcome {
         Ok(Ok(value)) => Ok(value),
@@ -275,8 +328,8 @@ fn resolve_distribution(
 
 /// Analyses a problem: the JSON document of `tolalloc analyze --format json`, as text.
 #[pyfunction]
-#[pyo3(signature = (problem, measure = None, dist = None, k = None))]
-fn analyze(
+#[pyo3(name = "analyze", signature = (problem, measure = None, dist = None, k = None))]
+fn py_analyze(
     py: Python<'_>,
     problem: &PyProblem,
     measure: Option<&str>,
@@ -291,7 +344,142 @@ fn analyze(
     run(py, || {
         let analysis = measures::analyze(p, &settings);
         let json = report::analysis::to_json(p, &analysis);
-        Ok(serde_json::to_string(&json).expect("the analysis serialises"))
+        Ok::<_, Error>(serde_json::to_string(&json).expect("the analysis serialises"))
+    })
+}
+
+/// A position target: a quantity string (`"0.4 mm"`) or a number in the problem's display
+/// length unit, to metres.
+fn target_length(problem: &Problem, what: &str, value: &Bound<'_, PyAny>) -> PyResult<f64> {
+    let si = if let Ok(text) = value.extract::<String>() {
+        units::parse_quantity(&text, Dimension::Length, &problem.units)
+    } else if let Ok(x) = value.extract::<f64>() {
+        units::bare_to_si(x, Dimension::Length, &problem.units)
+    } else {
+        return Err(PyTypeError::new_err(format!(
+            "{what} must be a length such as \"0.4 mm\" or a number in {}, found {}",
+            problem.units.length.symbol(),
+            value.get_type().name()?
+        )));
+    };
+    match si {
+        Ok(si) if si > 0.0 => Ok(si),
+        Ok(_) => Err(PyValueError::new_err(format!(
+            "{what} must be a positive length, found {value}"
+        ))),
+        Err(e) => Err(PyValueError::new_err(format!("{what}: {e}"))),
+    }
+}
+
+/// The allocation options of `measure`, `dist`, `k` and a position target; the measure the
+/// targets are stated in, as the CLI reports it.
+fn allocate_options(
+    problem: &Problem,
+    measure: Option<&str>,
+    dist: Option<&str>,
+    k: Option<f64>,
+) -> PyResult<(AllocateOptions, Measure)> {
+    let measure = measure.map(parse_measure).transpose()?;
+    let distribution = if dist.is_some() || k.is_some() {
+        Some(resolve_distribution(
+            dist,
+            k,
+            problem.analysis.distribution,
+        )?)
+    } else {
+        None
+    };
+    let options = AllocateOptions {
+        measure,
+        distribution,
+        ..AllocateOptions::default()
+    };
+    let named = measure
+        .or(problem.allocation.as_ref().map(|s| s.measure))
+        .unwrap_or(Measure::WorstCase);
+    Ok((options, named))
+}
+
+/// Allocates the cheapest tolerances: the JSON document of `tolalloc allocate --format json`,
+/// as text. An infeasible target or a solver failure is the document's `status`.
+#[pyfunction]
+#[pyo3(name = "allocate", signature = (problem, measure = None, dist = None, k = None, target = None))]
+fn py_allocate(
+    py: Python<'_>,
+    problem: &PyProblem,
+    measure: Option<&str>,
+    dist: Option<&str>,
+    k: Option<f64>,
+    target: Option<&Bound<'_, PyAny>>,
+) -> PyResult<String> {
+    let p = &problem.inner;
+    let (mut options, _) = allocate_options(p, measure, dist, k)?;
+    options.target_position = target.map(|t| target_length(p, "target", t)).transpose()?;
+    run(py, || {
+        allocate::allocate(p, &options).map(|a| report::allocation::json(p, &a))
+    })
+}
+
+/// Allocates at `steps` position targets from `start` to `stop`: the JSON document of
+/// `tolalloc pareto --format json`, as text.
+#[pyfunction]
+#[pyo3(name = "pareto", signature = (problem, start, stop, steps = 10, measure = None, dist = None, k = None))]
+#[allow(clippy::too_many_arguments)]
+fn py_pareto(
+    py: Python<'_>,
+    problem: &PyProblem,
+    start: &Bound<'_, PyAny>,
+    stop: &Bound<'_, PyAny>,
+    steps: usize,
+    measure: Option<&str>,
+    dist: Option<&str>,
+    k: Option<f64>,
+) -> PyResult<String> {
+    let p = &problem.inner;
+    let (options, named) = allocate_options(p, measure, dist, k)?;
+    let (from, to) = (
+        target_length(p, "start", start)?,
+        target_length(p, "stop", stop)?,
+    );
+    run(py, || {
+        allocate::pareto(p, &options, from, to, steps)
+            .map(|points| report::allocation::pareto_json(p, named, &points))
+    })
+}
+
+/// Monte Carlo of the nonlinear kinematics with the problem's tolerances: the JSON document of
+/// `tolalloc verify --format json` (SI units), as text. The targets of the `[allocation]`
+/// section, if any, give the within-target fractions.
+#[pyfunction]
+#[pyo3(name = "verify", signature = (problem, samples = 100_000, seed = 1, dist = "uniform", k = 3.0))]
+fn py_verify(
+    py: Python<'_>,
+    problem: &PyProblem,
+    samples: u64,
+    seed: u64,
+    dist: &str,
+    k: f64,
+) -> PyResult<String> {
+    let p = &problem.inner;
+    let distribution = match dist {
+        "uniform" => Distribution::Uniform,
+        "normal" => Distribution::Normal { k },
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "unknown distribution {other:?}; expected \"uniform\" or \"normal\""
+            )));
+        }
+    };
+    let spec = p.allocation.as_ref();
+    let options = MonteCarloOptions {
+        distribution,
+        target_position: spec.map(|s| s.target_position),
+        target_orientation: spec.and_then(|s| s.target_orientation),
+        ..MonteCarloOptions::new(samples, seed)
+    };
+    run(py, || {
+        verify::monte_carlo(p, &p.tolerances, &options)
+            .map(|r| serde_json::to_string(&r).expect("the report serialises"))
     })
 }
 
@@ -388,7 +576,10 @@ fn to_toml_value(obj: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Value> {
 #[pyo3(name = "_native")]
 fn native_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyProblem>()?;
-    m.add_function(wrap_pyfunction!(analyze, m)?)?;
+    m.add_function(wrap_pyfunction!(py_analyze, m)?)?;
+    m.add_function(wrap_pyfunction!(py_allocate, m)?)?;
+    m.add_function(wrap_pyfunction!(py_pareto, m)?)?;
+    m.add_function(wrap_pyfunction!(py_verify, m)?)?;
     m.add_function(wrap_pyfunction!(to_toml, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

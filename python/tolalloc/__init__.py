@@ -35,15 +35,21 @@ __version__: str = _native.__version__
 
 #: The accuracy measures (see ``tolalloc analyze --help``).
 Measure = Literal["paper", "worst-case", "rss"]
-#: Distributions of the source errors for the ``"rss"`` measure.
+#: Distributions of the source errors for the ``"rss"`` measure and the Monte Carlo.
 Dist = Literal["uniform", "normal"]
+#: A length: a quantity string (``"0.4 mm"``) or a number in the problem's display length unit.
+Length = Union[str, float]
 
 __all__ = [
     "Problem",
     "analyze",
+    "allocate",
+    "pareto",
+    "verify",
     "numpy_available",
     "Measure",
     "Dist",
+    "Length",
     "TolallocError",
     "InputError",
     "FileError",
@@ -86,4 +92,94 @@ def analyze(
     """
     p = _prepare(problem, tolerances)
     document: Dict[str, Any] = json.loads(_native.analyze(p._native, measure, dist, k))
+    return with_columns(document, "poses", "per_pose")
+
+
+def allocate(
+    problem: Union[Problem, PathLike],
+    measure: Optional[Measure] = None,
+    dist: Optional[Dist] = None,
+    k: Optional[float] = None,
+    target: Optional[Length] = None,
+    tolerances: Optional[Tolerances] = None,
+) -> Dict[str, Any]:
+    """The cheapest tolerances that meet the accuracy targets of the ``[allocation]`` section.
+
+    ``measure`` is the measure the targets are stated in (default: the section's), ``dist`` and
+    ``k`` the distribution of ``"rss"`` as for :func:`analyze`, ``target`` a position target
+    replacing the section's (``"0.4 mm"`` or a number in the display length unit);
+    ``tolerances`` replaces the given tolerances (of fixed sources) first.
+
+    Returns the JSON document of ``tolalloc allocate --format json``: ``status``
+    (``"solved"``, ``"almost-solved"``, ``"infeasible"``, ``"solver-failure"``),
+    ``total_cost``, ``tolerances`` (every source: ``name``, ``value``, ``unit``, ``free``,
+    ``cost``, ``at_bound``, ...), ``achieved``, ``binding``, ``marginal_cost``,
+    ``infeasibility``, ``solver`` and ``check``. The dict can be passed back as
+    ``tolerances=`` to :func:`analyze` and :func:`verify`.
+
+    Outcomes are data, as in the library: an infeasible target or a solver that gives up is the
+    document's ``status`` (with ``infeasibility`` saying which pose and what the bounds allow),
+    and a failed check is ``check["passed"] == False``; none of them raises. Where the command
+    line would exit 1, 3 or 4, check ``status`` and ``check``. Raises :class:`InputError` for a
+    problem without an ``[allocation]`` section and other bad input, :class:`SolverError` when
+    the solver rejects the program.
+    """
+    p = _prepare(problem, tolerances)
+    document: Dict[str, Any] = json.loads(_native.allocate(p._native, measure, dist, k, target))
+    return document
+
+
+def pareto(
+    problem: Union[Problem, PathLike],
+    start: Length,
+    stop: Length,
+    steps: int = 10,
+    measure: Optional[Measure] = None,
+    dist: Optional[Dist] = None,
+    k: Optional[float] = None,
+    tolerances: Optional[Tolerances] = None,
+) -> Dict[str, Any]:
+    """The cost of accuracy: allocations at ``steps`` position targets from ``start`` to
+    ``stop`` (both included; lengths as for ``target`` of :func:`allocate`).
+
+    Returns the JSON document of ``tolalloc pareto --format json`` (``problem``, ``measure``,
+    ``unit``, ``points``: ``target``, ``total_cost``, ``marginal_cost``, ``status`` per target),
+    plus ``per_point``: the points as columns (``target``, ``total_cost``, ... as numpy arrays
+    when numpy is installed; a target without a solution has NaN cost). Infeasible targets are
+    points with that status, not errors.
+    """
+    p = _prepare(problem, tolerances)
+    document: Dict[str, Any] = json.loads(
+        _native.pareto(p._native, start, stop, steps, measure, dist, k)
+    )
+    return with_columns(document, "points", "per_point")
+
+
+def verify(
+    problem: Union[Problem, PathLike],
+    samples: int = 100_000,
+    seed: int = 1,
+    dist: Dist = "uniform",
+    k: float = 3.0,
+    tolerances: Optional[Tolerances] = None,
+) -> Dict[str, Any]:
+    """Monte Carlo of the nonlinear kinematics: ``samples`` as-built robots, every toleranced
+    source drawn independently (uniform on ±t, or normal with t = k σ), each evaluated at every
+    pose. The same ``seed`` gives the same report on any machine and thread count.
+
+    ``tolerances`` replaces the problem's tolerances first; pass the dict returned by
+    :func:`allocate` to verify an allocation. The targets of the ``[allocation]`` section, if
+    any, give the ``within_target`` fractions.
+
+    Returns the JSON document of ``tolalloc verify --format json``: **SI units** (m, rad), as
+    the command line writes it. Keys ``samples``, ``seed``, ``distribution``, ``evaluations``,
+    ``position`` and ``orientation`` (``max``, ``p99_73``, ``p99``, ``p95``, ``mean``, ``rms``,
+    ...), ``within_target``, ``linear`` (the linear model's worst-case and RSS predictions),
+    ``poses`` and ``histogram``; plus ``per_pose``, the ``poses`` list as columns
+    (``position_max``, ``position_p99``, ``linear_position_worst_case``, ...).
+
+    Raises :class:`InputError` for a linear (stack-up) problem, zero samples or a bad ``k``.
+    """
+    p = _prepare(problem, tolerances)
+    document: Dict[str, Any] = json.loads(_native.verify(p._native, samples, seed, dist, k))
     return with_columns(document, "poses", "per_pose")

@@ -1,6 +1,6 @@
 """Type stubs of the native module built from the Rust crate (``src/python.rs``)."""
 
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, Dict, List, Optional, Tuple, Union
 
 __version__: str
 
@@ -38,6 +38,35 @@ def analyze(
     k: Optional[float] = None,
 ) -> str:
     """The JSON text of ``tolalloc analyze --format json``."""
+
+def allocate(
+    problem: Problem,
+    measure: Optional[str] = None,
+    dist: Optional[str] = None,
+    k: Optional[float] = None,
+    target: Optional[Union[str, float]] = None,
+) -> str:
+    """The JSON text of ``tolalloc allocate --format json``."""
+
+def pareto(
+    problem: Problem,
+    start: Union[str, float],
+    stop: Union[str, float],
+    steps: int = 10,
+    measure: Optional[str] = None,
+    dist: Optional[str] = None,
+    k: Optional[float] = None,
+) -> str:
+    """The JSON text of ``tolalloc pareto --format json``."""
+
+def verify(
+    problem: Problem,
+    samples: int = 100000,
+    seed: int = 1,
+    dist: str = "uniform",
+    k: float = 3.0,
+) -> str:
+    """The JSON text of ``tolalloc verify --format json`` (SI units)."""
 
 def to_toml(data: Any) -> str:
     """Python data written as a TOML document (``None`` values of dict keys left out)."""
