@@ -1,5 +1,7 @@
 """Shared fixtures: the repository's bundled problems."""
 
+import os
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -29,3 +31,17 @@ PUMA_TOLERANCES = {
 @pytest.fixture
 def puma() -> tolalloc.Problem:
     return tolalloc.Problem.from_path(PROBLEMS / "puma560.toml")
+
+
+def cli_binary(command):
+    """The built ``tolalloc`` binary (``TOLALLOC_BIN``, else target/release or target/debug),
+    or skip the test when there is none or it lacks ``command``."""
+    given = os.environ.get("TOLALLOC_BIN")
+    candidates = [Path(given)] if given else [ROOT / "target" / p / "tolalloc" for p in ("release", "debug")]
+    for binary in candidates:
+        if binary.exists():
+            ok = subprocess.run([str(binary), command, "--help"], capture_output=True).returncode == 0
+            if ok:
+                return binary
+            pytest.skip(f"{binary} has no `{command}` command")
+    pytest.skip("no tolalloc binary built (set TOLALLOC_BIN)")

@@ -1,15 +1,13 @@
 """analyze(): the paper's Table 3, the measures, tolerance feed-back, per-pose columns."""
 
 import json
-import os
 import subprocess
-from pathlib import Path
 
 import pytest
 
 import tolalloc
 import tolalloc._arrays
-from conftest import PROBLEMS, ROOT
+from conftest import PROBLEMS, cli_binary
 
 # Table 3 of Shiakolas, Conrad & Yih, first case (lengths ±0.127 mm): varied groups, accuracy in
 # mm and degree of influence, as printed.
@@ -113,22 +111,9 @@ def test_every_bundled_problem_analyses():
         assert len(report["poses"]) == len(tolalloc.Problem.from_path(path).poses)
 
 
-def cli_binary():
-    given = os.environ.get("TOLALLOC_BIN")
-    if given:
-        return Path(given)
-    for profile in ("release", "debug"):
-        candidate = ROOT / "target" / profile / "tolalloc"
-        if candidate.exists():
-            return candidate
-    return None
-
-
 @pytest.mark.parametrize("measure", ["paper", "worst-case", "rss"])
 def test_the_document_is_the_cli_json(measure):
-    binary = cli_binary()
-    if binary is None:
-        pytest.skip("no tolalloc binary built (set TOLALLOC_BIN)")
+    binary = cli_binary("analyze")
     path = PROBLEMS / "puma560_standard.toml"
     out = subprocess.run(
         [str(binary), "analyze", str(path), "--measure", measure, "--format", "json"],

@@ -84,8 +84,8 @@ def analyze(
     ``accuracy``, ``static_accuracy``, ``worst_pose``, ``poses``, ``degree_of_influence``,
     ``ranking``, ...), plus ``per_pose``: the ``poses`` list as columns (``name``,
     ``repeatability_position``, ``accuracy_position``, ``accuracy_position_nonlinear``,
-    ``accuracy_orientation``, ...), numpy arrays if numpy is installed (``None`` as NaN), lists
-    otherwise.
+    ``accuracy_orientation``, ...), numpy arrays if numpy is installed (``None`` as NaN; a column
+    of ``None`` only stays a list), lists otherwise.
 
     Raises :class:`InputError` for bad tolerances and :class:`ValueError` for an unknown
     ``measure`` or ``dist``.

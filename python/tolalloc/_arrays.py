@@ -33,8 +33,8 @@ def columns(rows: Sequence[Mapping[str, Any]]) -> Dict[str, Any]:
 
     ``[{"name": "zero", "accuracy": {"position": 0.9}}]`` becomes ``{"name": ["zero"],
     "accuracy_position": array([0.9])}``. Numeric columns (``None`` read as NaN) and columns of
-    equal-length numeric lists become float arrays when numpy is installed; everything stays a
-    list otherwise.
+    equal-length numeric lists become float arrays when numpy is installed; everything else (and
+    a column that is all ``None``) stays a list.
     """
     flat: List[Dict[str, Any]] = []
     for row in rows:
@@ -52,7 +52,7 @@ def columns(rows: Sequence[Mapping[str, Any]]) -> Dict[str, Any]:
 
 
 def _array(values: List[Any]) -> Any:
-    if np is None:
+    if np is None or all(v is None for v in values):
         return values
     if all(v is None or _is_number(v) for v in values):
         return np.array([np.nan if v is None else v for v in values], dtype=float)
