@@ -1,0 +1,112 @@
+//! Allocation reports on a stack-up built in code, with closed-form numbers: every format, the
+//! outcome's exit code, the Pareto sweep and its plot.
+
+use nalgebra::DMatrix;
+use tolalloc::Problem;
+use tolalloc::allocate::{AllocateOptions, allocate, pareto};
+use tolalloc::error_model::{Dimension, Group, Source, SourceKind};
+use tolalloc::measures::Measure;
+use tolalloc::problem::{AllocationSpec, CostModel, LinearCase, Model};
+use tolalloc::report::allocation as report;
+use tolalloc::report::pareto_svg::pareto_svg;
+use tolalloc::units::LengthUnit;
+
+/// gap = x1 + 2·x2 (lengths) + 0.5 m/rad · x3 (an angle), worst case within `target` (m).
+fn stackup(target: f64) -> Problem {
+    let source = |index: usize, name: &str, dimension| Source {
+        kind: SourceKind::Parameter { index },
+        name: name.into(),
+        group: Group::Parameter,
+        dimension,
+    };
+    Problem {
+        name: "stackup".into(),
+        description: None,
+        source: None,
+        path: None,
+        units: Default::default(),
+        model: Model::Linear {
+            cases: vec![LinearCase {
+                name: "gap".into(),
+                rows: DMatrix::from_row_slice(1, 3, &[1.0, 2.0, 0.5]),
+            }],
+        },
+        sources: vec![
+            source(0, "x1", Dimension::Length),
+            source(1, "x2", Dimension::Length),
+            source(2, "x3", Dimension::Angle),
+        ],
+        tolerances: vec![None; 3],
+        analysis: Default::default(),
+        allocation: Some(AllocationSpec {
+            measure: Measure::WorstCase,
+            target_position: target,
+            target_orientation: None,
+            target_repeatability: None,
+            free: vec![true; 3],
+            bounds: vec![(1e-6, 1e-3), (1e-6, 1e-3), (1e-6, 1e-3)],
+            costs: vec![CostModel::Reciprocal { a: 1.0, b: 1e-3 }; 3],
+        }),
+    }
+}
+
+#[test]
+fn table_json_and_csv_reports() {
+    let p = stackup(1e-4);
+    let a = allocate(&p, &AllocateOptions::default()).unwrap();
+    assert_eq!(a.exit_code(), 0);
+    let table = report::table(&p, &a);
+    for needle in [
+        "solved",
+        "x1",
+        "mm",
+        "deg",
+        "total",
+        "marginal cost",
+        "check: passed",
+        "degree of influence",
+    ] {
+        assert!(table.contains(needle), "{needle} missing from\n{table}");
+    }
+    let v: serde_json::Value = serde_json::from_str(&report::json(&p, &a)).unwrap();
+    assert_eq!(v["status"], "solved");
+    assert_eq!(v["tolerances"].as_array().unwrap().len(), 3);
+    assert_eq!(v["tolerances"][2]["unit"], "deg");
+    assert!(v["total_cost"].as_f64().unwrap() > 3.0);
+    // The achieved position is the target, 0.1 mm, in mm.
+    assert!((v["achieved"]["position"].as_f64().unwrap() - 0.1).abs() < 1e-6);
+    assert!(v["marginal_cost"].as_f64().unwrap() < 0.0);
+    assert_eq!(v["check"]["passed"], true);
+    let csv = report::csv(&p, &a);
+    assert_eq!(csv.lines().count(), 4);
+    assert!(csv.starts_with("name,group,value,unit,free,cost,at_lower,at_upper,no_influence\n"));
+}
+
+#[test]
+fn infeasible_target_exits_3() {
+    // Lower bounds alone give 1 µm · (1 + 2 + 0.5) = 3.5 µm > 1 µm.
+    let p = stackup(1e-6);
+    let a = allocate(&p, &AllocateOptions::default()).unwrap();
+    assert_eq!(a.exit_code(), 3);
+    let table = report::table(&p, &a);
+    assert!(
+        table.contains("infeasible") && table.contains("0.003500 mm"),
+        "{table}"
+    );
+}
+
+#[test]
+fn pareto_sweep_and_svg() {
+    let p = stackup(1e-4);
+    let options = AllocateOptions {
+        measure: Some(Measure::WorstCase),
+        ..AllocateOptions::default()
+    };
+    let points = pareto(&p, &options, 0.002e-3, 0.2e-3, 4).unwrap();
+    let csv = report::pareto_csv(&p, &points);
+    assert_eq!(csv.lines().count(), 5);
+    // 0.002 mm is below the 3.5 µm the lower bounds alone give.
+    assert!(csv.lines().nth(1).unwrap().ends_with("infeasible"));
+    let svg = pareto_svg(&points, LengthUnit::Mm, "stack-up");
+    assert!(svg.contains("<polyline") && svg.contains("position target (mm)"));
+}
