@@ -44,9 +44,8 @@ impl LibraryError for Error {
         match self {
             Error::Input(_) => "InputError",
             Error::Io { .. } => "FileError",
-            Error::Solver(_) => "SolverError",
-            Error::Infeasible(_) => "InfeasibleError",
-            Error::CheckFailed(_) => "CheckFailedError",
+            Error::Allocate(e) => e.class(),
+            Error::Verify(e) => e.class(),
         }
     }
     fn exit_code(&self) -> u8 {
@@ -401,9 +400,13 @@ fn allocate_options(
 }
 
 /// Allocates the cheapest tolerances: the JSON document of `tolalloc allocate --format json`,
-/// as text. An infeasible target or a solver failure is the document's `status`.
+/// as text. An infeasible target or a solver failure is the document's `status`. With
+/// `verify`, the allocated tolerances are also simulated on that many robots (seed `seed`, the
+/// problem's distribution) and the Monte Carlo report is the document's `monte_carlo`, as with
+/// `--verify`.
 #[pyfunction]
-#[pyo3(name = "allocate", signature = (problem, measure = None, dist = None, k = None, target = None))]
+#[pyo3(name = "allocate", signature = (problem, measure = None, dist = None, k = None, target = None, verify = None, seed = 1))]
+#[allow(clippy::too_many_arguments)]
 fn py_allocate(
     py: Python<'_>,
     problem: &PyProblem,
@@ -411,13 +414,53 @@ fn py_allocate(
     dist: Option<&str>,
     k: Option<f64>,
     target: Option<&Bound<'_, PyAny>>,
+    verify: Option<u64>,
+    seed: u64,
 ) -> PyResult<String> {
     let p = &problem.inner;
     let (mut options, _) = allocate_options(p, measure, dist, k)?;
     options.target_position = target.map(|t| target_length(p, "target", t)).transpose()?;
     run(py, || {
-        allocate::allocate(p, &options).map(|a| report::allocation::json(p, &a))
+        if verify.is_some() && matches!(p.model, Model::Linear { .. }) {
+            // As the CLI: fail before the solve, the Monte Carlo simulates chains only.
+            return Err(Error::from(VerifyError::LinearModel(p.name.clone())));
+        }
+        let a = allocate::allocate(p, &options)?;
+        let mut doc: serde_json::Value = serde_json::from_str(&report::allocation::json(p, &a))
+            .expect("the allocation report is JSON");
+        if let Some(samples) = verify
+            && a.status.has_solution()
+        {
+            let mc = monte_carlo(
+                p,
+                &a.tolerance_vector(),
+                samples,
+                seed,
+                p.analysis.distribution,
+            )?;
+            doc["monte_carlo"] = report::monte_carlo::json(&mc, p.units);
+        }
+        Ok(doc.to_string())
     })
+}
+
+/// The Monte Carlo of `problem` with `tolerances`; the targets of its `[allocation]` section, if
+/// any, give the within-target fractions (as `tolalloc verify`).
+fn monte_carlo(
+    problem: &Problem,
+    tolerances: &[Option<f64>],
+    samples: u64,
+    seed: u64,
+    distribution: Distribution,
+) -> Result<verify::MonteCarloReport, Error> {
+    let spec = problem.allocation.as_ref();
+    let options = MonteCarloOptions {
+        distribution,
+        target_position: spec.map(|s| s.target_position),
+        target_orientation: spec.and_then(|s| s.target_orientation),
+        ..MonteCarloOptions::new(samples, seed)
+    };
+    Ok(verify::monte_carlo(problem, tolerances, &options)?)
 }
 
 /// Allocates at `steps` position targets from `start` to `stop`: the JSON document of
@@ -448,38 +491,23 @@ fn py_pareto(
 }
 
 /// Monte Carlo of the nonlinear kinematics with the problem's tolerances: the JSON document of
-/// `tolalloc verify --format json` (SI units), as text. The targets of the `[allocation]`
-/// section, if any, give the within-target fractions.
+/// `tolalloc verify --format json` (display units), as text. `dist` and `k` as for `analyze`
+/// (default: the problem's distribution).
 #[pyfunction]
-#[pyo3(name = "verify", signature = (problem, samples = 100_000, seed = 1, dist = "uniform", k = 3.0))]
+#[pyo3(name = "verify", signature = (problem, samples = 100_000, seed = 1, dist = None, k = None))]
 fn py_verify(
     py: Python<'_>,
     problem: &PyProblem,
     samples: u64,
     seed: u64,
-    dist: &str,
-    k: f64,
+    dist: Option<&str>,
+    k: Option<f64>,
 ) -> PyResult<String> {
     let p = &problem.inner;
-    let distribution = match dist {
-        "uniform" => Distribution::Uniform,
-        "normal" => Distribution::Normal { k },
-        other => {
-            return Err(PyValueError::new_err(format!(
-                "unknown distribution {other:?}; expected \"uniform\" or \"normal\""
-            )));
-        }
-    };
-    let spec = p.allocation.as_ref();
-    let options = MonteCarloOptions {
-        distribution,
-        target_position: spec.map(|s| s.target_position),
-        target_orientation: spec.and_then(|s| s.target_orientation),
-        ..MonteCarloOptions::new(samples, seed)
-    };
+    let distribution = resolve_distribution(dist, k, p.analysis.distribution)?;
     run(py, || {
-        verify::monte_carlo(p, &p.tolerances, &options)
-            .map(|r| serde_json::to_string(&r).expect("the report serialises"))
+        let mc = monte_carlo(p, &p.tolerances, samples, seed, distribution)?;
+        Ok::<_, Error>(report::monte_carlo::json(&mc, p.units).to_string())
     })
 }
 

@@ -39,12 +39,39 @@ def test_allocated_tolerances_feed_back_into_analyze(allocation):
             assert p.tolerances[t["name"]] == pytest.approx(t["value"])
 
 
-def test_an_infeasible_target_is_a_status_not_an_exception():
+def test_an_infeasible_target_is_a_status_not_an_exception(allocation):
     a = tolalloc.allocate(ALLOC, target="1 um")
     assert a["status"] == "infeasible"
     assert a["total_cost"] is None
     assert a["infeasibility"]["target"] == pytest.approx(0.001)
     assert a["infeasibility"]["best"] > 0.001
+    assert tolalloc.exit_code(a) == 3
+    with pytest.raises(tolalloc.InfeasibleError, match="position target 0.001 mm cannot be met") as info:
+        tolalloc.raise_for_status(a)
+    assert info.value.exit_code == 3
+    assert tolalloc.exit_code(allocation) == 0
+    assert tolalloc.raise_for_status(allocation) is allocation
+
+
+def test_raise_for_status_follows_the_cli_exit_codes(allocation):
+    failed = dict(allocation, check=dict(allocation["check"], passed=False, failures=["worse"]))
+    with pytest.raises(tolalloc.CheckFailedError, match="check failed: worse") as info:
+        tolalloc.raise_for_status(failed)
+    assert info.value.exit_code == 1
+    gave_up = dict(allocation, status="solver-failure", status_detail="MaxIterations")
+    with pytest.raises(tolalloc.SolverError, match="MaxIterations") as info:
+        tolalloc.raise_for_status(gave_up)
+    assert info.value.exit_code == 4
+
+
+def test_allocate_with_a_monte_carlo_of_the_result():
+    a = tolalloc.allocate(ALLOC, verify=500, seed=2)
+    mc = a["monte_carlo"]
+    assert mc["samples"] == 500 and mc["seed"] == 2
+    assert mc["units"]["length"] == "mm"
+    assert mc["within_target"] == 1.0
+    with pytest.raises(tolalloc.InputError, match="linear model"):
+        tolalloc.allocate(PROBLEMS / "stackup.toml", verify=10)
 
 
 def test_target_and_measure_override_the_file():
@@ -117,3 +144,15 @@ def test_the_document_is_the_cli_json(allocation):
         capture_output=True, text=True,
     ).stdout
     assert without_timings(json.loads(out)) == without_timings(allocation)
+
+
+def test_the_sweep_is_the_cli_json():
+    binary = cli_binary("pareto")
+    out = subprocess.run(
+        [str(binary), "pareto", str(ALLOC), "--from", "0.3 mm", "--to", "1", "--steps", "3",
+         "--format", "json"],
+        capture_output=True, text=True,
+    ).stdout
+    sweep = tolalloc.pareto(ALLOC, "0.3 mm", 1, 3)
+    del sweep["per_point"]
+    assert json.loads(out) == sweep

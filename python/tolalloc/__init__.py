@@ -17,7 +17,7 @@ Errors are :class:`TolallocError` subclasses carrying the command line's message
 from __future__ import annotations
 
 import json
-from typing import Any, Dict, Literal, Optional, Union
+from typing import Any, Dict, Literal, Mapping, Optional, Union
 
 from . import _native
 from ._arrays import numpy_available, with_columns
@@ -46,6 +46,8 @@ __all__ = [
     "allocate",
     "pareto",
     "verify",
+    "exit_code",
+    "raise_for_status",
     "numpy_available",
     "Measure",
     "Dist",
@@ -102,13 +104,18 @@ def allocate(
     k: Optional[float] = None,
     target: Optional[Length] = None,
     tolerances: Optional[Tolerances] = None,
+    verify: Optional[int] = None,
+    seed: int = 1,
 ) -> Dict[str, Any]:
     """The cheapest tolerances that meet the accuracy targets of the ``[allocation]`` section.
 
     ``measure`` is the measure the targets are stated in (default: the section's), ``dist`` and
     ``k`` the distribution of ``"rss"`` as for :func:`analyze`, ``target`` a position target
     replacing the section's (``"0.4 mm"`` or a number in the display length unit);
-    ``tolerances`` replaces the given tolerances (of fixed sources) first.
+    ``tolerances`` replaces the given tolerances (of fixed sources) first. With ``verify=N``
+    the allocated tolerances are also simulated on N robots (seed ``seed``, the problem's
+    distribution) and the Monte Carlo report (as :func:`verify` returns it, without
+    ``per_pose``) is under ``"monte_carlo"``, like ``tolalloc allocate --verify N``.
 
     Returns the JSON document of ``tolalloc allocate --format json``: ``status``
     (``"solved"``, ``"almost-solved"``, ``"infeasible"``, ``"solver-failure"``),
@@ -120,13 +127,52 @@ def allocate(
     Outcomes are data, as in the library: an infeasible target or a solver that gives up is the
     document's ``status`` (with ``infeasibility`` saying which pose and what the bounds allow),
     and a failed check is ``check["passed"] == False``; none of them raises. Where the command
-    line would exit 1, 3 or 4, check ``status`` and ``check``. Raises :class:`InputError` for a
-    problem without an ``[allocation]`` section and other bad input, :class:`SolverError` when
-    the solver rejects the program.
+    line would exit 1, 3 or 4, :func:`raise_for_status` raises instead. Raises
+    :class:`InputError` for a problem without an ``[allocation]`` section and other bad input,
+    :class:`SolverError` when the solver rejects the program.
     """
     p = _prepare(problem, tolerances)
-    document: Dict[str, Any] = json.loads(_native.allocate(p._native, measure, dist, k, target))
+    document: Dict[str, Any] = json.loads(
+        _native.allocate(p._native, measure, dist, k, target, verify, seed)
+    )
     return document
+
+
+def exit_code(allocation: Mapping[str, Any]) -> int:
+    """The command line's exit code for an allocation document: 0 allocated and checked, 1 the
+    check failed, 3 infeasible, 4 solver failure."""
+    status = allocation.get("status")
+    if status in ("solved", "almost-solved"):
+        check = allocation.get("check")
+        return 0 if check and check.get("passed") else 1
+    return 3 if status == "infeasible" else 4
+
+
+def raise_for_status(allocation: Mapping[str, Any]) -> Mapping[str, Any]:
+    """Returns an allocation document whose tolerances are allocated and checked; raises
+    :class:`InfeasibleError`, :class:`SolverError` or :class:`CheckFailedError` (with the exit
+    code of the command line) otherwise.
+
+    >>> alloc = tolalloc.raise_for_status(tolalloc.allocate(problem))  # doctest: +SKIP
+    """
+    code = exit_code(allocation)
+    if code == 0:
+        return allocation
+    units = allocation.get("units", {})
+    if code == 3:
+        why = allocation.get("infeasibility") or {}
+        kind = why.get("kind", "position")
+        unit = units.get("angle" if kind == "orientation" else "length", "")
+        raise InfeasibleError(
+            f"infeasible: the {kind} target {why.get('target')} {unit} cannot be met at pose "
+            f"{why.get('pose')}; the bounds allow {why.get('best')} {unit} at best"
+        )
+    if code == 4:
+        detail = allocation.get("status_detail") or "no answer"
+        raise SolverError(f"solver failed: {detail}")
+    check = allocation.get("check") or {}
+    failures = "; ".join(str(f) for f in check.get("failures", [])) or "no check"
+    raise CheckFailedError(f"check failed: {failures}")
 
 
 def pareto(
@@ -159,26 +205,28 @@ def verify(
     problem: Union[Problem, PathLike],
     samples: int = 100_000,
     seed: int = 1,
-    dist: Dist = "uniform",
-    k: float = 3.0,
+    dist: Optional[Dist] = None,
+    k: Optional[float] = None,
     tolerances: Optional[Tolerances] = None,
 ) -> Dict[str, Any]:
     """Monte Carlo of the nonlinear kinematics: ``samples`` as-built robots, every toleranced
     source drawn independently (uniform on ±t, or normal with t = k σ), each evaluated at every
-    pose. The same ``seed`` gives the same report on any machine and thread count.
+    pose. The same ``seed`` gives the same report on any machine and thread count. ``dist`` and
+    ``k`` as for :func:`analyze` (default: the problem's distribution, else uniform).
 
     ``tolerances`` replaces the problem's tolerances first; pass the dict returned by
     :func:`allocate` to verify an allocation. The targets of the ``[allocation]`` section, if
     any, give the ``within_target`` fractions.
 
-    Returns the JSON document of ``tolalloc verify --format json``: **SI units** (m, rad), as
-    the command line writes it. Keys ``samples``, ``seed``, ``distribution``, ``evaluations``,
+    Returns the JSON document of ``tolalloc verify --format json``, in the display units named in
+    its ``units``. Keys ``samples``, ``seed``, ``distribution``, ``evaluations``,
     ``position`` and ``orientation`` (``max``, ``p99_73``, ``p99``, ``p95``, ``mean``, ``rms``,
     ...), ``within_target``, ``linear`` (the linear model's worst-case and RSS predictions),
     ``poses`` and ``histogram``; plus ``per_pose``, the ``poses`` list as columns
     (``position_max``, ``position_p99``, ``linear_position_worst_case``, ...).
 
-    Raises :class:`InputError` for a linear (stack-up) problem, zero samples or a bad ``k``.
+    Raises :class:`InputError` for a linear (stack-up) problem or zero samples, and
+    :class:`ValueError` for an unknown ``dist`` or a ``k`` that is not positive.
     """
     p = _prepare(problem, tolerances)
     document: Dict[str, Any] = json.loads(_native.verify(p._native, samples, seed, dist, k))

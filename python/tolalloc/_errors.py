@@ -59,20 +59,22 @@ class FileError(TolallocError, OSError):
 class InfeasibleError(TolallocError):
     """The targets cannot be met within the bounds.
 
-    Raised only for errors the library itself reports as infeasible; an allocation whose status
-    is infeasible is a result, returned with its ``status`` (see :func:`tolalloc.allocate`).
+    An infeasible allocation is a result, returned with its ``status`` by
+    :func:`tolalloc.allocate`; :func:`tolalloc.raise_for_status` turns it into this exception.
     """
 
     exit_code: int = 3
 
 
 class SolverError(TolallocError):
-    """The solver stopped without an answer (iteration limit, numerical trouble)."""
+    """The solver rejected the program (raised by :func:`tolalloc.allocate`), or stopped without
+    an answer (an allocation's ``"solver-failure"`` status, raised by
+    :func:`tolalloc.raise_for_status`)."""
 
     exit_code: int = 4
 
 
 class CheckFailedError(TolallocError):
-    """A check of an allocation (re-evaluation, Monte Carlo) did not pass."""
+    """The check of an allocation did not pass (raised by :func:`tolalloc.raise_for_status`)."""
 
     exit_code: int = 1

@@ -45,8 +45,10 @@ def allocate(
     dist: Optional[str] = None,
     k: Optional[float] = None,
     target: Optional[Union[str, float]] = None,
+    verify: Optional[int] = None,
+    seed: int = 1,
 ) -> str:
-    """The JSON text of ``tolalloc allocate --format json``."""
+    """The JSON text of ``tolalloc allocate --format json`` (with ``--verify``)."""
 
 def pareto(
     problem: Problem,
@@ -63,10 +65,10 @@ def verify(
     problem: Problem,
     samples: int = 100000,
     seed: int = 1,
-    dist: str = "uniform",
-    k: float = 3.0,
+    dist: Optional[str] = None,
+    k: Optional[float] = None,
 ) -> str:
-    """The JSON text of ``tolalloc verify --format json`` (SI units)."""
+    """The JSON text of ``tolalloc verify --format json``."""
 
 def to_toml(data: Any) -> str:
     """Python data written as a TOML document (``None`` values of dict keys left out)."""
