@@ -23,6 +23,9 @@
 //! | [`allocate`] | the conic program of the cheapest tolerances, its solution and check |
 //! | [`report`] | tables and JSON for people and scripts |
 //! | [`verify`] | Monte Carlo of the nonlinear kinematics against the linear predictions |
+//!
+//! With the `python` feature the crate also builds the native module of the Python package
+//! `tolalloc` (see `python/` and `pyproject.toml`).
 #![warn(missing_docs)]
 
 pub mod allocate;
@@ -32,6 +35,8 @@ pub mod error_model;
 pub mod kinematics;
 pub mod measures;
 pub mod problem;
+#[cfg(feature = "python")]
+mod python;
 pub mod report;
 pub mod units;
 pub mod verify;

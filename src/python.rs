@@ -1,0 +1,614 @@
+//! Python bindings: the native module `tolalloc._native` behind the `python` feature.
+//!
+//! A thin shell like the CLI: it reads problems with [`Problem::from_toml_str`], calls the
+//! library ([`measures::analyze`], [`allocate::allocate`], [`allocate::pareto`],
+//! [`verify::monte_carlo`]), and hands back the JSON documents the CLI prints with `--format
+//! json` (as text; the Python package `tolalloc` parses them). Python data for a problem is written out as the TOML
+//! of the file format and parsed like a file, so validation and messages are the same.
+//!
+//! Errors become the Python exceptions of `tolalloc._errors`, carrying the CLI's message; no
+//! panic crosses into Python (library calls run under [`catch_unwind`]).
+
+use crate::allocate::{self, AllocateError, AllocateOptions};
+use crate::error::Error;
+use crate::error_model::Dimension;
+use crate::kinematics::JointKind;
+use crate::measures::{self, Distribution, Measure, Settings};
+use crate::problem::{Model, Problem, apply_tolerances_json};
+use crate::report;
+use crate::units;
+use crate::verify::{self, MonteCarloOptions, VerifyError};
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::PathBuf;
+
+/// The Python module of the exception classes (plain Python, so they can have two bases).
+const ERRORS_MODULE: &str = "tolalloc._errors";
+
+/// The library's error types, as the Python exception each becomes.
+trait LibraryError: std::error::Error {
+    /// The name of the exception class in [`ERRORS_MODULE`].
+    fn class(&self) -> &'static str;
+    /// The CLI's exit code.
+    fn exit_code(&self) -> u8;
+    /// The crate error, for the location of bad input and the path of a file.
+    fn as_crate_error(&self) -> Option<&Error> {
+        None
+    }
+}
+
+impl LibraryError for Error {
+    fn class(&self) -> &'static str {
+        match self {
+            Error::Input(_) => "InputError",
+            Error::Io { .. } => "FileError",
+            Error::Allocate(e) => e.class(),
+            Error::Verify(e) => e.class(),
+        }
+    }
+    fn exit_code(&self) -> u8 {
+        Error::exit_code(self)
+    }
+    fn as_crate_error(&self) -> Option<&Error> {
+        Some(self)
+    }
+}
+
+impl LibraryError for AllocateError {
+    fn class(&self) -> &'static str {
+        match self {
+            AllocateError::Solver(_) => "SolverError",
+            AllocateError::Io { .. } => "FileError",
+            _ => "InputError",
+        }
+    }
+    fn exit_code(&self) -> u8 {
+        AllocateError::exit_code(self)
+    }
+}
+
+impl LibraryError for VerifyError {
+    /// Every Monte Carlo error is an input it cannot simulate.
+    fn class(&self) -> &'static str {
+        "InputError"
+    }
+    fn exit_code(&self) -> u8 {
+        2
+    }
+}
+
+/// The exception of one library error: the class by kind, the message as the CLI prints it
+/// (without `error: `), the exit code, and for bad input the location.
+fn to_py_err<E: LibraryError>(py: Python<'_>, e: &E) -> PyErr {
+    let mut message = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        message.push_str(&format!(": {c}"));
+        cause = c.source();
+    }
+    let build = || -> PyResult<PyErr> {
+        let class = py.import(ERRORS_MODULE)?.getattr(e.class())?;
+        let exc = class.call1((message.clone(),))?;
+        exc.setattr("exit_code", e.exit_code())?;
+        if let Some(Error::Input(input)) = e.as_crate_error() {
+            exc.setattr("file", &input.file)?;
+            exc.setattr("line", input.line)?;
+            exc.setattr("column", input.column)?;
+            exc.setattr("key", input.key.as_deref())?;
+            exc.setattr("reason", &input.message)?;
+        }
+        if let Some(Error::Io { path, .. }) = e.as_crate_error() {
+            exc.setattr("filename", path.display().to_string())?;
+        }
+        Ok(PyErr::from_value(exc))
+    };
+    build().unwrap_or_else(|import_failure| import_failure)
+}
+
+/// Runs a library call with the GIL released; a panic becomes a `TolallocError` naming it as an
+/// internal error rather than unwinding into the interpreter.
+fn run<T: Send, E: LibraryError + Send>(
+    py: Python<'_>,
+    f: impl FnOnce() -> Result<T, E> + Send,
+) -> PyResult<T> {
+    let outcome = py.detach(|| catch_unwind(AssertUnwindSafe(f)));
+    match outcome {
+        Ok(Ok(value)) => Ok(value),
+        Ok(Err(e)) => Err(to_py_err(py, &e)),
+        Err(panic) => {
+            let what = panic
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| panic.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".into());
+            let class = py.import(ERRORS_MODULE)?.getattr("TolallocError")?;
+            Err(PyErr::from_value(
+                class.call1((format!("internal error: {what}"),))?,
+            ))
+        }
+    }
+}
+
+/// A validated problem (the library's `Problem`). Immutable: functions that change tolerances
+/// return a new one.
+#[pyclass(name = "Problem", module = "tolalloc._native", frozen)]
+#[derive(Clone)]
+pub struct PyProblem {
+    inner: Problem,
+}
+
+#[pymethods]
+impl PyProblem {
+    /// Reads and validates a problem file.
+    #[staticmethod]
+    fn from_path(py: Python<'_>, path: PathBuf) -> PyResult<PyProblem> {
+        run(py, || Problem::from_path(&path)).map(|inner| PyProblem { inner })
+    }
+
+    /// Reads and validates a problem from TOML text; `name` stands for the file in messages.
+    #[staticmethod]
+    #[pyo3(signature = (text, name = "<string>"))]
+    fn from_toml(py: Python<'_>, text: &str, name: &str) -> PyResult<PyProblem> {
+        run(py, || Problem::from_toml_str(text, name)).map(|inner| PyProblem { inner })
+    }
+
+    /// The same problem with the tolerances of a JSON document as written by
+    /// `tolalloc allocate --format json`; `name` stands for the document in messages.
+    #[pyo3(signature = (json_text, name = "<tolerances>"))]
+    fn with_tolerances(&self, py: Python<'_>, json_text: &str, name: &str) -> PyResult<PyProblem> {
+        let mut inner = self.inner.clone();
+        run(py, || apply_tolerances_json(&mut inner, json_text, name))?;
+        Ok(PyProblem { inner })
+    }
+
+    /// Short name.
+    #[getter]
+    fn name(&self) -> &str {
+        &self.inner.name
+    }
+
+    /// Free text from the file.
+    #[getter]
+    fn description(&self) -> Option<&str> {
+        self.inner.description.as_deref()
+    }
+
+    /// Where the numbers come from.
+    #[getter]
+    fn source(&self) -> Option<&str> {
+        self.inner.source.as_deref()
+    }
+
+    /// The file it was read from, if any.
+    #[getter]
+    fn path(&self) -> Option<String> {
+        self.inner.path.as_ref().map(|p| p.display().to_string())
+    }
+
+    /// `"chain"` or `"linear"`.
+    #[getter]
+    fn kind(&self) -> &'static str {
+        match self.inner.model {
+            Model::Chain { .. } => "chain",
+            Model::Linear { .. } => "linear",
+        }
+    }
+
+    /// Display units: `{"length": "mm", "angle": "deg"}`.
+    #[getter]
+    fn units<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("length", self.inner.units.length.symbol())?;
+        d.set_item("angle", self.inner.units.angle.symbol())?;
+        Ok(d)
+    }
+
+    /// The error sources in source order: `name`, `group`, `dimension`, `tolerance` (display
+    /// units, `None` when exact) and `unit`.
+    #[getter]
+    fn sources<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let p = &self.inner;
+        let list = PyList::empty(py);
+        for (s, t) in p.sources.iter().zip(&p.tolerances) {
+            let d = PyDict::new(py);
+            d.set_item("name", &s.name)?;
+            d.set_item("group", s.group.name())?;
+            d.set_item("dimension", dimension_name(s.dimension))?;
+            d.set_item("tolerance", t.map(|t| p.units.from_si(s.dimension, t)))?;
+            d.set_item("unit", p.units.symbol(s.dimension))?;
+            list.append(d)?;
+        }
+        Ok(list)
+    }
+
+    /// The pose set of a chain as `(name, joint values in display units)`, or the case names of
+    /// a linear model with empty joint lists.
+    #[getter]
+    fn poses<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let p = &self.inner;
+        let list = PyList::empty(py);
+        match &p.model {
+            Model::Chain { chain, poses } => {
+                for pose in poses {
+                    let q: Vec<f64> = pose
+                        .q
+                        .iter()
+                        .zip(&chain.links)
+                        .map(|(&q, l)| match l.joint {
+                            JointKind::Revolute => p.units.from_si(Dimension::Angle, q),
+                            JointKind::Prismatic => p.units.from_si(Dimension::Length, q),
+                        })
+                        .collect();
+                    list.append((pose.name.as_str(), q))?;
+                }
+            }
+            Model::Linear { cases } => {
+                for c in cases {
+                    list.append((c.name.as_str(), Vec::<f64>::new()))?;
+                }
+            }
+        }
+        Ok(list)
+    }
+
+    /// Whether the problem has an `[allocation]` section.
+    #[getter]
+    fn has_allocation(&self) -> bool {
+        self.inner.allocation.is_some()
+    }
+
+    fn __repr__(&self) -> String {
+        let p = &self.inner;
+        let size = match &p.model {
+            Model::Chain { chain, poses } => {
+                format!("{} joints, {} poses", chain.links.len(), poses.len())
+            }
+            Model::Linear { cases } => format!("{} cases", cases.len()),
+        };
+        format!(
+            "Problem({:?}, {}, {} sources)",
+            p.name,
+            size,
+            p.sources.len()
+        )
+    }
+}
+
+fn dimension_name(d: Dimension) -> &'static str {
+    match d {
+        Dimension::Length => "length",
+        Dimension::Angle => "angle",
+    }
+}
+
+fn parse_measure(name: &str) -> PyResult<Measure> {
+    match name {
+        "paper" => Ok(Measure::Paper),
+        "worst-case" => Ok(Measure::WorstCase),
+        "rss" => Ok(Measure::Rss),
+        other => Err(PyValueError::new_err(format!(
+            "unknown measure {other:?}; expected \"paper\", \"worst-case\" or \"rss\""
+        ))),
+    }
+}
+
+/// The distribution from `dist` and `k`, else the file's: the rules of the CLI's `--dist` and
+/// `--k` (`k` alone implies normal; normal without `k` keeps the file's k, else 3).
+fn resolve_distribution(
+    dist: Option<&str>,
+    k: Option<f64>,
+    file: Distribution,
+) -> PyResult<Distribution> {
+    if let Some(k) = k
+        && !(k.is_finite() && k > 0.0)
+    {
+        return Err(PyValueError::new_err(format!(
+            "k must be a positive number, found {k}"
+        )));
+    }
+    let file_k = match file {
+        Distribution::Normal { k } => Some(k),
+        Distribution::Uniform => None,
+    };
+    match (dist, k) {
+        (Some("uniform"), _) => Ok(Distribution::Uniform),
+        (Some("normal"), k) => Ok(Distribution::Normal {
+            k: k.or(file_k).unwrap_or(3.0),
+        }),
+        (Some(other), _) => Err(PyValueError::new_err(format!(
+            "unknown distribution {other:?}; expected \"uniform\" or \"normal\""
+        ))),
+        (None, Some(k)) => Ok(Distribution::Normal { k }),
+        (None, None) => Ok(file),
+    }
+}
+
+/// Analyses a problem: the JSON document of `tolalloc analyze --format json`, as text.
+#[pyfunction]
+#[pyo3(name = "analyze", signature = (problem, measure = None, dist = None, k = None))]
+fn py_analyze(
+    py: Python<'_>,
+    problem: &PyProblem,
+    measure: Option<&str>,
+    dist: Option<&str>,
+    k: Option<f64>,
+) -> PyResult<String> {
+    let p = &problem.inner;
+    let settings = Settings {
+        measure: measure.map_or(Ok(p.analysis.measure), parse_measure)?,
+        distribution: resolve_distribution(dist, k, p.analysis.distribution)?,
+    };
+    run(py, || {
+        let analysis = measures::analyze(p, &settings);
+        let json = report::analysis::to_json(p, &analysis);
+        Ok::<_, Error>(serde_json::to_string(&json).expect("the analysis serialises"))
+    })
+}
+
+/// A position target: a quantity string (`"0.4 mm"`) or a number in the problem's display
+/// length unit, to metres.
+fn target_length(problem: &Problem, what: &str, value: &Bound<'_, PyAny>) -> PyResult<f64> {
+    let si = if let Ok(text) = value.extract::<String>() {
+        units::parse_quantity(&text, Dimension::Length, &problem.units)
+    } else if let Ok(x) = value.extract::<f64>() {
+        units::bare_to_si(x, Dimension::Length, &problem.units)
+    } else {
+        return Err(PyTypeError::new_err(format!(
+            "{what} must be a length such as \"0.4 mm\" or a number in {}, found {}",
+            problem.units.length.symbol(),
+            value.get_type().name()?
+        )));
+    };
+    match si {
+        Ok(si) if si > 0.0 => Ok(si),
+        Ok(_) => Err(PyValueError::new_err(format!(
+            "{what} must be a positive length, found {value}"
+        ))),
+        Err(e) => Err(PyValueError::new_err(format!("{what}: {e}"))),
+    }
+}
+
+/// The allocation options of `measure`, `dist`, `k` and a position target; the measure the
+/// targets are stated in, as the CLI reports it.
+fn allocate_options(
+    problem: &Problem,
+    measure: Option<&str>,
+    dist: Option<&str>,
+    k: Option<f64>,
+) -> PyResult<(AllocateOptions, Measure)> {
+    let measure = measure.map(parse_measure).transpose()?;
+    let distribution = if dist.is_some() || k.is_some() {
+        Some(resolve_distribution(
+            dist,
+            k,
+            problem.analysis.distribution,
+        )?)
+    } else {
+        None
+    };
+    let options = AllocateOptions {
+        measure,
+        distribution,
+        ..AllocateOptions::default()
+    };
+    let named = measure
+        .or(problem.allocation.as_ref().map(|s| s.measure))
+        .unwrap_or(Measure::WorstCase);
+    Ok((options, named))
+}
+
+/// Allocates the cheapest tolerances: the JSON document of `tolalloc allocate --format json`,
+/// as text. An infeasible target or a solver failure is the document's `status`. With
+/// `verify`, the allocated tolerances are also simulated on that many robots (seed `seed`, the
+/// problem's distribution) and the Monte Carlo report is the document's `monte_carlo`, as with
+/// `--verify`.
+#[pyfunction]
+#[pyo3(name = "allocate", signature = (problem, measure = None, dist = None, k = None, target = None, verify = None, seed = 1))]
+#[allow(clippy::too_many_arguments)]
+fn py_allocate(
+    py: Python<'_>,
+    problem: &PyProblem,
+    measure: Option<&str>,
+    dist: Option<&str>,
+    k: Option<f64>,
+    target: Option<&Bound<'_, PyAny>>,
+    verify: Option<u64>,
+    seed: u64,
+) -> PyResult<String> {
+    let p = &problem.inner;
+    let (mut options, _) = allocate_options(p, measure, dist, k)?;
+    options.target_position = target.map(|t| target_length(p, "target", t)).transpose()?;
+    run(py, || {
+        if verify.is_some() && matches!(p.model, Model::Linear { .. }) {
+            // As the CLI: fail before the solve, the Monte Carlo simulates chains only.
+            return Err(Error::from(VerifyError::LinearModel(p.name.clone())));
+        }
+        let a = allocate::allocate(p, &options)?;
+        let mut doc: serde_json::Value = serde_json::from_str(&report::allocation::json(p, &a))
+            .expect("the allocation report is JSON");
+        if let Some(samples) = verify
+            && a.status.has_solution()
+        {
+            let mc = monte_carlo(
+                p,
+                &a.tolerance_vector(),
+                samples,
+                seed,
+                p.analysis.distribution,
+            )?;
+            doc["monte_carlo"] = report::monte_carlo::json(&mc, p.units);
+        }
+        Ok(doc.to_string())
+    })
+}
+
+/// The Monte Carlo of `problem` with `tolerances`; the targets of its `[allocation]` section, if
+/// any, give the within-target fractions (as `tolalloc verify`).
+fn monte_carlo(
+    problem: &Problem,
+    tolerances: &[Option<f64>],
+    samples: u64,
+    seed: u64,
+    distribution: Distribution,
+) -> Result<verify::MonteCarloReport, Error> {
+    let spec = problem.allocation.as_ref();
+    let options = MonteCarloOptions {
+        distribution,
+        target_position: spec.map(|s| s.target_position),
+        target_orientation: spec.and_then(|s| s.target_orientation),
+        ..MonteCarloOptions::new(samples, seed)
+    };
+    Ok(verify::monte_carlo(problem, tolerances, &options)?)
+}
+
+/// Allocates at `steps` position targets from `start` to `stop`: the JSON document of
+/// `tolalloc pareto --format json`, as text.
+#[pyfunction]
+#[pyo3(name = "pareto", signature = (problem, start, stop, steps = 10, measure = None, dist = None, k = None))]
+#[allow(clippy::too_many_arguments)]
+fn py_pareto(
+    py: Python<'_>,
+    problem: &PyProblem,
+    start: &Bound<'_, PyAny>,
+    stop: &Bound<'_, PyAny>,
+    steps: usize,
+    measure: Option<&str>,
+    dist: Option<&str>,
+    k: Option<f64>,
+) -> PyResult<String> {
+    let p = &problem.inner;
+    let (options, named) = allocate_options(p, measure, dist, k)?;
+    let (from, to) = (
+        target_length(p, "start", start)?,
+        target_length(p, "stop", stop)?,
+    );
+    run(py, || {
+        allocate::pareto(p, &options, from, to, steps)
+            .map(|points| report::allocation::pareto_json(p, named, &points))
+    })
+}
+
+/// Monte Carlo of the nonlinear kinematics with the problem's tolerances: the JSON document of
+/// `tolalloc verify --format json` (display units), as text. `dist` and `k` as for `analyze`
+/// (default: the problem's distribution).
+#[pyfunction]
+#[pyo3(name = "verify", signature = (problem, samples = 100_000, seed = 1, dist = None, k = None))]
+fn py_verify(
+    py: Python<'_>,
+    problem: &PyProblem,
+    samples: u64,
+    seed: u64,
+    dist: Option<&str>,
+    k: Option<f64>,
+) -> PyResult<String> {
+    let p = &problem.inner;
+    let distribution = resolve_distribution(dist, k, p.analysis.distribution)?;
+    run(py, || {
+        let mc = monte_carlo(p, &p.tolerances, samples, seed, distribution)?;
+        Ok::<_, Error>(report::monte_carlo::json(&mc, p.units).to_string())
+    })
+}
+
+/// Writes Python data (dicts, lists, tuples, strings, numbers, booleans; `None` values of dict
+/// keys are left out) as a TOML document.
+#[pyfunction]
+fn to_toml(data: &Bound<'_, PyAny>) -> PyResult<String> {
+    match to_toml_value(data, "")? {
+        toml::Value::Table(t) => toml::to_string(&t)
+            .map_err(|e| PyValueError::new_err(format!("cannot write the problem as TOML: {e}"))),
+        _ => Err(PyTypeError::new_err(
+            "a problem must be a dict of its top-level keys",
+        )),
+    }
+}
+
+/// One Python value as TOML; `key` is its path, for messages.
+fn to_toml_value(obj: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Value> {
+    let at = |key: &str| {
+        if key.is_empty() {
+            String::new()
+        } else {
+            format!("{key}: ")
+        }
+    };
+    // bool before int: Python's bool is an int.
+    if obj.is_instance_of::<PyBool>() {
+        return Ok(toml::Value::Boolean(obj.extract()?));
+    }
+    if obj.is_instance_of::<PyString>() {
+        return Ok(toml::Value::String(obj.extract()?));
+    }
+    if obj.is_instance_of::<PyInt>() {
+        let i: i64 = obj.extract().map_err(|_| {
+            PyValueError::new_err(format!("{}integer {obj} does not fit in 64 bits", at(key)))
+        })?;
+        return Ok(toml::Value::Integer(i));
+    }
+    if obj.is_instance_of::<PyFloat>() {
+        return Ok(toml::Value::Float(obj.extract()?));
+    }
+    if let Ok(dict) = obj.cast::<PyDict>() {
+        let mut table = toml::Table::new();
+        for (k, v) in dict.iter() {
+            let Ok(k) = k.extract::<String>() else {
+                return Err(PyTypeError::new_err(format!(
+                    "{}keys must be strings, found {}",
+                    at(key),
+                    k.repr()?
+                )));
+            };
+            if v.is_none() {
+                continue;
+            }
+            let path = if key.is_empty() {
+                k.clone()
+            } else {
+                format!("{key}.{k}")
+            };
+            table.insert(k, to_toml_value(&v, &path)?);
+        }
+        return Ok(toml::Value::Table(table));
+    }
+    if obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>() {
+        let mut array = Vec::new();
+        for (i, item) in obj.try_iter()?.enumerate() {
+            let item = item?;
+            let path = format!("{key}[{i}]");
+            if item.is_none() {
+                return Err(PyValueError::new_err(format!(
+                    "{path}: None has no TOML form"
+                )));
+            }
+            array.push(to_toml_value(&item, &path)?);
+        }
+        return Ok(toml::Value::Array(array));
+    }
+    // numpy arrays and scalars, and anything else that can say what it is as plain data.
+    if obj.hasattr("tolist")? {
+        let plain = obj.call_method0("tolist")?;
+        if !plain.is(obj) {
+            return to_toml_value(&plain, key);
+        }
+    }
+    Err(PyTypeError::new_err(format!(
+        "{}cannot write a value of type {} in a problem (expected str, int, float, bool, dict or list)",
+        at(key),
+        obj.get_type().name()?
+    )))
+}
+
+/// The native module `tolalloc._native`.
+#[pymodule]
+#[pyo3(name = "_native")]
+fn native_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyProblem>()?;
+    m.add_function(wrap_pyfunction!(py_analyze, m)?)?;
+    m.add_function(wrap_pyfunction!(py_allocate, m)?)?;
+    m.add_function(wrap_pyfunction!(py_pareto, m)?)?;
+    m.add_function(wrap_pyfunction!(py_verify, m)?)?;
+    m.add_function(wrap_pyfunction!(to_toml, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}
