@@ -294,35 +294,23 @@ fn parse_measure(name: &str) -> PyResult<Measure> {
     }
 }
 
-/// The distribution from `dist` and `k`, else the file's: the rules of the CLI's `--dist` and
-/// `--k` (`k` alone implies normal; normal without `k` keeps the file's k, else 3).
+/// The distribution from `dist` and `k`, else the file's ([`Distribution::resolve`]).
 fn resolve_distribution(
     dist: Option<&str>,
     k: Option<f64>,
     file: Distribution,
 ) -> PyResult<Distribution> {
-    if let Some(k) = k
-        && !(k.is_finite() && k > 0.0)
-    {
-        return Err(PyValueError::new_err(format!(
-            "k must be a positive number, found {k}"
-        )));
-    }
-    let file_k = match file {
-        Distribution::Normal { k } => Some(k),
-        Distribution::Uniform => None,
+    let normal = match dist {
+        None => None,
+        Some("uniform") => Some(false),
+        Some("normal") => Some(true),
+        Some(other) => {
+            return Err(PyValueError::new_err(format!(
+                "unknown distribution {other:?}; expected \"uniform\" or \"normal\""
+            )));
+        }
     };
-    match (dist, k) {
-        (Some("uniform"), _) => Ok(Distribution::Uniform),
-        (Some("normal"), k) => Ok(Distribution::Normal {
-            k: k.or(file_k).unwrap_or(3.0),
-        }),
-        (Some(other), _) => Err(PyValueError::new_err(format!(
-            "unknown distribution {other:?}; expected \"uniform\" or \"normal\""
-        ))),
-        (None, Some(k)) => Ok(Distribution::Normal { k }),
-        (None, None) => Ok(file),
-    }
+    Distribution::resolve(normal, k, file).map_err(PyValueError::new_err)
 }
 
 /// Analyses a problem: the JSON document of `tolalloc analyze --format json`, as text.

@@ -34,7 +34,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<u8, Error> {
     let problem = load(&args.file, args.tolerances.as_ref())?;
     let settings = Settings {
         measure: args.measure.map_or(problem.analysis.measure, Into::into),
-        distribution: distribution(args.dist, args.k, problem.analysis.distribution),
+        distribution: distribution(args.dist, args.k, problem.analysis.distribution)?,
     };
     let analysis = analyze(&problem, &settings);
     let text = match args.format {

@@ -67,20 +67,23 @@ pub enum DistArg {
     Normal,
 }
 
-/// The distribution from `--dist` and `--k`, else the file's.
-pub fn distribution(dist: Option<DistArg>, k: Option<f64>, file: Distribution) -> Distribution {
-    match (dist, k) {
-        (Some(DistArg::Uniform), _) => Distribution::Uniform,
-        (Some(DistArg::Normal), k) => Distribution::Normal {
-            k: k.or(match file {
-                Distribution::Normal { k } => Some(k),
-                Distribution::Uniform => None,
-            })
-            .unwrap_or(3.0),
-        },
-        (None, Some(k)) => Distribution::Normal { k },
-        (None, None) => file,
-    }
+/// The distribution from `--dist` and `--k`, else the file's ([`Distribution::resolve`]); a bad
+/// `--k` is bad input.
+pub fn distribution(
+    dist: Option<DistArg>,
+    k: Option<f64>,
+    file: Distribution,
+) -> Result<Distribution, Error> {
+    Distribution::resolve(dist.map(|d| d == DistArg::Normal), k, file).map_err(|message| {
+        InputError {
+            file: "command line".into(),
+            line: None,
+            column: None,
+            key: Some("--k".into()),
+            message,
+        }
+        .into()
+    })
 }
 
 /// `--format` values of reports.

@@ -88,7 +88,7 @@ pub fn simulate(
 /// `tolalloc verify`: print the report, write the histogram if asked.
 pub fn run(args: &VerifyArgs) -> Result<u8, Error> {
     let problem = load(&args.file, args.tolerances.as_ref())?;
-    let dist = distribution(args.dist, args.k, problem.analysis.distribution);
+    let dist = distribution(args.dist, args.k, problem.analysis.distribution)?;
     let mc = simulate(&problem, &problem.tolerances, args.samples, args.seed, dist)?;
     let text = match args.format {
         FormatArg::Table => report::format_table(&mc, problem.units),

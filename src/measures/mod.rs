@@ -29,6 +29,45 @@ pub enum Distribution {
 }
 
 impl Distribution {
+    /// The distribution a caller asks for over a default (the problem file's): `normal` picks the
+    /// kind (`None` keeps the default's unless `k` is given), `k` the coverage factor. `k` alone
+    /// implies normal; normal without `k` keeps the default's k, else 3. The command line's
+    /// `--dist`/`--k` and the Python functions' `dist`/`k` follow these rules.
+    ///
+    /// ```
+    /// use tolalloc::measures::Distribution;
+    /// let file = Distribution::Uniform;
+    /// assert_eq!(Distribution::resolve(None, None, file), Ok(file));
+    /// assert_eq!(Distribution::resolve(Some(true), None, file), Ok(Distribution::Normal { k: 3.0 }));
+    /// assert_eq!(Distribution::resolve(None, Some(2.0), file), Ok(Distribution::Normal { k: 2.0 }));
+    /// assert!(Distribution::resolve(None, Some(-1.0), file).is_err());
+    /// ```
+    pub fn resolve(
+        normal: Option<bool>,
+        k: Option<f64>,
+        default: Distribution,
+    ) -> Result<Distribution, String> {
+        if let Some(k) = k
+            && !(k.is_finite() && k > 0.0)
+        {
+            return Err(format!(
+                "the coverage factor k must be a positive number, found {k}"
+            ));
+        }
+        let default_k = match default {
+            Distribution::Normal { k } => Some(k),
+            Distribution::Uniform => None,
+        };
+        Ok(match (normal, k) {
+            (Some(false), _) => Distribution::Uniform,
+            (Some(true), k) => Distribution::Normal {
+                k: k.or(default_k).unwrap_or(3.0),
+            },
+            (None, Some(k)) => Distribution::Normal { k },
+            (None, None) => default,
+        })
+    }
+
     /// The standard deviation of a source with tolerance `t`.
     pub fn sigma(&self, t: f64) -> f64 {
         match *self {
