@@ -22,8 +22,9 @@
 //!
 //! # Speed
 //! Per robot the link sines and cosines are computed once; per pose the nominal ones are shared
-//! by every robot; four robots are evaluated side by side so the link products vectorise
-//! (see the `robot` submodule).
+//! by every robot; four robots are evaluated side by side, one per lane of a vector register, so
+//! each operation of the link products, the errors and the histogram binning serves all four (see
+//! the `robot` submodule).
 //!
 //! # Memory
 //! Independent of `N`: percentiles come from fixed fine histograms (see [`ErrorStats`] for the
@@ -43,7 +44,7 @@ use rand::{Rng, SeedableRng};
 use rand_distr::StandardNormal;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
-use robot::{PoseLink, RobotLink, ToolPose};
+use robot::{LANES, Portable, PoseLink, RobotLink, Simd, ToolPose};
 use serde::Serialize;
 use std::fmt;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -53,8 +54,6 @@ use stream::{Bins, Moments};
 /// seed's results, so changing it changes every report.
 pub const CHUNK: u64 = 1024;
 
-/// Robots evaluated side by side at each pose (see [`robot::Lanes`]).
-const LANES: usize = 4;
 /// Histogram bins of the statistics over all poses.
 const OVERALL_BINS: usize = 8192;
 /// Histogram bins of the statistics of one pose.
@@ -458,15 +457,15 @@ impl<'p> Simulation<'p> {
         let qs: Vec<&[f64]> = poses.iter().map(|p| p.q.as_slice()).collect();
         let pose_links = robot::pose_links(chain, &qs);
         let n = chain.dof();
-        let mut exact = vec![RobotLink::<1>::default(); n];
-        let mut tool = [[0.0]; 3];
+        let mut exact = vec![RobotLink::default(); n];
+        let mut tool = [[0.0; LANES]; 3];
         robot::robot_links(chain, &vec![0.0; s], 0, &mut exact, &mut tool);
         let nominal = (0..poses.len())
             .map(|k| {
                 let pl = &pose_links[k * n..k * n + n];
                 let pose = match chain.convention {
-                    Convention::Modified => robot::tool_pose::<true, 1>(&exact, &tool, pl),
-                    Convention::Standard => robot::tool_pose::<false, 1>(&exact, &tool, pl),
+                    Convention::Modified => robot::tool_pose::<true, Portable>(&exact, &tool, pl),
+                    Convention::Standard => robot::tool_pose::<false, Portable>(&exact, &tool, pl),
                 };
                 robot::lane_pose(&pose, 0)
             })
@@ -545,26 +544,30 @@ impl<'p> Simulation<'p> {
         self.run_chunk_portable(c)
     }
 
-    /// [`Self::run_chunk`] compiled for AVX: the lane loops run 4 wide instead of 2. Rust never
-    /// fuses a multiply and an add on its own, so the arithmetic, and every result, is the same
-    /// as the portable build's.
+    /// [`Self::run_chunk`] with the lanes in AVX registers. The lane operations are the portable
+    /// build's (see [`Simd`]), so every result is the same.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
     fn run_chunk_avx(&self, c: u64) -> Accumulator {
-        self.run_chunk_portable(c)
+        self.run_chunk_in::<robot::avx::Avx>(c)
+    }
+
+    fn run_chunk_portable(&self, c: u64) -> Accumulator {
+        self.run_chunk_in::<Portable>(c)
     }
 
     #[inline(always)]
-    fn run_chunk_portable(&self, c: u64) -> Accumulator {
+    fn run_chunk_in<V: Simd>(&self, c: u64) -> Accumulator {
         match self.chain.convention {
-            Convention::Modified => self.run_chunk_with::<true>(c),
-            Convention::Standard => self.run_chunk_with::<false>(c),
+            Convention::Modified => self.run_chunk_with::<true, V>(c),
+            Convention::Standard => self.run_chunk_with::<false, V>(c),
         }
     }
 
-    /// [`Self::run_chunk`] for one convention (`MODIFIED`), fixed at compile time.
+    /// [`Self::run_chunk`] for one convention (`MODIFIED`), fixed at compile time, and one lane
+    /// type.
     #[inline(always)]
-    fn run_chunk_with<const MODIFIED: bool>(&self, c: u64) -> Accumulator {
+    fn run_chunk_with<const MODIFIED: bool, V: Simd>(&self, c: u64) -> Accumulator {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(mix(self.options.seed) ^ c);
         let first = c * CHUNK;
         let robots = (self.options.samples - first).min(CHUNK);
@@ -572,7 +575,7 @@ impl<'p> Simulation<'p> {
         let mut acc = self.accumulator();
         acc.robots = robots;
         let mut delta = vec![0.0; source_count(n)];
-        let mut links = vec![RobotLink::<LANES>::default(); n];
+        let mut links = vec![RobotLink::default(); n];
         let mut tool = [[0.0; LANES]; 3];
         let uniform = self.options.distribution == Distribution::Uniform;
         let (tp, to) = (
@@ -581,6 +584,7 @@ impl<'p> Simulation<'p> {
         );
         let has_target = tp.is_some() || to.is_some();
         let (tp, to) = (tp.unwrap_or(f64::INFINITY), to.unwrap_or(f64::INFINITY));
+        let (tpv, tov) = (V::splat(tp), V::splat(to));
         let mut left = robots;
         while left > 0 {
             // Robots are drawn one after another from the chunk's stream, whatever the lanes;
@@ -603,9 +607,24 @@ impl<'p> Simulation<'p> {
             }
             for (k, (nominal, stats)) in self.nominal.iter().zip(&mut acc.poses).enumerate() {
                 let pl = &self.pose_links[k * n..k * n + n];
-                let actual = robot::tool_pose::<MODIFIED, LANES>(&links, &tool, pl);
+                let actual = robot::tool_pose::<MODIFIED, V>(&links, &tool, pl);
                 let (pos, ori) = robot::pose_error(&actual, nominal);
-                for (&pos, &ori) in pos.iter().zip(&ori).take(live) {
+                if live == LANES {
+                    acc.position.push_lanes(pos);
+                    acc.orientation.push_lanes(ori);
+                    stats.position_bins.push_lanes(pos);
+                    stats.orientation_bins.push_lanes(ori);
+                    // The moments are sums in robot order, as in the partial group below.
+                    for (&pos, &ori) in pos.store().iter().zip(&ori.store()) {
+                        stats.position.push(pos);
+                        stats.orientation.push(ori);
+                    }
+                    if has_target {
+                        stats.within += u64::from((pos.le(tpv) & ori.le(tov)).count_ones());
+                    }
+                    continue;
+                }
+                for (&pos, &ori) in pos.store().iter().zip(&ori.store()).take(live) {
                     acc.position.push(pos);
                     acc.orientation.push(ori);
                     stats.position.push(pos);

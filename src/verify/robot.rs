@@ -13,20 +13,252 @@
 //!   rotation (a rotation about x or z mixes two columns, a translation adds one column), which is
 //!   cheaper than forming the 3 × 3 link matrix and multiplying.
 //!
+//! [`LANES`] robots are evaluated side by side, one per lane of a [`Simd`] value, so every
+//! operation above is one vector instruction for all of them. The lane type is explicit rather
+//! than left to the auto-vectoriser, which packed the 4 × 3 × 3 arrays of the previous
+//! formulation into a mix of scalar operations and shuffles.
+//!
 //! The base transform is left out: a fixed base rotation `B` turns both the position error and the
 //! rotation vector of `R_actual R_nominalᵀ` by `B` without changing their norms, and the base
 //! translation cancels. The tool rotation cancels from `R_actual R_nominalᵀ` for the same reason;
 //! only the tool offset matters.
 
 use crate::kinematics::{Chain, JointKind};
+use std::ops::{Add, Mul, Neg, Sub};
 
-/// `L` values, one per robot evaluated side by side. Element-wise loops over such arrays compile
-/// to vector instructions, with no shuffles, which halves the instruction count against a scalar
-/// 3-vector formulation whose lanes are x, y, z.
-pub(super) type Lanes<const L: usize> = [f64; L];
+/// Robots evaluated side by side.
+pub(super) const LANES: usize = 4;
+
+/// One value per robot of a lane group, in memory.
+pub(super) type Lanes = [f64; LANES];
+
+/// [`LANES`] values operated on together.
+///
+/// Every operation is the IEEE operation applied lane by lane (no fused multiply-add, no
+/// reassociation), so all implementations give the same bits: the processor does not change a
+/// report.
+pub(super) trait Simd:
+    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Neg<Output = Self>
+{
+    fn splat(x: f64) -> Self;
+    fn load(x: &Lanes) -> Self;
+    fn store(self) -> Lanes;
+    fn sqrt(self) -> Self;
+    /// `if self < hi { self } else { hi }` per lane, so a NaN lane gives `hi`.
+    fn min(self, hi: Self) -> Self;
+    /// `if self > lo { self } else { lo }` per lane.
+    fn max(self, lo: Self) -> Self;
+    /// The lanes truncated toward zero; each must lie in `[0, 2³¹)`.
+    fn truncate(self) -> [i32; LANES];
+    /// Bit `l` set where lane `l` of `self` is `< other`.
+    fn lt(self, other: Self) -> u32;
+    /// Bit `l` set where lane `l` of `self` is `≤ other`.
+    fn le(self, other: Self) -> u32;
+}
+
+/// The plain-array implementation of [`Simd`], for any processor.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Portable(Lanes);
+
+impl Portable {
+    #[inline(always)]
+    fn map(self, f: impl Fn(f64) -> f64) -> Self {
+        Portable(self.0.map(f))
+    }
+
+    #[inline(always)]
+    fn zip(self, o: Self, f: impl Fn(f64, f64) -> f64) -> Self {
+        Portable(std::array::from_fn(|l| f(self.0[l], o.0[l])))
+    }
+
+    #[inline(always)]
+    fn mask(self, o: Self, f: impl Fn(f64, f64) -> bool) -> u32 {
+        (0..LANES).fold(0, |m, l| m | (u32::from(f(self.0[l], o.0[l])) << l))
+    }
+}
+
+impl Add for Portable {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        self.zip(o, |a, b| a + b)
+    }
+}
+
+impl Sub for Portable {
+    type Output = Self;
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
+        self.zip(o, |a, b| a - b)
+    }
+}
+
+impl Mul for Portable {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(self, o: Self) -> Self {
+        self.zip(o, |a, b| a * b)
+    }
+}
+
+impl Neg for Portable {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        self.map(|a| -a)
+    }
+}
+
+impl Simd for Portable {
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        Portable([x; LANES])
+    }
+    #[inline(always)]
+    fn load(x: &Lanes) -> Self {
+        Portable(*x)
+    }
+    #[inline(always)]
+    fn store(self) -> Lanes {
+        self.0
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        self.map(f64::sqrt)
+    }
+    #[inline(always)]
+    fn min(self, hi: Self) -> Self {
+        self.zip(hi, |a, b| if a < b { a } else { b })
+    }
+    #[inline(always)]
+    fn max(self, lo: Self) -> Self {
+        self.zip(lo, |a, b| if a > b { a } else { b })
+    }
+    #[inline(always)]
+    fn truncate(self) -> [i32; LANES] {
+        self.0.map(|a| a as i32)
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> u32 {
+        self.mask(o, |a, b| a < b)
+    }
+    #[inline(always)]
+    fn le(self, o: Self) -> u32 {
+        self.mask(o, |a, b| a <= b)
+    }
+}
+
+/// [`Simd`] in one 256-bit AVX register.
+#[cfg(target_arch = "x86_64")]
+pub(super) mod avx {
+    use super::{LANES, Lanes, Simd};
+    use std::arch::x86_64::*;
+    use std::ops::{Add, Mul, Neg, Sub};
+
+    /// Four lanes in a `ymm` register.
+    ///
+    /// Values exist only inside functions compiled with `#[target_feature(enable = "avx")]`,
+    /// which are entered after checking the processor (`Simulation::run_chunk`); the methods are
+    /// `inline(always)` so that each intrinsic is compiled into such a function. That is the
+    /// safety argument of every `unsafe` block below.
+    #[derive(Clone, Copy, Debug)]
+    pub(in crate::verify) struct Avx(__m256d);
+
+    impl Add for Avx {
+        type Output = Self;
+        #[inline(always)]
+        fn add(self, o: Self) -> Self {
+            // SAFETY: see the type's docs.
+            Avx(unsafe { _mm256_add_pd(self.0, o.0) })
+        }
+    }
+
+    impl Sub for Avx {
+        type Output = Self;
+        #[inline(always)]
+        fn sub(self, o: Self) -> Self {
+            // SAFETY: see the type's docs.
+            Avx(unsafe { _mm256_sub_pd(self.0, o.0) })
+        }
+    }
+
+    impl Mul for Avx {
+        type Output = Self;
+        #[inline(always)]
+        fn mul(self, o: Self) -> Self {
+            // SAFETY: see the type's docs.
+            Avx(unsafe { _mm256_mul_pd(self.0, o.0) })
+        }
+    }
+
+    impl Neg for Avx {
+        type Output = Self;
+        #[inline(always)]
+        fn neg(self) -> Self {
+            // Flipping the sign bit is what `-x` does to an f64.
+            // SAFETY: see the type's docs.
+            Avx(unsafe { _mm256_xor_pd(self.0, _mm256_set1_pd(-0.0)) })
+        }
+    }
+
+    impl Simd for Avx {
+        #[inline(always)]
+        fn splat(x: f64) -> Self {
+            // SAFETY: see the type's docs.
+            Avx(unsafe { _mm256_set1_pd(x) })
+        }
+        #[inline(always)]
+        fn load(x: &Lanes) -> Self {
+            // SAFETY: see the type's docs; `x` is 4 readable f64.
+            Avx(unsafe { _mm256_loadu_pd(x.as_ptr()) })
+        }
+        #[inline(always)]
+        fn store(self) -> Lanes {
+            let mut out = [0.0; LANES];
+            // SAFETY: see the type's docs; `out` is 4 writable f64.
+            unsafe { _mm256_storeu_pd(out.as_mut_ptr(), self.0) };
+            out
+        }
+        #[inline(always)]
+        fn sqrt(self) -> Self {
+            // SAFETY: see the type's docs.
+            Avx(unsafe { _mm256_sqrt_pd(self.0) })
+        }
+        #[inline(always)]
+        fn min(self, hi: Self) -> Self {
+            // `minpd a, b` is `a < b ? a : b`, NaN included.
+            // SAFETY: see the type's docs.
+            Avx(unsafe { _mm256_min_pd(self.0, hi.0) })
+        }
+        #[inline(always)]
+        fn max(self, lo: Self) -> Self {
+            // SAFETY: see the type's docs.
+            Avx(unsafe { _mm256_max_pd(self.0, lo.0) })
+        }
+        #[inline(always)]
+        fn truncate(self) -> [i32; LANES] {
+            let mut out = [0; LANES];
+            // SAFETY: see the type's docs; `out` is 16 writable bytes.
+            unsafe {
+                _mm_storeu_si128(out.as_mut_ptr().cast(), _mm256_cvttpd_epi32(self.0));
+            }
+            out
+        }
+        #[inline(always)]
+        fn lt(self, o: Self) -> u32 {
+            // SAFETY: see the type's docs.
+            unsafe { _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(self.0, o.0)) as u32 }
+        }
+        #[inline(always)]
+        fn le(self, o: Self) -> u32 {
+            // SAFETY: see the type's docs.
+            unsafe { _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LE_OQ>(self.0, o.0)) as u32 }
+        }
+    }
+}
 
 /// A 3-vector per lane.
-type Vec3<const L: usize> = [Lanes<L>; 3];
+type Vec3<V> = [V; 3];
 
 /// Columns of a rotation matrix: `r[k]` is the frame's k-th axis.
 pub(super) type Columns = [[f64; 3]; 3];
@@ -38,28 +270,35 @@ pub(super) struct ToolPose {
     pub p: [f64; 3],
 }
 
-/// What one link of `L` robots contributes, independent of the pose.
+/// The tool poses of a lane group: rotation columns `r[k]` and position, each per lane.
 #[derive(Clone, Copy, Debug)]
-pub(super) struct RobotLink<const L: usize> {
-    sa: Lanes<L>,
-    ca: Lanes<L>,
-    a: Lanes<L>,
-    /// sin and cos of the angle error δθ.
-    sdt: Lanes<L>,
-    cdt: Lanes<L>,
-    /// Offset error δd.
-    dd: Lanes<L>,
+pub(super) struct LanePose<V> {
+    pub r: [Vec3<V>; 3],
+    pub p: Vec3<V>,
 }
 
-impl<const L: usize> Default for RobotLink<L> {
+/// What one link of [`LANES`] robots contributes, independent of the pose.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct RobotLink {
+    sa: Lanes,
+    ca: Lanes,
+    a: Lanes,
+    /// sin and cos of the angle error δθ.
+    sdt: Lanes,
+    cdt: Lanes,
+    /// Offset error δd.
+    dd: Lanes,
+}
+
+impl Default for RobotLink {
     fn default() -> Self {
         RobotLink {
-            sa: [0.0; L],
-            ca: [1.0; L],
-            a: [0.0; L],
-            sdt: [0.0; L],
-            cdt: [1.0; L],
-            dd: [0.0; L],
+            sa: [0.0; LANES],
+            ca: [1.0; LANES],
+            a: [0.0; LANES],
+            sdt: [0.0; LANES],
+            cdt: [1.0; LANES],
+            dd: [0.0; LANES],
         }
     }
 }
@@ -87,12 +326,12 @@ pub(super) fn pose_links(chain: &Chain, poses: &[&[f64]]) -> Vec<PoseLink> {
 
 /// Fills lane `lane` of `links` and `tool` with the robot built with source errors `delta`
 /// (source order).
-pub(super) fn robot_links<const L: usize>(
+pub(super) fn robot_links(
     chain: &Chain,
     delta: &[f64],
     lane: usize,
-    links: &mut [RobotLink<L>],
-    tool: &mut Vec3<L>,
+    links: &mut [RobotLink],
+    tool: &mut [Lanes; 3],
 ) {
     let n = chain.dof();
     for (j, (link, slot)) in chain.links.iter().zip(links.iter_mut()).enumerate() {
@@ -115,174 +354,152 @@ pub(super) fn robot_links<const L: usize>(
     }
 }
 
-/// `x·u + y·v` per lane.
-#[inline(always)]
-fn comb<const L: usize>(x: Lanes<L>, u: Vec3<L>, y: Lanes<L>, v: Vec3<L>) -> Vec3<L> {
-    // Plain loops: `array::from_fn` here did not vectorise.
-    let mut out = [[0.0; L]; 3];
-    for i in 0..3 {
-        for l in 0..L {
-            out[i][l] = x[l] * u[i][l] + y[l] * v[i][l];
-        }
-    }
-    out
-}
-
-/// `p += s·u` per lane.
-#[inline(always)]
-fn add_scaled<const L: usize>(p: &mut Vec3<L>, s: Lanes<L>, u: Vec3<L>) {
-    for i in 0..3 {
-        for l in 0..L {
-            p[i][l] += s[l] * u[i][l];
-        }
-    }
-}
-
-#[inline(always)]
-fn neg<const L: usize>(mut x: Lanes<L>) -> Lanes<L> {
-    for v in &mut x {
-        *v = -*v;
-    }
-    x
-}
-
-/// The tool poses (base frame left out, see the module docs) of `L` robots at one pose: the
-/// rotation columns and the position, each per lane.
+/// The tool poses (base frame left out, see the module docs) of a lane group at one pose.
 ///
 /// `MODIFIED` selects the convention at compile time, so the per-link loop has no branch. The
 /// first link starts from the identity, so its product is written out instead of multiplied.
+/// Each mix of two columns is computed row by row, which keeps the running pose (12 vectors) and
+/// the temporaries within the 16 vector registers.
 #[inline(always)]
-pub(super) fn tool_pose<const MODIFIED: bool, const L: usize>(
-    robot: &[RobotLink<L>],
-    tool: &Vec3<L>,
+pub(super) fn tool_pose<const MODIFIED: bool, V: Simd>(
+    robot: &[RobotLink],
+    tool: &[Lanes; 3],
     pose: &[PoseLink],
-) -> ([Vec3<L>; 3], Vec3<L>) {
-    let angle = |l: &RobotLink<L>, n: &PoseLink| -> (Lanes<L>, Lanes<L>, Lanes<L>) {
-        let (mut st, mut ct, mut d) = ([0.0; L], [0.0; L], [0.0; L]);
-        for k in 0..L {
-            st[k] = n.st * l.cdt[k] + n.ct * l.sdt[k];
-            ct[k] = n.ct * l.cdt[k] - n.st * l.sdt[k];
-            d[k] = n.d + l.dd[k];
-        }
-        (st, ct, d)
-    };
-    let zero = [0.0; L];
-    let (first, first_pose) = (&robot[0], &pose[0]);
-    let (st, ct, d) = angle(first, first_pose);
-    let (sa, ca, a) = (first.sa, first.ca, first.a);
-    let mul = |x: Lanes<L>, y: Lanes<L>| -> Lanes<L> {
-        let mut out = x;
-        for k in 0..L {
-            out[k] *= y[k];
-        }
-        out
-    };
-    let (mut r, mut p): ([Vec3<L>; 3], Vec3<L>) = if MODIFIED {
+) -> LanePose<V> {
+    let zero = V::splat(0.0);
+    let first = &robot[0];
+    let (st, ct, d) = angle::<V>(first, &pose[0]);
+    let (sa, ca, a) = (V::load(&first.sa), V::load(&first.ca), V::load(&first.a));
+    let (mut r, mut p) = if MODIFIED {
         // Rx(α) Tx(a) Rz(θ) Tz(d) from the identity.
         (
             [
-                [ct, mul(ca, st), mul(sa, st)],
-                [neg(st), mul(ca, ct), mul(sa, ct)],
-                [zero, neg(sa), ca],
+                [ct, ca * st, sa * st],
+                [-st, ca * ct, sa * ct],
+                [zero, -sa, ca],
             ],
-            [a, neg(mul(sa, d)), mul(ca, d)],
+            [a, -(sa * d), ca * d],
         )
     } else {
         // Rz(θ) Tz(d) Tx(a) Rx(α) from the identity.
         (
             [
                 [ct, st, zero],
-                [neg(mul(ca, st)), mul(ca, ct), sa],
-                [mul(sa, st), neg(mul(sa, ct)), ca],
+                [-(ca * st), ca * ct, sa],
+                [sa * st, -(sa * ct), ca],
             ],
-            [mul(a, ct), mul(a, st), d],
+            [a * ct, a * st, d],
         )
     };
     for (l, n) in robot.iter().zip(pose).skip(1) {
-        let (st, ct, d) = angle(l, n);
-        if MODIFIED {
-            // Rx(α) · Tx(a) · Rz(θ) · Tz(d)
-            let c1 = comb(l.ca, r[1], l.sa, r[2]);
-            let c2 = comb(neg(l.sa), r[1], l.ca, r[2]);
-            add_scaled(&mut p, l.a, r[0]);
-            let c0 = comb(ct, r[0], st, c1);
-            let c1 = comb(neg(st), r[0], ct, c1);
-            add_scaled(&mut p, d, c2);
-            r = [c0, c1, c2];
-        } else {
-            // Rz(θ) · Tz(d) · Tx(a) · Rx(α)
-            add_scaled(&mut p, d, r[2]);
-            let c0 = comb(ct, r[0], st, r[1]);
-            let c1 = comb(neg(st), r[0], ct, r[1]);
-            add_scaled(&mut p, l.a, c0);
-            let c2 = comb(neg(l.sa), c1, l.ca, r[2]);
-            let c1 = comb(l.ca, c1, l.sa, r[2]);
-            r = [c0, c1, c2];
+        let (st, ct, d) = angle::<V>(l, n);
+        let (sa, ca, a) = (V::load(&l.sa), V::load(&l.ca), V::load(&l.a));
+        for i in 0..3 {
+            if MODIFIED {
+                // Rx(α) · Tx(a) · Rz(θ) · Tz(d): x' = x, y' = cα y + sα z, z' = cα z − sα y,
+                // then x'' = cθ x' + sθ y', y'' = cθ y' − sθ x'.
+                let (x, y, z) = (r[0][i], r[1][i], r[2][i]);
+                let y1 = ca * y + sa * z;
+                let z1 = ca * z - sa * y;
+                p[i] = p[i] + a * x;
+                r[0][i] = ct * x + st * y1;
+                r[1][i] = ct * y1 - st * x;
+                r[2][i] = z1;
+                p[i] = p[i] + d * z1;
+            } else {
+                // Rz(θ) · Tz(d) · Tx(a) · Rx(α): the same mixes in the opposite order.
+                let (x, y, z) = (r[0][i], r[1][i], r[2][i]);
+                p[i] = p[i] + d * z;
+                let x1 = ct * x + st * y;
+                let y1 = ct * y - st * x;
+                p[i] = p[i] + a * x1;
+                r[0][i] = x1;
+                r[1][i] = ca * y1 + sa * z;
+                r[2][i] = ca * z - sa * y1;
+            }
         }
     }
-    add_scaled(&mut p, tool[0], r[0]);
-    add_scaled(&mut p, tool[1], r[1]);
-    add_scaled(&mut p, tool[2], r[2]);
-    (r, p)
+    let t = [V::load(&tool[0]), V::load(&tool[1]), V::load(&tool[2])];
+    for i in 0..3 {
+        p[i] = p[i] + t[0] * r[0][i];
+        p[i] = p[i] + t[1] * r[1][i];
+        p[i] = p[i] + t[2] * r[2][i];
+    }
+    LanePose { r, p }
+}
+
+/// sin and cos of `θ + q + δθ` by angle addition, and `d + δd`.
+///
+/// Here and below, no closures or `array::map`: they are not inlined into the AVX build, whose
+/// intrinsics would then become calls.
+#[inline(always)]
+fn angle<V: Simd>(l: &RobotLink, n: &PoseLink) -> (V, V, V) {
+    let (sdt, cdt) = (V::load(&l.sdt), V::load(&l.cdt));
+    let (nst, nct) = (V::splat(n.st), V::splat(n.ct));
+    (
+        nst * cdt + nct * sdt,
+        nct * cdt - nst * sdt,
+        V::splat(n.d) + V::load(&l.dd),
+    )
 }
 
 /// Lane `lane` of a lane pose, as a plain pose.
-pub(super) fn lane_pose<const L: usize>(pose: &([Vec3<L>; 3], Vec3<L>), lane: usize) -> ToolPose {
+pub(super) fn lane_pose<V: Simd>(pose: &LanePose<V>, lane: usize) -> ToolPose {
     ToolPose {
-        r: pose.0.map(|c| c.map(|x| x[lane])),
-        p: pose.1.map(|x| x[lane]),
+        r: pose.r.map(|c| c.map(|x| x.store()[lane])),
+        p: pose.p.map(|x| x.store()[lane]),
     }
 }
 
-/// Position errors (m) and orientation errors (rad) of `L` robots against `nominal`.
+/// Position errors (m) and orientation errors (rad) of a lane group against `nominal`.
 ///
 /// The orientation error is the angle of `M = R_a R_nᵀ = Σₖ aₖ nₖᵀ` (aₖ, nₖ the columns): its skew
 /// part is `½ Σₖ nₖ × aₖ` with norm `s = sin(angle)`, and `tr M = Σₖ aₖ·nₖ`, as in
 /// [`crate::kinematics::rotation_vector`]. For small angles `angle = asin(s)` is evaluated by its
 /// series, which with `s < 10⁻²` is exact to rounding after four terms (the next is
-/// `35/1152 · s⁹`) and saves the `atan2` call that would otherwise dominate the error evaluation.
+/// `35/1152 · s⁹`) and saves the `atan2` call that would otherwise dominate the error evaluation;
+/// only lanes outside that range call `atan2`.
 #[inline(always)]
-pub(super) fn pose_error<const L: usize>(
-    actual: &([Vec3<L>; 3], Vec3<L>),
-    nominal: &ToolPose,
-) -> (Lanes<L>, Lanes<L>) {
-    let (a, ap) = actual;
-    let n = &nominal.r;
-    let mut position = [0.0; L];
-    for l in 0..L {
-        let d = [
-            ap[0][l] - nominal.p[0],
-            ap[1][l] - nominal.p[1],
-            ap[2][l] - nominal.p[2],
-        ];
-        position[l] = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+pub(super) fn pose_error<V: Simd>(actual: &LanePose<V>, nominal: &ToolPose) -> (V, V) {
+    let (a, n) = (&actual.r, &nominal.r);
+    let d = [
+        actual.p[0] - V::splat(nominal.p[0]),
+        actual.p[1] - V::splat(nominal.p[1]),
+        actual.p[2] - V::splat(nominal.p[2]),
+    ];
+    let position = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    // sin and cos of the angle: ½ |Σₖ nₖ × aₖ| and (Σₖ aₖ·nₖ − 1) / 2.
+    let mut w = [V::splat(0.0); 3];
+    let mut tr = V::splat(0.0);
+    for k in 0..3 {
+        let (u, v) = (
+            [V::splat(n[k][0]), V::splat(n[k][1]), V::splat(n[k][2])],
+            a[k],
+        );
+        w[0] = w[0] + (u[1] * v[2] - u[2] * v[1]);
+        w[1] = w[1] + (u[2] * v[0] - u[0] * v[2]);
+        w[2] = w[2] + (u[0] * v[1] - u[1] * v[0]);
+        tr = tr + (u[0] * v[0] + u[1] * v[1] + u[2] * v[2]);
     }
-    // sin and cos of the angle, per lane: ½ |Σₖ nₖ × aₖ| and (Σₖ aₖ·nₖ − 1) / 2.
-    let mut sin = [0.0; L];
-    let mut cos = [0.0; L];
-    for l in 0..L {
-        let mut w = [0.0; 3];
-        let mut tr = 0.0;
-        for k in 0..3 {
-            let (u, v) = (n[k], [a[k][0][l], a[k][1][l], a[k][2][l]]);
-            w[0] += u[1] * v[2] - u[2] * v[1];
-            w[1] += u[2] * v[0] - u[0] * v[2];
-            w[2] += u[0] * v[1] - u[1] * v[0];
-            tr += u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
-        }
-        sin[l] = 0.5 * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
-        cos[l] = 0.5 * (tr - 1.0);
+    let half = V::splat(0.5);
+    let sin = half * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+    let cos = half * (tr - V::splat(1.0));
+    let s2 = sin * sin;
+    let series = sin
+        * (V::splat(1.0)
+            + s2 * (V::splat(1.0 / 6.0)
+                + s2 * (V::splat(3.0 / 40.0) + s2 * V::splat(5.0 / 112.0))));
+    let small = sin.lt(V::splat(1e-2)) & V::splat(0.0).lt(cos);
+    if small == (1 << LANES) - 1 {
+        return (position, series);
     }
-    let orientation = std::array::from_fn(|l| {
-        let (s, c) = (sin[l], cos[l]);
-        if s < 1e-2 && c > 0.0 {
-            let s2 = s * s;
-            s * (1.0 + s2 * (1.0 / 6.0 + s2 * (3.0 / 40.0 + s2 * (5.0 / 112.0))))
-        } else {
-            s.atan2(c)
+    let (s, c, mut out) = (sin.store(), cos.store(), series.store());
+    for l in 0..LANES {
+        if small & (1 << l) == 0 {
+            out[l] = s[l].atan2(c[l]);
         }
-    });
-    (position, orientation)
+    }
+    (position, V::load(&out))
 }
 
 #[cfg(test)]
@@ -324,16 +541,18 @@ mod tests {
             let expected = fk(&pc, &pq);
 
             let poses = pose_links(&chain, &[&q]);
-            // Lane 1 holds the exact robot: lanes must not leak into each other.
-            let mut robot = [RobotLink::<2>::default(); 4];
-            let mut tool = [[0.0; 2]; 3];
+            // Lane 1 holds the exact robot and lane 2 the perturbed one again: lanes must not
+            // leak into each other.
+            let mut robot = [RobotLink::default(); 4];
+            let mut tool = [[0.0; LANES]; 3];
             robot_links(&chain, &delta, 0, &mut robot, &mut tool);
             robot_links(&chain, &vec![0.0; delta.len()], 1, &mut robot, &mut tool);
-            let lanes = match convention {
-                Convention::Modified => tool_pose::<true, 2>(&robot, &tool, &poses),
-                Convention::Standard => tool_pose::<false, 2>(&robot, &tool, &poses),
+            robot_links(&chain, &delta, 2, &mut robot, &mut tool);
+            let lanes: LanePose<Portable> = match convention {
+                Convention::Modified => tool_pose::<true, _>(&robot, &tool, &poses),
+                Convention::Standard => tool_pose::<false, _>(&robot, &tool, &poses),
             };
-            for (lane, expected) in [(0, expected), (1, fk(&chain, &q))] {
+            for (lane, expected) in [(0, expected), (1, fk(&chain, &q)), (2, expected)] {
                 let t = lane_pose(&lanes, lane);
                 let r = Matrix3::from_fn(|i, k| t.r[k][i]);
                 let got = chain.base
@@ -349,35 +568,72 @@ mod tests {
     }
 
     /// The errors equal the norms of the position difference and of
-    /// [`crate::kinematics::rotation_vector`], for angles on both sides of the series branch.
+    /// [`crate::kinematics::rotation_vector`], for angles on both sides of the series branch,
+    /// alone in a group or mixed with the other branch.
     #[test]
     fn pose_error_matches_rotation_vector() {
+        let base = *nalgebra::Rotation3::from_euler_angles(0.3, -1.0, 2.0).matrix();
+        let cols = |m: Matrix3<f64>| [0, 1, 2].map(|k| [m[(0, k)], m[(1, k)], m[(2, k)]]);
         let nominal = ToolPose {
-            r: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            r: cols(base),
             p: [0.1, 0.2, 0.3],
         };
-        let base = *nalgebra::Rotation3::from_euler_angles(0.3, -1.0, 2.0).matrix();
-        for angle in [0.0, 1e-9, 1e-5, 9e-3, 1.1e-2, 0.3, 2.0] {
-            let axis = Vector3::new(0.3, -0.5, 0.8).normalize();
-            let d =
-                *nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(axis), angle)
-                    .matrix();
-            let (ra, rn) = (d * base, base);
-            let cols = |m: Matrix3<f64>| [0, 1, 2].map(|k| [m[(0, k)], m[(1, k)], m[(2, k)]]);
-            let a = ToolPose {
-                r: cols(ra),
-                p: [0.1, 0.2 + 3e-5, 0.3 - 4e-5],
+        let angles = [0.0, 1e-9, 1e-5, 9e-3, 1.1e-2, 0.3, 2.0];
+        let rotated = |angle: f64| {
+            let axis = nalgebra::Unit::new_normalize(Vector3::new(0.3, -0.5, 0.8));
+            *nalgebra::Rotation3::from_axis_angle(&axis, angle).matrix() * base
+        };
+        for (i, &angle) in angles.iter().enumerate() {
+            // The angle under test in lane 0, its neighbours in the others.
+            let group: [f64; LANES] = std::array::from_fn(|l| angles[(i + l) % angles.len()]);
+            let r = group.map(rotated);
+            let actual = LanePose {
+                r: std::array::from_fn(|k| {
+                    std::array::from_fn(|row| Portable(r.map(|m| m[(row, k)])))
+                }),
+                p: [0.1, 0.2 + 3e-5, 0.3 - 4e-5].map(Portable::splat),
             };
-            let n = ToolPose {
-                r: cols(rn),
-                ..nominal
-            };
-            let one_lane = (a.r.map(|c| c.map(|x| [x])), a.p.map(|x| [x]));
-            let ([pos], [ori]) = pose_error(&one_lane, &n);
-            assert_relative_eq!(pos, 5e-5, max_relative = 1e-9);
-            let expected = crate::kinematics::rotation_vector(&(ra * rn.transpose())).norm();
-            assert_relative_eq!(ori, expected, epsilon = 1e-15, max_relative = 1e-12);
-            assert_relative_eq!(ori, angle, epsilon = 1e-15, max_relative = 1e-9);
+            let (pos, ori) = pose_error(&actual, &nominal);
+            assert_relative_eq!(pos.0[0], 5e-5, max_relative = 1e-9);
+            let expected = crate::kinematics::rotation_vector(&(r[0] * base.transpose())).norm();
+            assert_relative_eq!(ori.0[0], expected, epsilon = 1e-15, max_relative = 1e-12);
+            assert_relative_eq!(ori.0[0], angle, epsilon = 1e-15, max_relative = 1e-9);
         }
+    }
+
+    /// The AVX lanes give the same bits as the portable ones, operation by operation.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx_operations_match_portable() {
+        if !std::arch::is_x86_feature_detected!("avx") {
+            return;
+        }
+        #[target_feature(enable = "avx")]
+        fn check() {
+            use avx::Avx;
+            let (x, y) = (
+                [0.3, -1.7, f64::NAN, 1e300],
+                [2.0, -1.7, 0.5, f64::INFINITY],
+            );
+            let (a, b) = (Avx::load(&x), Avx::load(&y));
+            let (p, q) = (Portable::load(&x), Portable::load(&y));
+            let same = |u: Avx, v: Portable| {
+                assert_eq!(u.store().map(f64::to_bits), v.store().map(f64::to_bits))
+            };
+            same(a + b, p + q);
+            same(a - b, p - q);
+            same(a * b, p * q);
+            same(-a, -p);
+            same(a.sqrt(), p.sqrt());
+            same(a.min(b), p.min(q));
+            same(b.min(a), q.min(p));
+            same(a.max(b), p.max(q));
+            assert_eq!(a.lt(b), p.lt(q));
+            assert_eq!(a.le(b), p.le(q));
+            let z = [0.0, 0.99, 7.5, 2e9];
+            assert_eq!(Avx::load(&z).truncate(), Portable::load(&z).truncate());
+        }
+        // SAFETY: AVX support checked above.
+        unsafe { check() }
     }
 }

@@ -9,6 +9,7 @@
 //! the overflow is reported as the exact maximum, an upper bound.
 
 use super::ErrorStats;
+use super::robot::{LANES, Simd};
 
 /// Exact running moments and maximum of one quantity.
 #[derive(Clone, Copy, Debug, Default)]
@@ -41,6 +42,8 @@ impl Moments {
 pub(super) struct Bins {
     width: f64,
     inv_width: f64,
+    /// The overflow slot's index, as a float.
+    last: f64,
     /// `bins + 1` counts, the last one the overflow.
     counts: Vec<u64>,
 }
@@ -53,18 +56,33 @@ impl Bins {
         Bins {
             width,
             inv_width: 1.0 / width,
+            last: bins as f64,
             counts: vec![0; bins + 1],
         }
     }
 
-    /// Counts one value (≥ 0).
+    /// Counts one value (≥ 0; NaN counts as overflow).
     #[inline(always)]
     pub fn push(&mut self, x: f64) {
-        // `as i32` saturates (and sends NaN to 0) in a few instructions, where `as usize` takes a
-        // dozen without 64-bit unsigned conversion; the integer clamp then picks the overflow slot.
-        let last = self.counts.len() - 1;
-        let i = (x * self.inv_width) as i32 as usize;
-        self.counts[i.min(last)] += 1;
+        // The same operations as `push_lanes`, one lane.
+        let v = x * self.inv_width;
+        let v = if v < self.last { v } else { self.last };
+        let v = if v > 0.0 { v } else { 0.0 };
+        self.counts[v as usize] += 1;
+    }
+
+    /// Counts every lane of `x` (each ≥ 0; NaN counts as overflow).
+    #[inline(always)]
+    pub fn push_lanes<V: Simd>(&mut self, x: V) {
+        // Clamped to [0, last] in floating point, where the comparisons are vector instructions,
+        // the bin index is a plain truncation.
+        let v = (x * V::splat(self.inv_width))
+            .min(V::splat(self.last))
+            .max(V::splat(0.0));
+        let bins: [i32; LANES] = v.truncate();
+        for i in bins {
+            self.counts[i as usize] += 1;
+        }
     }
 
     /// Adds another histogram with the same bins (integer counts: order does not matter).
