@@ -534,11 +534,13 @@ impl<'p> Simulation<'p> {
         8 * (2 * OVERALL_BINS + 2 * POSE_BINS * self.nominal.len()) + 1
     }
 
-    /// Simulates the robots of chunk `c`, with AVX instructions where the processor has them.
+    /// Simulates the robots of chunk `c`, with AVX and FMA instructions where the processor has
+    /// them.
     fn run_chunk(&self, c: u64) -> Accumulator {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx") {
-            // SAFETY: the processor supports AVX, checked just above.
+        if std::arch::is_x86_feature_detected!("avx") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the processor supports AVX and FMA, checked just above.
             return unsafe { self.run_chunk_avx(c) };
         }
         self.run_chunk_portable(c)
@@ -547,7 +549,7 @@ impl<'p> Simulation<'p> {
     /// [`Self::run_chunk`] with the lanes in AVX registers. The lane operations are the portable
     /// build's (see [`Simd`]), so every result is the same.
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx")]
+    #[target_feature(enable = "avx,fma")]
     fn run_chunk_avx(&self, c: u64) -> Accumulator {
         self.run_chunk_in::<robot::avx::Avx>(c)
     }

@@ -16,7 +16,8 @@
 //! [`LANES`] robots are evaluated side by side, one per lane of a [`Simd`] value, so every
 //! operation above is one vector instruction for all of them. The lane type is explicit rather
 //! than left to the auto-vectoriser, which packed the 4 × 3 × 3 arrays of the previous
-//! formulation into a mix of scalar operations and shuffles.
+//! formulation into a mix of scalar operations and shuffles. Every `a·b + c` is one fused
+//! multiply-add, which cuts the arithmetic of a link by a third.
 //!
 //! The base transform is left out: a fixed base rotation `B` turns both the position error and the
 //! rotation vector of `R_actual R_nominalᵀ` by `B` without changing their norms, and the base
@@ -34,9 +35,13 @@ pub(super) type Lanes = [f64; LANES];
 
 /// [`LANES`] values operated on together.
 ///
-/// Every operation is the IEEE operation applied lane by lane (no fused multiply-add, no
-/// reassociation), so all implementations give the same bits: the processor does not change a
-/// report.
+/// Every operation is the IEEE operation applied lane by lane, the fused multiply-adds rounded
+/// once as IEEE 754 defines them, with no reassociation, so all implementations give the same
+/// bits: the processor does not change a report.
+///
+/// The portable fused multiply-add is `f64::mul_add`, a hardware instruction where the target has
+/// one and otherwise a (correct, slower) library call; only x86-64 processors without FMA take
+/// that path.
 pub(super) trait Simd:
     Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Neg<Output = Self>
 {
@@ -44,6 +49,12 @@ pub(super) trait Simd:
     fn load(x: &Lanes) -> Self;
     fn store(self) -> Lanes;
     fn sqrt(self) -> Self;
+    /// `self · b + c`, rounded once.
+    fn mul_add(self, b: Self, c: Self) -> Self;
+    /// `self · b − c`, rounded once.
+    fn mul_sub(self, b: Self, c: Self) -> Self;
+    /// `c − self · b`, rounded once.
+    fn neg_mul_add(self, b: Self, c: Self) -> Self;
     /// `if self < hi { self } else { hi }` per lane, so a NaN lane gives `hi`.
     fn min(self, hi: Self) -> Self;
     /// `if self > lo { self } else { lo }` per lane.
@@ -69,6 +80,11 @@ impl Portable {
     #[inline(always)]
     fn zip(self, o: Self, f: impl Fn(f64, f64) -> f64) -> Self {
         Portable(std::array::from_fn(|l| f(self.0[l], o.0[l])))
+    }
+
+    #[inline(always)]
+    fn zip3(self, b: Self, c: Self, f: impl Fn(f64, f64, f64) -> f64) -> Self {
+        Portable(std::array::from_fn(|l| f(self.0[l], b.0[l], c.0[l])))
     }
 
     #[inline(always)]
@@ -127,6 +143,18 @@ impl Simd for Portable {
         self.map(f64::sqrt)
     }
     #[inline(always)]
+    fn mul_add(self, b: Self, c: Self) -> Self {
+        self.zip3(b, c, f64::mul_add)
+    }
+    #[inline(always)]
+    fn mul_sub(self, b: Self, c: Self) -> Self {
+        self.zip3(b, c, |a, b, c| a.mul_add(b, -c))
+    }
+    #[inline(always)]
+    fn neg_mul_add(self, b: Self, c: Self) -> Self {
+        self.zip3(b, c, |a, b, c| (-a).mul_add(b, c))
+    }
+    #[inline(always)]
     fn min(self, hi: Self) -> Self {
         self.zip(hi, |a, b| if a < b { a } else { b })
     }
@@ -148,7 +176,7 @@ impl Simd for Portable {
     }
 }
 
-/// [`Simd`] in one 256-bit AVX register.
+/// [`Simd`] in one 256-bit AVX register, with FMA instructions.
 #[cfg(target_arch = "x86_64")]
 pub(super) mod avx {
     use super::{LANES, Lanes, Simd};
@@ -157,7 +185,8 @@ pub(super) mod avx {
 
     /// Four lanes in a `ymm` register.
     ///
-    /// Values exist only inside functions compiled with `#[target_feature(enable = "avx")]`,
+    /// Values exist only inside functions compiled with
+    /// `#[target_feature(enable = "avx,fma")]`,
     /// which are entered after checking the processor (`Simulation::run_chunk`); the methods are
     /// `inline(always)` so that each intrinsic is compiled into such a function. That is the
     /// safety argument of every `unsafe` block below.
@@ -223,6 +252,21 @@ pub(super) mod avx {
         fn sqrt(self) -> Self {
             // SAFETY: see the type's docs.
             Avx(unsafe { _mm256_sqrt_pd(self.0) })
+        }
+        #[inline(always)]
+        fn mul_add(self, b: Self, c: Self) -> Self {
+            // SAFETY: see the type's docs.
+            Avx(unsafe { _mm256_fmadd_pd(self.0, b.0, c.0) })
+        }
+        #[inline(always)]
+        fn mul_sub(self, b: Self, c: Self) -> Self {
+            // SAFETY: see the type's docs.
+            Avx(unsafe { _mm256_fmsub_pd(self.0, b.0, c.0) })
+        }
+        #[inline(always)]
+        fn neg_mul_add(self, b: Self, c: Self) -> Self {
+            // SAFETY: see the type's docs.
+            Avx(unsafe { _mm256_fnmadd_pd(self.0, b.0, c.0) })
         }
         #[inline(always)]
         fn min(self, hi: Self) -> Self {
@@ -391,7 +435,7 @@ pub(super) fn tool_pose<const MODIFIED: bool, V: Simd>(
             [a * ct, a * st, d],
         )
     };
-    for (l, n) in robot.iter().zip(pose).skip(1) {
+    for (l, n) in robot[1..].iter().zip(&pose[1..]) {
         let (st, ct, d) = angle::<V>(l, n);
         let (sa, ca, a) = (V::load(&l.sa), V::load(&l.ca), V::load(&l.a));
         for i in 0..3 {
@@ -399,31 +443,31 @@ pub(super) fn tool_pose<const MODIFIED: bool, V: Simd>(
                 // Rx(α) · Tx(a) · Rz(θ) · Tz(d): x' = x, y' = cα y + sα z, z' = cα z − sα y,
                 // then x'' = cθ x' + sθ y', y'' = cθ y' − sθ x'.
                 let (x, y, z) = (r[0][i], r[1][i], r[2][i]);
-                let y1 = ca * y + sa * z;
-                let z1 = ca * z - sa * y;
-                p[i] = p[i] + a * x;
-                r[0][i] = ct * x + st * y1;
-                r[1][i] = ct * y1 - st * x;
+                let y1 = ca.mul_add(y, sa * z);
+                let z1 = ca.mul_sub(z, sa * y);
+                p[i] = a.mul_add(x, p[i]);
+                r[0][i] = ct.mul_add(x, st * y1);
+                r[1][i] = ct.mul_sub(y1, st * x);
                 r[2][i] = z1;
-                p[i] = p[i] + d * z1;
+                p[i] = d.mul_add(z1, p[i]);
             } else {
                 // Rz(θ) · Tz(d) · Tx(a) · Rx(α): the same mixes in the opposite order.
                 let (x, y, z) = (r[0][i], r[1][i], r[2][i]);
-                p[i] = p[i] + d * z;
-                let x1 = ct * x + st * y;
-                let y1 = ct * y - st * x;
-                p[i] = p[i] + a * x1;
+                p[i] = d.mul_add(z, p[i]);
+                let x1 = ct.mul_add(x, st * y);
+                let y1 = ct.mul_sub(y, st * x);
+                p[i] = a.mul_add(x1, p[i]);
                 r[0][i] = x1;
-                r[1][i] = ca * y1 + sa * z;
-                r[2][i] = ca * z - sa * y1;
+                r[1][i] = ca.mul_add(y1, sa * z);
+                r[2][i] = ca.mul_sub(z, sa * y1);
             }
         }
     }
     let t = [V::load(&tool[0]), V::load(&tool[1]), V::load(&tool[2])];
     for i in 0..3 {
-        p[i] = p[i] + t[0] * r[0][i];
-        p[i] = p[i] + t[1] * r[1][i];
-        p[i] = p[i] + t[2] * r[2][i];
+        p[i] = t[0].mul_add(r[0][i], p[i]);
+        p[i] = t[1].mul_add(r[1][i], p[i]);
+        p[i] = t[2].mul_add(r[2][i], p[i]);
     }
     LanePose { r, p }
 }
@@ -437,8 +481,8 @@ fn angle<V: Simd>(l: &RobotLink, n: &PoseLink) -> (V, V, V) {
     let (sdt, cdt) = (V::load(&l.sdt), V::load(&l.cdt));
     let (nst, nct) = (V::splat(n.st), V::splat(n.ct));
     (
-        nst * cdt + nct * sdt,
-        nct * cdt - nst * sdt,
+        nst.mul_add(cdt, nct * sdt),
+        nct.mul_sub(cdt, nst * sdt),
         V::splat(n.d) + V::load(&l.dd),
     )
 }
@@ -467,28 +511,29 @@ pub(super) fn pose_error<V: Simd>(actual: &LanePose<V>, nominal: &ToolPose) -> (
         actual.p[1] - V::splat(nominal.p[1]),
         actual.p[2] - V::splat(nominal.p[2]),
     ];
-    let position = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-    // sin and cos of the angle: ½ |Σₖ nₖ × aₖ| and (Σₖ aₖ·nₖ − 1) / 2.
+    let position = d[2].mul_add(d[2], d[1].mul_add(d[1], d[0] * d[0])).sqrt();
+    // sin and cos of the angle: ½ |Σₖ nₖ × aₖ| and (Σₖ aₖ·nₖ − 1) / 2, each sum of products one
+    // chain of fused multiply-adds. The cross products are taken with `eₖ = aₖ − nₖ`, the same
+    // thing since nₖ × nₖ = 0: their terms are small, so the sum has no rounding floor, and an
+    // exact robot's error is exactly zero.
     let mut w = [V::splat(0.0); 3];
     let mut tr = V::splat(0.0);
     for k in 0..3 {
-        let (u, v) = (
-            [V::splat(n[k][0]), V::splat(n[k][1]), V::splat(n[k][2])],
-            a[k],
-        );
-        w[0] = w[0] + (u[1] * v[2] - u[2] * v[1]);
-        w[1] = w[1] + (u[2] * v[0] - u[0] * v[2]);
-        w[2] = w[2] + (u[0] * v[1] - u[1] * v[0]);
-        tr = tr + (u[0] * v[0] + u[1] * v[1] + u[2] * v[2]);
+        let u = [V::splat(n[k][0]), V::splat(n[k][1]), V::splat(n[k][2])];
+        let v = a[k];
+        let e = [v[0] - u[0], v[1] - u[1], v[2] - u[2]];
+        w[0] = u[2].neg_mul_add(e[1], u[1].mul_add(e[2], w[0]));
+        w[1] = u[0].neg_mul_add(e[2], u[2].mul_add(e[0], w[1]));
+        w[2] = u[1].neg_mul_add(e[0], u[0].mul_add(e[1], w[2]));
+        tr = u[2].mul_add(v[2], u[1].mul_add(v[1], u[0].mul_add(v[0], tr)));
     }
     let half = V::splat(0.5);
-    let sin = half * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+    let sin = half * w[2].mul_add(w[2], w[1].mul_add(w[1], w[0] * w[0])).sqrt();
     let cos = half * (tr - V::splat(1.0));
     let s2 = sin * sin;
-    let series = sin
-        * (V::splat(1.0)
-            + s2 * (V::splat(1.0 / 6.0)
-                + s2 * (V::splat(3.0 / 40.0) + s2 * V::splat(5.0 / 112.0))));
+    let poly = s2.mul_add(V::splat(5.0 / 112.0), V::splat(3.0 / 40.0));
+    let poly = s2.mul_add(poly, V::splat(1.0 / 6.0));
+    let series = sin * s2.mul_add(poly, V::splat(1.0));
     let small = sin.lt(V::splat(1e-2)) & V::splat(0.0).lt(cos);
     if small == (1 << LANES) - 1 {
         return (position, series);
@@ -605,10 +650,12 @@ mod tests {
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn avx_operations_match_portable() {
-        if !std::arch::is_x86_feature_detected!("avx") {
+        if !(std::arch::is_x86_feature_detected!("avx")
+            && std::arch::is_x86_feature_detected!("fma"))
+        {
             return;
         }
-        #[target_feature(enable = "avx")]
+        #[target_feature(enable = "avx,fma")]
         fn check() {
             use avx::Avx;
             let (x, y) = (
@@ -625,6 +672,12 @@ mod tests {
             same(a * b, p * q);
             same(-a, -p);
             same(a.sqrt(), p.sqrt());
+            let (w, r) = ([1.0 + 1e-15, 3.0, -2.5, 0.1], [-1.0, 1e-17, 4.0, -0.3]);
+            let (c, s) = (Avx::load(&w), Portable::load(&w));
+            let (e, t) = (Avx::load(&r), Portable::load(&r));
+            same(c.mul_add(c, e), s.mul_add(s, t));
+            same(c.mul_sub(c, e), s.mul_sub(s, t));
+            same(c.neg_mul_add(c, e), s.neg_mul_add(s, t));
             same(a.min(b), p.min(q));
             same(b.min(a), q.min(p));
             same(a.max(b), p.max(q));

@@ -25,7 +25,9 @@ impl Moments {
     pub fn push(&mut self, x: f64) {
         self.sum += x;
         self.sum_sq += x * x;
-        self.max = self.max.max(x);
+        // Not `f64::max`, whose NaN handling costs three instructions: NaN is never the maximum
+        // either way.
+        self.max = if x > self.max { x } else { self.max };
     }
 
     /// Adds another run's moments. Sums are floating-point, so the result depends on the order of
@@ -81,7 +83,8 @@ impl Bins {
             .max(V::splat(0.0));
         let bins: [i32; LANES] = v.truncate();
         for i in bins {
-            self.counts[i as usize] += 1;
+            // SAFETY: `v` lies in [0, last], so `i` does too, and `counts` has `last + 1` slots.
+            unsafe { *self.counts.get_unchecked_mut(i as usize) += 1 };
         }
     }
 

@@ -402,7 +402,7 @@ fn table_json_and_svg_render() {
 #[cfg(target_arch = "x86_64")]
 #[test]
 fn avx_and_portable_chunks_agree() {
-    if !std::arch::is_x86_feature_detected!("avx") {
+    if !(std::arch::is_x86_feature_detected!("avx") && std::arch::is_x86_feature_detected!("fma")) {
         return;
     }
     for p in [puma560(), planar_3r(10e-6, 1e-4)] {
