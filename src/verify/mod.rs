@@ -317,7 +317,9 @@ pub fn monte_carlo(
     // Only memory and load balance depend on the batch size, never the results.
     let per_batch = (BATCH_MEMORY / sim.accumulator_bytes()).clamp(threads, 8 * threads) as u64;
     let done = AtomicU64::new(0);
-    let mut total = sim.accumulator();
+    // The first chunk's accumulator becomes the total: merging it into zeros would give the same
+    // bits (sums of values ≥ 0 plus 0.0, integer counts) for one more allocation and pass.
+    let mut total: Option<Accumulator> = None;
     let mut first = 0;
     while first < chunks {
         let last = (first + per_batch).min(chunks);
@@ -332,12 +334,15 @@ pub fn monte_carlo(
                 acc
             })
             .collect();
-        for acc in &batch {
-            total.merge(acc);
+        for acc in batch {
+            match &mut total {
+                None => total = Some(acc),
+                Some(total) => total.merge(&acc),
+            }
         }
         first = last;
     }
-    Ok(sim.report(&total))
+    Ok(sim.report(&total.expect("at least one chunk")))
 }
 
 /// Everything a chunk needs, fixed before sampling.
@@ -456,20 +461,7 @@ impl<'p> Simulation<'p> {
 
         let qs: Vec<&[f64]> = poses.iter().map(|p| p.q.as_slice()).collect();
         let pose_links = robot::pose_links(chain, &qs);
-        let n = chain.dof();
-        let mut exact = vec![RobotLink::default(); n];
-        let mut tool = [[0.0; LANES]; 3];
-        robot::robot_links(chain, &vec![0.0; s], 0, &mut exact, &mut tool);
-        let nominal = (0..poses.len())
-            .map(|k| {
-                let pl = &pose_links[k * n..k * n + n];
-                let pose = match chain.convention {
-                    Convention::Modified => robot::tool_pose::<true, Portable>(&exact, &tool, pl),
-                    Convention::Standard => robot::tool_pose::<false, Portable>(&exact, &tool, pl),
-                };
-                robot::lane_pose(&pose, 0)
-            })
-            .collect();
+        let nominal = nominal_poses(chain, &pose_links);
 
         let mut ws = JacobianWorkspace::new();
         let mut j = Matrix6xX::zeros(s);
@@ -538,8 +530,7 @@ impl<'p> Simulation<'p> {
     /// them.
     fn run_chunk(&self, c: u64) -> Accumulator {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx") && std::arch::is_x86_feature_detected!("fma")
-        {
+        if avx_fma() {
             // SAFETY: the processor supports AVX and FMA, checked just above.
             return unsafe { self.run_chunk_avx(c) };
         }
@@ -683,6 +674,28 @@ impl<'p> Simulation<'p> {
             histogram: plot_histogram(&total.position),
         }
     }
+}
+
+/// Whether the processor runs [`robot::avx::Avx`].
+#[cfg(target_arch = "x86_64")]
+fn avx_fma() -> bool {
+    std::arch::is_x86_feature_detected!("avx") && std::arch::is_x86_feature_detected!("fma")
+}
+
+/// The nominal robot's tool pose (base left out) at every pose of `pose_links`, with the
+/// chunks' lane type: the same bits as the portable build, whose fused multiply-adds are calls on
+/// x86-64.
+fn nominal_poses(chain: &Chain, pose_links: &[PoseLink]) -> Vec<ToolPose> {
+    #[cfg(target_arch = "x86_64")]
+    if avx_fma() {
+        #[target_feature(enable = "avx,fma")]
+        fn nominal_avx(chain: &Chain, pose_links: &[PoseLink]) -> Vec<ToolPose> {
+            robot::nominal_poses::<robot::avx::Avx>(chain, pose_links)
+        }
+        // SAFETY: the processor supports AVX and FMA, checked just above.
+        return unsafe { nominal_avx(chain, pose_links) };
+    }
+    robot::nominal_poses::<Portable>(chain, pose_links)
 }
 
 /// SplitMix64's output function: a bijection of u64 that scatters nearby seeds.

@@ -24,7 +24,8 @@
 //! translation cancels. The tool rotation cancels from `R_actual R_nominalᵀ` for the same reason;
 //! only the tool offset matters.
 
-use crate::kinematics::{Chain, JointKind};
+use crate::error_model::source_count;
+use crate::kinematics::{Chain, Convention, JointKind};
 use std::ops::{Add, Mul, Neg, Sub};
 
 /// Robots evaluated side by side.
@@ -59,8 +60,9 @@ pub(super) trait Simd:
     fn min(self, hi: Self) -> Self;
     /// `if self > lo { self } else { lo }` per lane.
     fn max(self, lo: Self) -> Self;
-    /// The lanes truncated toward zero; each must lie in `[0, 2³¹)`.
-    fn truncate(self) -> [i32; LANES];
+    /// The lanes truncated toward zero, as unsigned integers (zero-extended to `usize` for
+    /// free); each must lie in `[0, 2³¹)`.
+    fn truncate(self) -> [u32; LANES];
     /// Bit `l` set where lane `l` of `self` is `< other`.
     fn lt(self, other: Self) -> u32;
     /// Bit `l` set where lane `l` of `self` is `≤ other`.
@@ -163,8 +165,8 @@ impl Simd for Portable {
         self.zip(lo, |a, b| if a > b { a } else { b })
     }
     #[inline(always)]
-    fn truncate(self) -> [i32; LANES] {
-        self.0.map(|a| a as i32)
+    fn truncate(self) -> [u32; LANES] {
+        self.0.map(|a| a as u32)
     }
     #[inline(always)]
     fn lt(self, o: Self) -> u32 {
@@ -280,7 +282,7 @@ pub(super) mod avx {
             Avx(unsafe { _mm256_max_pd(self.0, lo.0) })
         }
         #[inline(always)]
-        fn truncate(self) -> [i32; LANES] {
+        fn truncate(self) -> [u32; LANES] {
             let mut out = [0; LANES];
             // SAFETY: see the type's docs; `out` is 16 writable bytes.
             unsafe {
@@ -485,6 +487,25 @@ fn angle<V: Simd>(l: &RobotLink, n: &PoseLink) -> (V, V, V) {
         nct.mul_sub(cdt, nst * sdt),
         V::splat(n.d) + V::load(&l.dd),
     )
+}
+
+/// The exact robot's tool pose at every pose of `pose_links` (laid out as [`pose_links`] makes
+/// them).
+#[inline(always)]
+pub(super) fn nominal_poses<V: Simd>(chain: &Chain, pose_links: &[PoseLink]) -> Vec<ToolPose> {
+    let n = chain.dof();
+    let mut exact = vec![RobotLink::default(); n];
+    let mut tool = [[0.0; LANES]; 3];
+    robot_links(chain, &vec![0.0; source_count(n)], 0, &mut exact, &mut tool);
+    let mut out = Vec::with_capacity(pose_links.len() / n.max(1));
+    for pl in pose_links.chunks_exact(n) {
+        let pose: LanePose<V> = match chain.convention {
+            Convention::Modified => tool_pose::<true, V>(&exact, &tool, pl),
+            Convention::Standard => tool_pose::<false, V>(&exact, &tool, pl),
+        };
+        out.push(lane_pose(&pose, 0));
+    }
+    out
 }
 
 /// Lane `lane` of a lane pose, as a plain pose.

@@ -81,7 +81,7 @@ impl Bins {
         let v = (x * V::splat(self.inv_width))
             .min(V::splat(self.last))
             .max(V::splat(0.0));
-        let bins: [i32; LANES] = v.truncate();
+        let bins: [u32; LANES] = v.truncate();
         for i in bins {
             // SAFETY: `v` lies in [0, last], so `i` does too, and `counts` has `last + 1` slots.
             unsafe { *self.counts.get_unchecked_mut(i as usize) += 1 };
@@ -109,29 +109,43 @@ impl Bins {
 
     /// The `q`-quantile (0 < q ≤ 1) of `count` values whose maximum is `max`, interpolated inside
     /// its bin; `max` if it falls in the overflow.
+    #[cfg(test)]
     pub fn quantile(&self, q: f64, count: u64, max: f64) -> f64 {
-        let rank = q * count as f64;
+        self.quantiles([q], count, max)[0]
+    }
+
+    /// [`Self::quantile`] of each of `qs` (ascending), in one pass over the bins.
+    pub fn quantiles<const K: usize>(&self, qs: [f64; K], count: u64, max: f64) -> [f64; K] {
+        debug_assert!(qs.is_sorted());
+        let ranks = qs.map(|q| q * count as f64);
+        let mut out = [max; K];
+        let mut next = 0;
         let mut below = 0.0;
         for (i, &c) in self.counts().0.iter().enumerate() {
+            if next == K {
+                break;
+            }
             let c = c as f64;
-            if c > 0.0 && below + c >= rank {
-                let x = (i as f64 + (rank - below) / c) * self.width;
-                return x.min(max);
+            while next < K && c > 0.0 && below + c >= ranks[next] {
+                let x = (i as f64 + (ranks[next] - below) / c) * self.width;
+                out[next] = x.min(max);
+                next += 1;
             }
             below += c;
         }
-        max
+        out
     }
 }
 
 /// The summary statistics of `count` values with these moments and bins.
 pub(super) fn stats(m: &Moments, bins: &Bins, count: u64) -> ErrorStats {
     let n = count.max(1) as f64;
+    let [p95, p99, p99_73] = bins.quantiles([0.95, 0.99, 0.9973], count, m.max);
     ErrorStats {
         max: m.max,
-        p99_73: bins.quantile(0.9973, count, m.max),
-        p99: bins.quantile(0.99, count, m.max),
-        p95: bins.quantile(0.95, count, m.max),
+        p99_73,
+        p99,
+        p95,
         mean: m.sum / n,
         rms: (m.sum_sq / n).sqrt(),
         resolution: bins.width,
