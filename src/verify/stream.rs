@@ -9,6 +9,7 @@
 //! the overflow is reported as the exact maximum, an upper bound.
 
 use super::ErrorStats;
+use super::robot::{LANES, Simd};
 
 /// Exact running moments and maximum of one quantity.
 #[derive(Clone, Copy, Debug, Default)]
@@ -24,7 +25,9 @@ impl Moments {
     pub fn push(&mut self, x: f64) {
         self.sum += x;
         self.sum_sq += x * x;
-        self.max = self.max.max(x);
+        // Not `f64::max`, whose NaN handling costs three instructions: NaN is never the maximum
+        // either way.
+        self.max = if x > self.max { x } else { self.max };
     }
 
     /// Adds another run's moments. Sums are floating-point, so the result depends on the order of
@@ -41,6 +44,8 @@ impl Moments {
 pub(super) struct Bins {
     width: f64,
     inv_width: f64,
+    /// The overflow slot's index, as a float.
+    last: f64,
     /// `bins + 1` counts, the last one the overflow.
     counts: Vec<u64>,
 }
@@ -53,18 +58,34 @@ impl Bins {
         Bins {
             width,
             inv_width: 1.0 / width,
+            last: bins as f64,
             counts: vec![0; bins + 1],
         }
     }
 
-    /// Counts one value (≥ 0).
+    /// Counts one value (≥ 0; NaN counts as overflow).
     #[inline(always)]
     pub fn push(&mut self, x: f64) {
-        // `as i32` saturates (and sends NaN to 0) in a few instructions, where `as usize` takes a
-        // dozen without 64-bit unsigned conversion; the integer clamp then picks the overflow slot.
-        let last = self.counts.len() - 1;
-        let i = (x * self.inv_width) as i32 as usize;
-        self.counts[i.min(last)] += 1;
+        // The same operations as `push_lanes`, one lane.
+        let v = x * self.inv_width;
+        let v = if v < self.last { v } else { self.last };
+        let v = if v > 0.0 { v } else { 0.0 };
+        self.counts[v as usize] += 1;
+    }
+
+    /// Counts every lane of `x` (each ≥ 0; NaN counts as overflow).
+    #[inline(always)]
+    pub fn push_lanes<V: Simd>(&mut self, x: V) {
+        // Clamped to [0, last] in floating point, where the comparisons are vector instructions,
+        // the bin index is a plain truncation.
+        let v = (x * V::splat(self.inv_width))
+            .min(V::splat(self.last))
+            .max(V::splat(0.0));
+        let bins: [u32; LANES] = v.truncate();
+        for i in bins {
+            // SAFETY: `v` lies in [0, last], so `i` does too, and `counts` has `last + 1` slots.
+            unsafe { *self.counts.get_unchecked_mut(i as usize) += 1 };
+        }
     }
 
     /// Adds another histogram with the same bins (integer counts: order does not matter).
@@ -88,29 +109,43 @@ impl Bins {
 
     /// The `q`-quantile (0 < q ≤ 1) of `count` values whose maximum is `max`, interpolated inside
     /// its bin; `max` if it falls in the overflow.
+    #[cfg(test)]
     pub fn quantile(&self, q: f64, count: u64, max: f64) -> f64 {
-        let rank = q * count as f64;
+        self.quantiles([q], count, max)[0]
+    }
+
+    /// [`Self::quantile`] of each of `qs` (ascending), in one pass over the bins.
+    pub fn quantiles<const K: usize>(&self, qs: [f64; K], count: u64, max: f64) -> [f64; K] {
+        debug_assert!(qs.is_sorted());
+        let ranks = qs.map(|q| q * count as f64);
+        let mut out = [max; K];
+        let mut next = 0;
         let mut below = 0.0;
         for (i, &c) in self.counts().0.iter().enumerate() {
+            if next == K {
+                break;
+            }
             let c = c as f64;
-            if c > 0.0 && below + c >= rank {
-                let x = (i as f64 + (rank - below) / c) * self.width;
-                return x.min(max);
+            while next < K && c > 0.0 && below + c >= ranks[next] {
+                let x = (i as f64 + (ranks[next] - below) / c) * self.width;
+                out[next] = x.min(max);
+                next += 1;
             }
             below += c;
         }
-        max
+        out
     }
 }
 
 /// The summary statistics of `count` values with these moments and bins.
 pub(super) fn stats(m: &Moments, bins: &Bins, count: u64) -> ErrorStats {
     let n = count.max(1) as f64;
+    let [p95, p99, p99_73] = bins.quantiles([0.95, 0.99, 0.9973], count, m.max);
     ErrorStats {
         max: m.max,
-        p99_73: bins.quantile(0.9973, count, m.max),
-        p99: bins.quantile(0.99, count, m.max),
-        p95: bins.quantile(0.95, count, m.max),
+        p99_73,
+        p99,
+        p95,
         mean: m.sum / n,
         rms: (m.sum_sq / n).sqrt(),
         resolution: bins.width,
