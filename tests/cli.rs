@@ -126,7 +126,13 @@ fn usage_errors_exit_64_and_missing_files_exit_2() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("no_such_file.toml"));
     assert_eq!(tolalloc(&["--help"]).status.code(), Some(0));
     // A coverage factor must be positive: bad input, named.
-    let out = tolalloc(&["analyze", "problems/puma560.toml", "--measure", "rss", "--k=0"]);
+    let out = tolalloc(&[
+        "analyze",
+        "problems/puma560.toml",
+        "--measure",
+        "rss",
+        "--k=0",
+    ]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--k"));
 }
