@@ -1,29 +1,17 @@
 //! Monte Carlo throughput in pose evaluations per second, grouped by samples × poses.
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use std::f64::consts::FRAC_PI_2;
 use std::hint::black_box;
 use std::time::Duration;
 use tolalloc::error_model::{Dimension, sources};
-use tolalloc::kinematics::{Chain, Convention, Link};
+use tolalloc::kinematics;
 use tolalloc::problem::{AnalysisSettings, Model, Pose, Problem};
 use tolalloc::verify::{MonteCarloOptions, monte_carlo};
 
 /// The PUMA 560 (modified DH, Craig's table), every source toleranced at 0.005 mm / 0.005 deg,
 /// at `poses` poses spread over the joint space.
 fn puma560(poses: usize) -> Problem {
-    let (a2, a3, d3, d4) = (0.4318, 0.02032, 0.12446, 0.4318);
-    let chain = Chain::new(
-        Convention::Modified,
-        vec![
-            Link::revolute(0.0, 0.0, 0.0, 0.0),
-            Link::revolute(-FRAC_PI_2, 0.0, 0.0, 0.0),
-            Link::revolute(0.0, a2, d3, 0.0),
-            Link::revolute(-FRAC_PI_2, a3, d4, 0.0),
-            Link::revolute(FRAC_PI_2, 0.0, 0.0, 0.0),
-            Link::revolute(-FRAC_PI_2, 0.0, 0.0, 0.0),
-        ],
-    );
+    let chain = kinematics::puma560();
     let sources = sources(&chain);
     let tolerances = sources
         .iter()

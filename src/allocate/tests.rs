@@ -6,7 +6,7 @@
 
 use super::*;
 use crate::error_model::{Dimension, Group, Source, SourceKind, sources};
-use crate::kinematics::{Chain, Convention, Frame, Link};
+use crate::kinematics::{Chain, Frame};
 use crate::measures::{case, linear_error};
 use crate::problem::{AllocationSpec, CostModel, LinearCase, Pose};
 use approx::assert_relative_eq;
@@ -71,16 +71,7 @@ fn spec(
 /// a2 = 0.4318 m, a3 = 0.02032 m, d3 = 0.12446 m, d4 = 0.4318 m, with a 0.1 m tool along flange
 /// z, at `n` poses uniform in (−π, π) per joint (seeded).
 pub(crate) fn puma(n: usize, seed: u64) -> (Chain, Vec<Pose>) {
-    let d = PI / 180.0;
-    let links = vec![
-        Link::revolute(0.0, 0.0, 0.0, 0.0),
-        Link::revolute(-90.0 * d, 0.0, 0.0, 0.0),
-        Link::revolute(0.0, 0.4318, 0.12446, 0.0),
-        Link::revolute(-90.0 * d, 0.02032, 0.4318, 0.0),
-        Link::revolute(90.0 * d, 0.0, 0.0, 0.0),
-        Link::revolute(-90.0 * d, 0.0, 0.0, 0.0),
-    ];
-    let mut chain = Chain::new(Convention::Modified, links);
+    let mut chain = crate::kinematics::puma560();
     chain.tool = Frame::from_translation(Vector3::new(0.0, 0.0, 0.1));
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     let poses = (0..n)

@@ -15,6 +15,7 @@ pub use frame::{Frame, rotation_vector};
 
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
+use std::f64::consts::FRAC_PI_2;
 
 /// Which Denavit–Hartenberg transform product a chain uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -124,6 +125,32 @@ impl Chain {
     }
 }
 
+/// The PUMA 560 in the modified convention, as in Table 2 of Shiakolas, Conrad & Yih (after
+/// Craig, *Introduction to Robotics*): α₀…α₅ = 0, −90°, 0, −90°, 90°, −90°; a₂ = 431.8 mm,
+/// a₃ = 20.32 mm, d₃ = 124.46 mm, d₄ = 431.8 mm; every other parameter 0; no joint limits, no
+/// tool. `problems/puma560.toml` is the same robot as a file.
+///
+/// ```
+/// let chain = tolalloc::kinematics::puma560();
+/// let p = tolalloc::kinematics::fk(&chain, &[0.0; 6]).p;
+/// // At θ = 0 the wrist centre is at (a2 + a3, d3, −d4): eq. (3) of the paper.
+/// assert!((p.x - 0.45212).abs() < 1e-12 && (p.y - 0.12446).abs() < 1e-12 && (p.z + 0.4318).abs() < 1e-12);
+/// ```
+pub fn puma560() -> Chain {
+    let mm = 1e-3;
+    Chain::new(
+        Convention::Modified,
+        vec![
+            Link::revolute(0.0, 0.0, 0.0, 0.0),
+            Link::revolute(-FRAC_PI_2, 0.0, 0.0, 0.0),
+            Link::revolute(0.0, 431.8 * mm, 124.46 * mm, 0.0),
+            Link::revolute(-FRAC_PI_2, 20.32 * mm, 431.8 * mm, 0.0),
+            Link::revolute(FRAC_PI_2, 0.0, 0.0, 0.0),
+            Link::revolute(-FRAC_PI_2, 0.0, 0.0, 0.0),
+        ],
+    )
+}
+
 /// The transform of one link for given θ and d (joint variable already added).
 ///
 /// Closed forms of the two products; eq. (1) of the paper for the modified convention.
@@ -201,7 +228,6 @@ pub fn link_frames(chain: &Chain, q: &[f64], out: &mut Vec<Frame>) {
 mod tests {
     use super::*;
     use approx::assert_relative_eq;
-    use std::f64::consts::FRAC_PI_2;
 
     fn rx(a: f64) -> Frame {
         Frame::from_rotation(*nalgebra::Rotation3::from_axis_angle(&Vector3::x_axis(), a).matrix())
@@ -233,17 +259,7 @@ mod tests {
     #[test]
     fn puma560_matches_eq3() {
         let (a2, a3, d3, d4): (f64, f64, f64, f64) = (0.4318, 0.02032, 0.12446, 0.4318);
-        let chain = Chain::new(
-            Convention::Modified,
-            vec![
-                Link::revolute(0.0, 0.0, 0.0, 0.0),
-                Link::revolute(-FRAC_PI_2, 0.0, 0.0, 0.0),
-                Link::revolute(0.0, a2, d3, 0.0),
-                Link::revolute(-FRAC_PI_2, a3, d4, 0.0),
-                Link::revolute(FRAC_PI_2, 0.0, 0.0, 0.0),
-                Link::revolute(-FRAC_PI_2, 0.0, 0.0, 0.0),
-            ],
-        );
+        let chain = puma560();
         let q: [f64; 6] = [0.3, -0.7, 0.4, 1.0, -0.5, 2.0];
         let (t1, t2, t23) = (q[0], q[1], q[1] + q[2]);
         let r = a2 * t2.cos() + a3 * t23.cos() - d4 * t23.sin();

@@ -2,26 +2,14 @@
 
 use super::*;
 use crate::error_model::{Group, sources};
-use crate::kinematics::{Chain, Convention, Link};
+use crate::kinematics;
 use crate::problem::{AnalysisSettings, Model, Pose, Problem};
 use crate::units::DisplayUnits;
-use std::f64::consts::FRAC_PI_2;
 
 /// Table 2 of the paper, θ = 0; lengths `linear` (m) on every a and d, 0.005° on every α and on
 /// the joint resolutions; joint zeros and tool exact.
 fn puma560(linear: f64) -> Problem {
-    let mm = 1e-3;
-    let chain = Chain::new(
-        Convention::Modified,
-        vec![
-            Link::revolute(0.0, 0.0, 0.0, 0.0),
-            Link::revolute(-FRAC_PI_2, 0.0, 0.0, 0.0),
-            Link::revolute(0.0, 431.8 * mm, 124.46 * mm, 0.0),
-            Link::revolute(-FRAC_PI_2, 20.32 * mm, 431.8 * mm, 0.0),
-            Link::revolute(FRAC_PI_2, 0.0, 0.0, 0.0),
-            Link::revolute(-FRAC_PI_2, 0.0, 0.0, 0.0),
-        ],
-    );
+    let chain = kinematics::puma560();
     let sources = sources(&chain);
     let angle = 0.005f64.to_radians();
     let tolerances = sources

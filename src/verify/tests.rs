@@ -2,12 +2,11 @@
 
 use super::*;
 use crate::error_model::{parameter_jacobian, perturb, sources};
-use crate::kinematics::{Convention, Link, fk};
+use crate::kinematics::{Convention, Link, fk, puma560 as puma560_chain};
 use crate::problem::{AnalysisSettings, Pose};
 use crate::report::histogram_svg::histogram_svg;
 use crate::report::monte_carlo::format_table;
 use nalgebra::{Matrix3, Matrix6xX};
-use std::f64::consts::FRAC_PI_2;
 
 fn problem(chain: Chain, poses: Vec<Vec<f64>>, tolerances: Vec<Option<f64>>) -> Problem {
     let sources = sources(&chain);
@@ -40,18 +39,7 @@ fn problem(chain: Chain, poses: Vec<Vec<f64>>, tolerances: Vec<Option<f64>>) -> 
 /// joint resolution toleranced at 0.005 mm / 0.005 deg (the paper's section 4 starting values),
 /// at four poses.
 pub(crate) fn puma560() -> Problem {
-    let (a2, a3, d3, d4) = (0.4318, 0.02032, 0.12446, 0.4318);
-    let chain = Chain::new(
-        Convention::Modified,
-        vec![
-            Link::revolute(0.0, 0.0, 0.0, 0.0),
-            Link::revolute(-FRAC_PI_2, 0.0, 0.0, 0.0),
-            Link::revolute(0.0, a2, d3, 0.0),
-            Link::revolute(-FRAC_PI_2, a3, d4, 0.0),
-            Link::revolute(FRAC_PI_2, 0.0, 0.0, 0.0),
-            Link::revolute(-FRAC_PI_2, 0.0, 0.0, 0.0),
-        ],
-    );
+    let chain = puma560_chain();
     let tolerances = sources(&chain)
         .iter()
         .map(|s| {
