@@ -743,27 +743,18 @@ pub(crate) fn solve(
                 started,
             ));
         };
-        if more.is_empty() {
+        if more.is_empty() || stats.rounds >= options.max_rounds {
+            // Either every case holds, or the round limit stops generation with some violated.
+            let status = if more.is_empty() {
+                status
+            } else {
+                Status::SolverFailure(format!(
+                    "constraint generation stopped after {} rounds with {} or more cases still violated",
+                    stats.rounds,
+                    more.len()
+                ))
+            };
             let rows = tolerance_rows(&t, Some((&built, &solution)));
-            return Ok(finish(
-                problem,
-                &eval,
-                base,
-                &values,
-                Some((&built, &solution)),
-                status,
-                stats,
-                rows,
-                started,
-            ));
-        }
-        if stats.rounds >= options.max_rounds {
-            let rows = tolerance_rows(&t, Some((&built, &solution)));
-            let status = Status::SolverFailure(format!(
-                "constraint generation stopped after {} rounds with {} or more cases still violated",
-                stats.rounds,
-                more.len()
-            ));
             return Ok(finish(
                 problem,
                 &eval,
