@@ -56,7 +56,7 @@ fn solved(text: &str) {
     let first = allocate(
         &Problem::from_toml_str(text, "bench.toml").unwrap(),
         &Request::default(),
-        None,
+        Default::default(),
     )
     .unwrap();
     assert_eq!(first.allocation.status, Status::Solved);
@@ -73,7 +73,7 @@ fn poses(c: &mut Criterion) {
         group.bench_with_input(BenchmarkId::from_parameter(n), &text, |b, text| {
             b.iter(|| {
                 let problem = Problem::from_toml_str(text, "bench.toml").unwrap();
-                black_box(allocate(&problem, &request, None).unwrap())
+                black_box(allocate(&problem, &request, Default::default()).unwrap())
             })
         });
     }

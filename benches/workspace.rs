@@ -172,7 +172,7 @@ fn region_allocation(c: &mut Criterion) {
             let outcome = tolalloc::workflow::allocate(
                 &problem,
                 &tolalloc::workflow::Request::default(),
-                None,
+                Default::default(),
             )
             .unwrap();
             assert_eq!(outcome.exit_code(), 0, "{name}");

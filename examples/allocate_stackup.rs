@@ -41,7 +41,7 @@ squareness = { model = "reciprocal", a = 1, b = 0.1, unit = "deg" }   # 1 + 1 at
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let problem = Problem::from_toml_str(STACKUP, "stackup.toml")?;
-    let outcome = workflow::allocate(&problem, &Request::default(), None)?;
+    let outcome = workflow::allocate(&problem, &Request::default(), Default::default())?;
     let result = &outcome.allocation;
     println!("status: {}", result.status.name());
     let units = problem.units();

@@ -35,10 +35,16 @@ pub enum Error {
     /// checked before it is handed over).
     #[error("the solver rejected the program: {0}")]
     Solver(String),
+    /// A long run stopped on request (Ctrl-C in the Python package, a cancel flag in the library).
+    #[error("interrupted")]
+    Interrupted,
 }
 
 /// Exit code of a usage error (sysexits' EX_USAGE).
 pub const EXIT_USAGE: u8 = 64;
+
+/// Exit code of an interrupted run (128 + SIGINT, as shells report it).
+pub const EXIT_INTERRUPTED: u8 = 130;
 
 impl Error {
     /// An [`Error::Argument`].
@@ -50,7 +56,7 @@ impl Error {
     }
 
     /// The process exit code for this error: 2 for bad input or I/O, 64 for an argument that
-    /// cannot be used, 4 for data the solver refused.
+    /// cannot be used, 4 for data the solver refused, 130 for an interrupted run.
     ///
     /// ```
     /// use tolalloc::{Error, Problem};
@@ -62,6 +68,7 @@ impl Error {
             Error::Input(_) | Error::Io { .. } => 2,
             Error::Argument { .. } => EXIT_USAGE,
             Error::Solver(_) => 4,
+            Error::Interrupted => EXIT_INTERRUPTED,
         }
     }
 }

@@ -16,7 +16,8 @@
 //! ```text
 //!  cli/ · python        thin shells: arguments in, the reports of one library call out
 //!  report/              tables, JSON, CSV and SVG of the typed results
-//!  workflow             allocate → check → optional Monte Carlo: one Outcome, one exit code
+//!  workflow · inspect   allocate → check → optional Monte Carlo: one Outcome, one exit code;
+//!                       the chain probed at given joint values (frames, Jacobians, IK)
 //!  check · verify/      the check of an allocation (re-evaluation, certificate, degree of
 //!                       influence); Monte Carlo of the nonlinear kinematics
 //!  allocate/            presolve → rounds of constraint generation (build the conic program,
@@ -49,6 +50,7 @@
 //! | [`check`] | the check of an allocation at every case, linear and nonlinear |
 //! | [`verify`] | Monte Carlo of the nonlinear kinematics against the linear predictions |
 //! | [`workflow`] | allocation, check and Monte Carlo as one call with one typed outcome |
+//! | [`inspect`] | a problem's chain at given joint values: tool frames, parameter Jacobians, error vectors, inverse kinematics |
 //! | [`report`] | tables, JSON, CSV and SVG for people and scripts |
 //!
 //! With the `python` feature the crate also builds the native module of the Python package
@@ -63,6 +65,7 @@ pub mod cost;
 mod error;
 pub mod error_model;
 pub mod exchange;
+pub mod inspect;
 pub mod kinematics;
 pub mod limits;
 pub mod measures;

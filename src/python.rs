@@ -13,18 +13,22 @@ use crate::allocate::AllocateOptions;
 use crate::analysis::{self, PerCase};
 use crate::error::Error;
 use crate::exchange;
+use crate::inspect;
 use crate::measures::{Distribution, DistributionKind, Measure, Settings};
 use crate::problem::{Model, Problem, Provenance};
 use crate::report;
 use crate::units;
 use crate::units::Dimension;
-use crate::verify::{self, MonteCarloOptions};
+use crate::verify::{self, MonteCarloOptions, Watch};
 use crate::workflow::{self, Request, Simulation};
-use pyo3::exceptions::{PyTypeError, PyValueError};
+use crate::workspace::{IkOptions, OrientationTarget, PoseTarget};
+use nalgebra::{Matrix3, Vector3};
+use pyo3::exceptions::{PyKeyboardInterrupt, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 /// The Python module of the exception classes (plain Python, so they can have two bases).
 const ERRORS_MODULE: &str = "tolalloc._errors";
@@ -45,6 +49,7 @@ fn to_py_err(py: Python<'_>, e: &Error) -> PyErr {
         Error::Io { .. } => "FileError",
         Error::Solver(_) => "SolverError",
         Error::Argument { .. } => "InputError",
+        Error::Interrupted => return PyKeyboardInterrupt::new_err(message),
     };
     let build = || -> PyResult<PyErr> {
         let class = py.import(ERRORS_MODULE)?.getattr(class)?;
@@ -73,6 +78,11 @@ fn to_py_err(py: Python<'_>, e: &Error) -> PyErr {
 /// internal error rather than unwinding into the interpreter.
 fn run<T: Send>(py: Python<'_>, f: impl FnOnce() -> Result<T, Error> + Send) -> PyResult<T> {
     let outcome = py.detach(|| catch_unwind(AssertUnwindSafe(f)));
+    finish(py, outcome)
+}
+
+/// The result of a library call run under [`catch_unwind`], as Python sees it.
+fn finish<T>(py: Python<'_>, outcome: std::thread::Result<Result<T, Error>>) -> PyResult<T> {
     match outcome {
         Ok(Ok(value)) => Ok(value),
         Ok(Err(e)) => Err(to_py_err(py, &e)),
@@ -88,6 +98,89 @@ fn run<T: Send>(py: Python<'_>, f: impl FnOnce() -> Result<T, Error> + Send) -> 
             ))
         }
     }
+}
+
+/// How often a long run looks at Python's signals and calls the progress callback.
+const POLL: std::time::Duration = std::time::Duration::from_millis(20);
+
+/// Runs a long library call on a thread of its own (on a rayon pool of `threads` threads, if
+/// given) while this thread, holding the GIL only between naps of [`POLL`], checks Python's
+/// signals and calls `progress(done, total)` when the count of robots simulated has moved. A
+/// `KeyboardInterrupt` (Ctrl-C, Jupyter's interrupt) or an exception raised by the callback
+/// stops the run through its cancel flag and is raised once the run has stopped.
+fn run_watched<T: Send>(
+    py: Python<'_>,
+    threads: Option<usize>,
+    progress: Option<&Bound<'_, PyAny>>,
+    total: u64,
+    f: impl FnOnce(Watch<'_>) -> Result<T, Error> + Send,
+) -> PyResult<T> {
+    let pool = match threads {
+        Some(0) => {
+            return Err(to_py_err(
+                py,
+                &Error::argument("threads", "expected at least 1 thread"),
+            ));
+        }
+        Some(n) => Some(
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .map_err(|e| PyValueError::new_err(format!("threads: {e}")))?,
+        ),
+        None => None,
+    };
+    let cancel = AtomicBool::new(false);
+    let done = AtomicU64::new(0);
+    let count = |n: u64| {
+        done.fetch_max(n, Ordering::Relaxed);
+    };
+    let watch = Watch {
+        progress: Some(&count),
+        cancel: Some(&cancel),
+    };
+    let work = || {
+        catch_unwind(AssertUnwindSafe(|| match &pool {
+            Some(pool) => pool.install(|| f(watch)),
+            None => f(watch),
+        }))
+    };
+    std::thread::scope(|scope| {
+        let worker = scope.spawn(work);
+        let mut raised: Option<PyErr> = None;
+        let mut reported = 0;
+        while !worker.is_finished() {
+            py.detach(|| std::thread::sleep(POLL));
+            if raised.is_some() {
+                continue;
+            }
+            let step = py.check_signals().and_then(|()| {
+                let n = done.load(Ordering::Relaxed);
+                match progress {
+                    Some(callback) if n != reported => {
+                        reported = n;
+                        callback.call1((n, total)).map(|_| ())
+                    }
+                    _ => Ok(()),
+                }
+            });
+            if let Err(e) = step {
+                cancel.store(true, Ordering::Relaxed);
+                raised = Some(e);
+            }
+        }
+        let outcome = worker.join().unwrap_or_else(Err);
+        if let Some(e) = raised {
+            return Err(e);
+        }
+        if let Some(callback) = progress
+            && matches!(outcome, Ok(Ok(_)))
+            && reported != total
+        {
+            callback.call1((total, total))?;
+        }
+        finish(py, outcome)
+    })
 }
 
 /// A validated problem (the library's `Problem`). Immutable: functions that change tolerances
@@ -139,6 +232,14 @@ impl PyProblem {
             self.inner.with_tolerances_json(json_text, name, provenance)
         })
         .map(|inner| PyProblem { inner })
+    }
+
+    /// The same problem judged at the poses `q` (joint values pose after pose, flat, in the
+    /// display units: angle unit for revolute joints, length unit for prismatic ones) instead
+    /// of its pose set; each within the joint limits.
+    fn with_poses(&self, py: Python<'_>, q: Vec<f64>) -> PyResult<PyProblem> {
+        let si = joints_to_si(&self.inner, &q);
+        run(py, || self.inner.with_poses(&si, "poses")).map(|inner| PyProblem { inner })
     }
 
     /// Short name.
@@ -231,6 +332,12 @@ impl PyProblem {
             }
         }
         Ok(list)
+    }
+
+    /// Number of joints of a chain; `None` for a linear model.
+    #[getter]
+    fn dof(&self) -> Option<usize> {
+        self.inner.chain().map(|c| c.dof())
     }
 
     /// Whether the problem has an `[allocation]` section.
@@ -369,7 +476,7 @@ fn allocate_options(
 /// problem's distribution) and the Monte Carlo report is the document's `monte_carlo`, as with
 /// `--verify`.
 #[pyfunction]
-#[pyo3(name = "allocate", signature = (problem, measure = None, dist = None, k = None, target = None, verify = None, seed = 1, pose_set_only = false))]
+#[pyo3(name = "allocate", signature = (problem, measure = None, dist = None, k = None, target = None, verify = None, seed = 1, pose_set_only = false, threads = None, progress = None))]
 #[allow(clippy::too_many_arguments)]
 fn py_allocate(
     py: Python<'_>,
@@ -381,6 +488,8 @@ fn py_allocate(
     verify: Option<u64>,
     seed: u64,
     pose_set_only: bool,
+    threads: Option<usize>,
+    progress: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<String> {
     let p = &problem.inner;
     let mut options = allocate_options(p, measure, dist, k)?;
@@ -395,8 +504,8 @@ fn py_allocate(
         pose_set_only,
         ..Request::default()
     };
-    run(py, || {
-        let outcome = workflow::allocate(p, &request, None)?;
+    run_watched(py, threads, progress, verify.unwrap_or(0), |watch| {
+        let outcome = workflow::allocate(p, &request, watch)?;
         Ok(compact(&report::allocation::document(p, &outcome)))
     })
 }
@@ -433,7 +542,8 @@ fn py_pareto(
 /// `tolalloc verify --format json` (display units), as text. `dist` and `k` as for `analyze`
 /// (default: the problem's distribution).
 #[pyfunction]
-#[pyo3(name = "verify", signature = (problem, samples = 100_000, seed = 1, dist = None, k = None))]
+#[pyo3(name = "verify", signature = (problem, samples = 100_000, seed = 1, dist = None, k = None, threads = None, progress = None))]
+#[allow(clippy::too_many_arguments)]
 fn py_verify(
     py: Python<'_>,
     problem: &PyProblem,
@@ -441,13 +551,240 @@ fn py_verify(
     seed: u64,
     dist: Option<&str>,
     k: Option<f64>,
+    threads: Option<usize>,
+    progress: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<String> {
     let p = &problem.inner;
     let distribution = resolve_distribution(dist, k, p.analysis().distribution)?;
-    run(py, || {
-        let options = MonteCarloOptions::for_problem(p, samples, seed, distribution);
+    run_watched(py, threads, progress, samples, |watch| {
+        let options = MonteCarloOptions {
+            progress: watch.progress,
+            cancel: watch.cancel,
+            ..MonteCarloOptions::for_problem(p, samples, seed, distribution)
+        };
         let mc = verify::monte_carlo(p, &options)?;
         Ok(compact(&report::monte_carlo::document(&mc, p.units())))
+    })
+}
+
+/// Joint values pose after pose in display units to SI (a count that is not a whole number of
+/// poses is left for the library to refuse).
+fn joints_to_si(problem: &Problem, q: &[f64]) -> Vec<f64> {
+    let n = problem.chain().map_or(1, |c| c.dof()).max(1);
+    let units = problem.units();
+    q.iter()
+        .enumerate()
+        .map(|(i, &v)| v * units.unit(problem.joint_dimension(i % n)).si())
+        .collect()
+}
+
+/// Source deviations in display units (each in its source's unit) to SI.
+fn sources_to_si(problem: &Problem, delta: &[f64]) -> PyResult<Vec<f64>> {
+    let sources = problem.sources();
+    if delta.len() != sources.len() {
+        return Err(PyValueError::new_err(format!(
+            "deviation: expected one value per source ({}), found {}",
+            sources.len(),
+            delta.len()
+        )));
+    }
+    let units = problem.units();
+    Ok(delta
+        .iter()
+        .zip(sources)
+        .map(|(&d, s)| d * units.unit(s.dimension()).si())
+        .collect())
+}
+
+/// The tool frame at each pose of `q` (flat, display units) as 4 × 4 homogeneous matrices,
+/// row after row, the translation in the display length unit. With `deviation` (one value per
+/// source, in its display unit) the frames of that as-built robot.
+#[pyfunction]
+#[pyo3(name = "fk", signature = (problem, q, deviation = None))]
+fn py_fk(
+    py: Python<'_>,
+    problem: &PyProblem,
+    q: Vec<f64>,
+    deviation: Option<Vec<f64>>,
+) -> PyResult<Vec<f64>> {
+    let p = &problem.inner;
+    let q = joints_to_si(p, &q);
+    let delta = deviation.map(|d| sources_to_si(p, &d)).transpose()?;
+    let length = p.units().unit(Dimension::Length).si();
+    run(py, || {
+        let frames = inspect::tool_frames(p, &q, delta.as_deref())?;
+        let mut out = Vec::with_capacity(16 * frames.len());
+        for f in &frames {
+            let m = f.to_homogeneous();
+            for r in 0..4 {
+                for c in 0..4 {
+                    let v = m[(r, c)];
+                    out.push(if c == 3 && r < 3 { v / length } else { v });
+                }
+            }
+        }
+        Ok(out)
+    })
+}
+
+/// The 6 × S parameter Jacobian at each pose of `q` (flat, display units), row after row:
+/// rows `x, y, z` (display length per unit of the source) and `rx, ry, rz` (display angle per
+/// unit of the source), columns in source order.
+#[pyfunction]
+#[pyo3(name = "jacobian")]
+fn py_jacobian(py: Python<'_>, problem: &PyProblem, q: Vec<f64>) -> PyResult<Vec<f64>> {
+    let p = &problem.inner;
+    let q = joints_to_si(p, &q);
+    let units = p.units();
+    let per_source: Vec<f64> = p
+        .sources()
+        .iter()
+        .map(|s| units.unit(s.dimension()).si())
+        .collect();
+    let row_unit = |r: usize| {
+        units
+            .unit(if r < 3 {
+                Dimension::Length
+            } else {
+                Dimension::Angle
+            })
+            .si()
+    };
+    run(py, || {
+        let jacobians = inspect::parameter_jacobians(p, &q)?;
+        let mut out = Vec::with_capacity(jacobians.len() * 6 * per_source.len());
+        for j in &jacobians {
+            for r in 0..6 {
+                for (c, &unit) in per_source.iter().enumerate() {
+                    out.push(j[(r, c)] * unit / row_unit(r));
+                }
+            }
+        }
+        Ok(out)
+    })
+}
+
+/// The linearised error vector `[x, y, z, rx, ry, rz]` at each pose of `q` under the problem's
+/// tolerances, per axis as `measure` combines the sources (display units).
+#[pyfunction]
+#[pyo3(name = "errors", signature = (problem, q, measure = None, dist = None, k = None))]
+fn py_errors(
+    py: Python<'_>,
+    problem: &PyProblem,
+    q: Vec<f64>,
+    measure: Option<&str>,
+    dist: Option<&str>,
+    k: Option<f64>,
+) -> PyResult<Vec<f64>> {
+    let p = &problem.inner;
+    let settings = Settings {
+        measure: measure.map_or(Ok(p.analysis().measure), parse_measure)?,
+        distribution: resolve_distribution(dist, k, p.analysis().distribution)?,
+    };
+    let q = joints_to_si(p, &q);
+    let units = p.units();
+    run(py, || {
+        let vectors = inspect::error_vectors(p, &q, &settings)?;
+        Ok(vectors
+            .iter()
+            .flat_map(|e| {
+                e.iter().enumerate().map(move |(a, &v)| {
+                    units.from_si(
+                        if a < 3 {
+                            Dimension::Length
+                        } else {
+                            Dimension::Angle
+                        },
+                        v,
+                    )
+                })
+            })
+            .collect())
+    })
+}
+
+/// Inverse kinematics of tool targets: `points` flat (x, y, z per target, display length) and
+/// optionally `rotations` flat (a 3 × 3 rotation per target, row after row). Returns per target
+/// `(solutions, closest, starts)`: the distinct joint solutions within the limits (display
+/// units), and the closest approach `(q, position residual, orientation residual)`.
+#[pyfunction]
+#[pyo3(name = "ik", signature = (problem, points, rotations = None, starts = 32, seed = 0))]
+#[allow(clippy::type_complexity)]
+fn py_ik(
+    py: Python<'_>,
+    problem: &PyProblem,
+    points: Vec<f64>,
+    rotations: Option<Vec<f64>>,
+    starts: usize,
+    seed: u32,
+) -> PyResult<Vec<(Vec<Vec<f64>>, (Vec<f64>, f64, f64), usize)>> {
+    let p = &problem.inner;
+    if !points.len().is_multiple_of(3) {
+        return Err(PyValueError::new_err(format!(
+            "points: expected x, y, z per target, found {} values",
+            points.len()
+        )));
+    }
+    let count = points.len() / 3;
+    if let Some(r) = &rotations
+        && r.len() != 9 * count
+    {
+        return Err(PyValueError::new_err(format!(
+            "rotations: expected one 3 x 3 rotation per target ({count}), found {} values",
+            r.len()
+        )));
+    }
+    if let Some(r) = &rotations {
+        for i in 0..count {
+            let m = Matrix3::from_row_slice(&r[9 * i..9 * i + 9]);
+            let off = (m.transpose() * m - Matrix3::identity()).norm();
+            if !(off < 1e-6 && m.determinant() > 0.0) {
+                return Err(PyValueError::new_err(format!(
+                    "target {i}: the upper-left 3 x 3 block is not a rotation (|RᵀR − I| = \
+                     {off:.3e}, det = {:.6})",
+                    m.determinant()
+                )));
+            }
+        }
+    }
+    let units = p.units();
+    let length = units.unit(Dimension::Length).si();
+    let targets: Vec<PoseTarget> = (0..count)
+        .map(|i| PoseTarget {
+            point: Vector3::new(points[3 * i], points[3 * i + 1], points[3 * i + 2]) * length,
+            orientation: match &rotations {
+                Some(r) => OrientationTarget::Fixed(Matrix3::from_row_slice(&r[9 * i..9 * i + 9])),
+                None => OrientationTarget::Free,
+            },
+        })
+        .collect();
+    let options = IkOptions {
+        starts,
+        seed,
+        ..IkOptions::default()
+    };
+    let shown = |q: &[f64]| -> Vec<f64> {
+        q.iter()
+            .enumerate()
+            .map(|(j, &v)| units.from_si(p.joint_dimension(j), v))
+            .collect()
+    };
+    run(py, || {
+        let results = inspect::inverse_kinematics(p, &targets, &options)?;
+        Ok(results
+            .iter()
+            .map(|r| {
+                (
+                    r.solutions.iter().map(|s| shown(&s.q)).collect(),
+                    (
+                        shown(&r.closest.q),
+                        r.closest.position_residual / length,
+                        units.from_si(Dimension::Angle, r.closest.orientation_residual),
+                    ),
+                    r.starts,
+                )
+            })
+            .collect())
     })
 }
 
@@ -549,6 +886,10 @@ fn native_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(py_pareto, m)?)?;
     m.add_function(wrap_pyfunction!(py_verify, m)?)?;
     m.add_function(wrap_pyfunction!(to_toml, m)?)?;
+    m.add_function(wrap_pyfunction!(py_fk, m)?)?;
+    m.add_function(wrap_pyfunction!(py_jacobian, m)?)?;
+    m.add_function(wrap_pyfunction!(py_errors, m)?)?;
+    m.add_function(wrap_pyfunction!(py_ik, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

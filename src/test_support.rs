@@ -333,7 +333,7 @@ pub(crate) fn allocate(
         options: options.clone(),
         ..Default::default()
     };
-    let outcome = crate::workflow::allocate(problem, &request, None)?;
+    let outcome = crate::workflow::allocate(problem, &request, Default::default())?;
     Ok(Run {
         allocation: outcome.allocation,
         check: outcome.check,

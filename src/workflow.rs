@@ -9,7 +9,7 @@ use crate::exchange;
 pub use crate::exchange::RegionOutcome;
 use crate::measures::Distribution;
 use crate::problem::Problem;
-use crate::verify::{self, MonteCarloOptions, MonteCarloReport, monte_carlo};
+use crate::verify::{self, MonteCarloOptions, MonteCarloReport, Watch, monte_carlo};
 use std::time::Instant;
 
 /// A Monte Carlo of the allocated tolerances.
@@ -72,12 +72,9 @@ impl Outcome {
 /// Allocate, check the result, and simulate it if asked. A simulation of a problem that has
 /// no kinematics is refused before anything is solved.
 ///
-/// `progress` is called from worker threads with the number of robots simulated so far.
-pub fn allocate(
-    problem: &Problem,
-    request: &Request,
-    progress: Option<&(dyn Fn(u64) + Sync)>,
-) -> Result<Outcome, Error> {
+/// `watch` follows the Monte Carlo (robots simulated so far, from worker threads) and can stop
+/// it.
+pub fn allocate(problem: &Problem, request: &Request, watch: Watch<'_>) -> Result<Outcome, Error> {
     let started = Instant::now();
     if request.simulation.is_some() {
         verify::simulated_chain(problem)?;
@@ -106,7 +103,8 @@ pub fn allocate(
             let allocated = judged.with_tolerance_values(&allocation.tolerance_vector());
             let distribution = sim.distribution.unwrap_or(problem.analysis().distribution);
             let options = MonteCarloOptions {
-                progress,
+                progress: watch.progress,
+                cancel: watch.cancel,
                 ..MonteCarloOptions::for_problem(judged, sim.samples, sim.seed, distribution)
             };
             Some(monte_carlo(&allocated, &options)?)

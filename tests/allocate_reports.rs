@@ -39,7 +39,7 @@ angle = {{ model = "reciprocal", a = 1, b = 1e-3, unit = "rad" }}
 
 /// The allocation and its check, with the default options; it must end with `exit_code`.
 fn allocate(problem: &Problem, exit_code: u8) -> Outcome {
-    let a = tolalloc::workflow::allocate(problem, &Request::default(), None).unwrap();
+    let a = tolalloc::workflow::allocate(problem, &Request::default(), Default::default()).unwrap();
     assert_eq!(a.exit_code(), exit_code);
     a
 }

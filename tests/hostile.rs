@@ -983,7 +983,7 @@ fn run(name: &str, text: &str) -> Outcome {
     if p.allocation().is_some() {
         let result = catch_unwind(AssertUnwindSafe(|| {
             let request = tolalloc::workflow::Request::default();
-            tolalloc::workflow::allocate(&p, &request, None).map(|outcome| {
+            tolalloc::workflow::allocate(&p, &request, Default::default()).map(|outcome| {
                 let table = tolalloc::report::allocation::table(&p, &outcome);
                 let csv = tolalloc::report::allocation::csv(&p, &outcome.allocation);
                 let a = &outcome.allocation;
@@ -1074,7 +1074,11 @@ fn expected_exit(command: &str, name: &str, text: &str) -> u8 {
     match command {
         "analyze" => 0,
         _ => {
-            match tolalloc::workflow::allocate(&p, &tolalloc::workflow::Request::default(), None) {
+            match tolalloc::workflow::allocate(
+                &p,
+                &tolalloc::workflow::Request::default(),
+                Default::default(),
+            ) {
                 Ok(outcome) => outcome.exit_code(),
                 Err(e) => e.exit_code(),
             }

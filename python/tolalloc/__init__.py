@@ -17,7 +17,7 @@ Errors are :class:`TolallocError` subclasses carrying the command line's message
 from __future__ import annotations
 
 import json
-from typing import Any, Dict, Literal, Mapping, Optional, Union
+from typing import Any, Callable, Dict, Mapping, Optional, Union, cast
 
 from . import _errors, _native
 from ._arrays import numpy_available, with_columns
@@ -29,16 +29,28 @@ from ._errors import (
     SolverError,
     TolallocError,
 )
+from ._errors import whole as _whole
 from ._problem import PathLike, Problem, Tolerances, as_problem
+from ._types import (
+    AllocationDocument,
+    AnalysisDocument,
+    ArrayLike,
+    Convention,
+    Dist,
+    Length,
+    Measure,
+    ParetoDocument,
+    ParetoPoint,
+    Statistics,
+    ToleranceEntry,
+    Units,
+    VerifyDocument,
+)
 
 __version__: str = _native.__version__
 
-#: The accuracy measures (see ``tolalloc analyze --help``).
-Measure = Literal["paper", "worst-case", "rss"]
-#: Distributions of the source errors for the ``"rss"`` measure and the Monte Carlo.
-Dist = Literal["uniform", "normal"]
-#: A length: a quantity string (``"0.4 mm"``) or a number in the problem's display length unit.
-Length = Union[str, float]
+#: A progress callback: called with the robots simulated so far and the number asked for.
+Progress = Callable[[int, int], Any]
 
 __all__ = [
     "Problem",
@@ -49,31 +61,30 @@ __all__ = [
     "exit_code",
     "raise_for_status",
     "numpy_available",
+    "fk",
+    "jacobian",
+    "errors",
+    "ik",
+    "Jacobian",
+    "IkResult",
+    "AXES",
     "Measure",
     "Dist",
+    "Convention",
     "Length",
+    "ArrayLike",
+    "Progress",
+    "Units",
+    "AnalysisDocument",
+    "AllocationDocument",
+    "ToleranceEntry",
+    "ParetoDocument",
+    "ParetoPoint",
+    "VerifyDocument",
+    "Statistics",
     "__version__",
 ]
 __all__ += _errors.__all__
-
-
-#: The command line's exit code for an argument it cannot use.
-_EXIT_USAGE = 64
-
-
-def _whole(name: str, value: Any, least: int) -> int:
-    """``value`` as a whole number of at least ``least``, or an :class:`InputError` whose
-    ``key`` is the argument ``name`` (a ``ValueError``; ``TypeError`` for a non-integer)."""
-    if isinstance(value, bool) or not isinstance(value, int):
-        if hasattr(value, "__index__") and not isinstance(value, bool):
-            value = value.__index__()  # numpy integers
-        else:
-            raise TypeError(f"{name}: expected a whole number, found {type(value).__name__}")
-    if not least <= value < 2**64:
-        e = InputError(f"{name}: expected a whole number from {least} to 2^64 - 1, found {value}")
-        e.key, e.reason, e.exit_code = name, f"expected a whole number from {least}", _EXIT_USAGE
-        raise e
-    return int(value)
 
 
 def _prepare(
@@ -91,7 +102,7 @@ def analyze(
     tolerances: Optional[Tolerances] = None,
     force: bool = False,
     workspace: bool = False,
-) -> Dict[str, Any]:
+) -> AnalysisDocument:
     """Repeatability, accuracy, worst pose and degree of influence of a problem.
 
     Arguments are those of ``tolalloc analyze``: ``measure`` is ``"paper"``, ``"worst-case"`` or
@@ -122,7 +133,11 @@ def analyze(
     document: Dict[str, Any] = json.loads(
         _native.analyze(p._native, measure, dist, k, workspace)
     )
-    return with_columns(document, "poses", "per_pose")
+    return cast(AnalysisDocument, with_columns(document, "poses", "per_pose"))
+
+
+def _threads(threads: Optional[int]) -> Optional[int]:
+    return None if threads is None else _whole("threads", threads, 1)
 
 
 def allocate(
@@ -136,7 +151,9 @@ def allocate(
     verify: Optional[int] = None,
     seed: int = 1,
     pose_set_only: bool = False,
-) -> Dict[str, Any]:
+    threads: Optional[int] = None,
+    progress: Optional[Progress] = None,
+) -> AllocationDocument:
     """The cheapest tolerances that meet the accuracy targets of the ``[allocation]`` section.
 
     ``measure`` is the measure the targets are stated in (default: the section's), ``dist`` and
@@ -145,7 +162,8 @@ def allocate(
     ``tolerances`` replaces the given tolerances (of fixed sources) first. With ``verify=N``
     the allocated tolerances are also simulated on N robots (seed ``seed``, the problem's
     distribution) and the Monte Carlo report (as :func:`verify` returns it, without
-    ``per_pose``) is under ``"monte_carlo"``, like ``tolalloc allocate --verify N``.
+    ``per_pose``) is under ``"monte_carlo"``, like ``tolalloc allocate --verify N``;
+    ``threads`` and ``progress`` as for :func:`verify`, and Ctrl-C stops the Monte Carlo.
 
     Returns the JSON document of ``tolalloc allocate --format json``: ``status``
     (``"solved"``, ``"unverified"``, ``"infeasible"``, ``"solver-failure"``),
@@ -174,9 +192,20 @@ def allocate(
     seed = _whole("seed", seed, 0)
     p = _prepare(problem, tolerances, force)
     document: Dict[str, Any] = json.loads(
-        _native.allocate(p._native, measure, dist, k, target, verify, seed, pose_set_only)
+        _native.allocate(
+            p._native,
+            measure,
+            dist,
+            k,
+            target,
+            verify,
+            seed,
+            pose_set_only,
+            _threads(threads),
+            progress,
+        )
     )
-    return document
+    return cast(AllocationDocument, document)
 
 
 def exit_code(allocation: Mapping[str, Any]) -> int:
@@ -236,14 +265,15 @@ def pareto(
     tolerances: Optional[Tolerances] = None,
     force: bool = False,
     pose_set_only: bool = False,
-) -> Dict[str, Any]:
+) -> ParetoDocument:
     """The cost of accuracy: allocations at ``steps`` position targets from ``start`` to
     ``stop`` (both included; lengths as for ``target`` of :func:`allocate`), each over the
     problem's ``[workspace]`` region when it has one, unless ``pose_set_only``.
 
     Returns the JSON document of ``tolalloc pareto --format json`` (``problem``, ``measure``,
-    ``unit``, ``points``: ``target``, ``total_cost``, ``marginal_cost``, ``status`` per target),
-    plus ``per_point``: the points as columns (``target``, ``total_cost``, ... as numpy arrays
+    ``units``, ``points``: ``target``, ``total_cost``, ``marginal_cost``, ``status`` and the
+    ``tolerances`` allocated (as in :func:`allocate`'s document; ``None`` without a solution)
+    per target), plus ``per_point``: the points as columns (``target``, ``total_cost``, ... as numpy arrays
     when numpy is installed; a target without a solution has NaN cost). Infeasible targets are
     points with that status, not errors.
     """
@@ -252,7 +282,7 @@ def pareto(
     document: Dict[str, Any] = json.loads(
         _native.pareto(p._native, start, stop, steps, measure, dist, k, pose_set_only)
     )
-    return with_columns(document, "points", "per_point")
+    return cast(ParetoDocument, with_columns(document, "points", "per_point"))
 
 
 def verify(
@@ -263,7 +293,9 @@ def verify(
     k: Optional[float] = None,
     tolerances: Optional[Tolerances] = None,
     force: bool = False,
-) -> Dict[str, Any]:
+    threads: Optional[int] = None,
+    progress: Optional[Progress] = None,
+) -> VerifyDocument:
     """Monte Carlo of the nonlinear kinematics: ``samples`` as-built robots, every toleranced
     source drawn independently (uniform on ±t, or normal with t = k σ), each evaluated at every
     pose. The same ``seed`` gives the same report on any machine and thread count. ``dist`` and
@@ -280,11 +312,22 @@ def verify(
     ``poses`` and ``histogram``; plus ``per_pose``, the ``poses`` list as columns
     (``position_max``, ``position_p99``, ``linear_position_worst_case``, ...).
 
+    The run uses every core unless ``threads`` says how many (the report is the same for any
+    number). ``progress(done, total)``, if given, is called about every 20 ms from the calling
+    thread with the robots simulated so far, and once more at the end. Ctrl-C (or Jupyter's
+    interrupt) stops the run within a few chunks and raises ``KeyboardInterrupt``, as does an
+    exception raised by ``progress`` (that exception).
+
     Raises :class:`InputError` for a linear (stack-up) problem or zero samples, and
     :class:`ValueError` for an unknown ``dist`` or a ``k`` that is not positive.
     """
     samples = _whole("samples", samples, 1)
     seed = _whole("seed", seed, 0)
     p = _prepare(problem, tolerances, force)
-    document: Dict[str, Any] = json.loads(_native.verify(p._native, samples, seed, dist, k))
-    return with_columns(document, "poses", "per_pose")
+    document: Dict[str, Any] = json.loads(
+        _native.verify(p._native, samples, seed, dist, k, _threads(threads), progress)
+    )
+    return cast(VerifyDocument, with_columns(document, "poses", "per_pose"))
+
+
+from ._kinematics import AXES, IkResult, Jacobian, errors, fk, ik, jacobian  # noqa: E402

@@ -4,7 +4,7 @@ Each carries the message the command line prints (without its ``error:`` prefix)
 code the command line would exit with (:attr:`TolallocError.exit_code`).
 """
 
-from typing import Optional
+from typing import Any, Optional
 
 __all__ = [
     "TolallocError",
@@ -78,3 +78,22 @@ class CheckFailedError(TolallocError):
     """The check of an allocation did not pass (raised by :func:`tolalloc.raise_for_status`)."""
 
     exit_code: int = 1
+
+
+#: The command line's exit code for an argument it cannot use.
+_EXIT_USAGE = 64
+
+
+def whole(name: str, value: Any, least: int) -> int:
+    """``value`` as a whole number of at least ``least``, or an :class:`InputError` whose
+    ``key`` is the argument ``name`` (a ``ValueError``; ``TypeError`` for a non-integer)."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        if hasattr(value, "__index__") and not isinstance(value, bool):
+            value = value.__index__()  # numpy integers
+        else:
+            raise TypeError(f"{name}: expected a whole number, found {type(value).__name__}")
+    if not least <= value < 2**64:
+        e = InputError(f"{name}: expected a whole number from {least} to 2^64 - 1, found {value}")
+        e.key, e.reason, e.exit_code = name, f"expected a whole number from {least}", _EXIT_USAGE
+        raise e
+    return int(value)

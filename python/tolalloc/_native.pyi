@@ -1,6 +1,6 @@
 """Type stubs of the native module built from the Rust crate (``src/python.rs``)."""
 
-from typing import Any, Dict, List, Optional, Tuple, Union
+from typing import Any, Callable, Dict, List, Optional, Tuple, Union
 
 __version__: str
 
@@ -34,6 +34,9 @@ class Problem:
     def poses(self) -> List[Tuple[str, List[float]]]: ...
     @property
     def has_allocation(self) -> bool: ...
+    @property
+    def dof(self) -> Optional[int]: ...
+    def with_poses(self, q: List[float]) -> Problem: ...
 
 def analyze(
     problem: Problem,
@@ -53,6 +56,8 @@ def allocate(
     verify: Optional[int] = None,
     seed: int = 1,
     pose_set_only: bool = False,
+    threads: Optional[int] = None,
+    progress: Optional[Callable[[int, int], Any]] = None,
 ) -> str:
     """The JSON text of ``tolalloc allocate --format json`` (with ``--verify``)."""
 
@@ -74,8 +79,34 @@ def verify(
     seed: int = 1,
     dist: Optional[str] = None,
     k: Optional[float] = None,
+    threads: Optional[int] = None,
+    progress: Optional[Callable[[int, int], Any]] = None,
 ) -> str:
     """The JSON text of ``tolalloc verify --format json``."""
+
+def fk(problem: Problem, q: List[float], deviation: Optional[List[float]] = None) -> List[float]:
+    """Tool frames, 16 values (a 4 x 4 matrix row by row) per pose."""
+
+def jacobian(problem: Problem, q: List[float]) -> List[float]:
+    """Parameter Jacobians, 6 x S values (row by row) per pose."""
+
+def errors(
+    problem: Problem,
+    q: List[float],
+    measure: Optional[str] = None,
+    dist: Optional[str] = None,
+    k: Optional[float] = None,
+) -> List[float]:
+    """Linearised error vectors, 6 values per pose."""
+
+def ik(
+    problem: Problem,
+    points: List[float],
+    rotations: Optional[List[float]] = None,
+    starts: int = 32,
+    seed: int = 0,
+) -> List[Tuple[List[List[float]], Tuple[List[float], float, float], int]]:
+    """Per target: the solutions, the closest approach (q, residuals) and the starts tried."""
 
 def to_toml(data: Any) -> str:
     """Python data written as a TOML document (``None`` values of dict keys left out)."""

@@ -12,6 +12,7 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 from . import _native
 from ._errors import FileError, InputError
+from ._types import ArrayLike, Convention
 
 __all__ = ["Problem", "PathLike", "Tolerances"]
 
@@ -46,8 +47,10 @@ class Problem:
         self._native = native
         self._toml = toml
         self._name = name
-        # The tolerance documents applied since the text was parsed, in order: what a copy in
-        # another process needs to rebuild the same problem.
+        # The changes made since the text was parsed, in order: what a copy in another process
+        # needs to rebuild the same problem. Each is a tolerance document (its JSON text, its
+        # name, force) or a pose set ("poses", the joint values as a JSON list, False); a
+        # tolerance document's text is a JSON object, never the word "poses".
         self._applied = applied
 
     # --- copies and pickling -------------------------------------------------------------------
@@ -121,13 +124,13 @@ class Problem:
     @classmethod
     def from_dh(
         cls,
-        dh: Sequence[Any],
+        dh: ArrayLike,
         tolerances: Mapping[str, Any],
         *,
-        convention: str,
+        convention: Convention,
         joints: Optional[Union[str, Sequence[str]]] = None,
         limits: Optional[Sequence[Optional[Sequence[Any]]]] = None,
-        poses: Optional[Union[Sequence[Sequence[Any]], Mapping[str, Any]]] = None,
+        poses: Optional[Union[ArrayLike, Mapping[str, Any]]] = None,
         base: Optional[Mapping[str, Any]] = None,
         tool: Optional[Mapping[str, Any]] = None,
         units: Optional[Mapping[str, str]] = None,
@@ -154,7 +157,10 @@ class Problem:
         ``[poses]`` table as a dict (``{"named": {...}, "random": {"count": 100}}``). The other
         arguments are the file format's keys of the same names.
         """
-        links: List[Any] = [_link(row, i, "<dict>") for i, row in enumerate(dh)]
+        rows = dh.tolist() if hasattr(dh, "tolist") else dh
+        if isinstance(rows, (str, bytes)) or not isinstance(rows, Sequence):
+            raise TypeError(f"dh: expected a sequence of DH rows, found {type(dh).__name__}")
+        links: List[Any] = [_link(row, i, "<dict>") for i, row in enumerate(rows)]
         if joints is not None:
             kinds = [_joint_kind(j) for j in joints]
             if len(kinds) != len(links):
@@ -175,7 +181,7 @@ class Problem:
         if poses is None or isinstance(poses, Mapping):
             pose_table = poses
         else:
-            pose_table = {"list": poses}
+            pose_table = {"list": poses.tolist() if hasattr(poses, "tolist") else poses}
         data: Dict[str, Any] = {
             "name": name,
             "description": description,
@@ -207,6 +213,33 @@ class Problem:
             toml=self._toml,
             name=self._name,
             applied=self._applied + ((text, name, force),),
+        )
+
+    def with_poses(self, poses: ArrayLike) -> "Problem":
+        """The same problem judged at other poses: a 2-D array (one row of joint values per
+        pose, in the display units, as a ``[poses] list``), named ``pose 1``, ``pose 2``, ...
+        Every pose must be within the joint limits (:class:`InputError` naming the pose and
+        joint otherwise, with ``key == "poses"``).
+
+        >>> grid = np.column_stack([...])  # doctest: +SKIP
+        >>> tolalloc.analyze(problem.with_poses(grid))  # doctest: +SKIP
+        """
+        rows = poses.tolist() if hasattr(poses, "tolist") else poses
+        if isinstance(rows, (str, bytes)) or not isinstance(rows, Sequence):
+            raise TypeError(f"poses: expected rows of joint values, found {type(poses).__name__}")
+        dof = self._native.dof
+        flat: List[float] = []
+        for i, row in enumerate(rows):
+            row = row.tolist() if hasattr(row, "tolist") else row
+            if not isinstance(row, Sequence) or isinstance(row, (str, bytes)) or len(row) != dof:
+                found = len(row) if isinstance(row, Sequence) else type(row).__name__
+                raise _input_error("<poses>", "poses", f"pose {i + 1}: expected {dof} joint values, found {found}")
+            flat.extend(float(v) for v in row)
+        return Problem(
+            self._native.with_poses(flat),
+            toml=self._toml,
+            name=self._name,
+            applied=self._applied + (("poses", json.dumps(flat), False),),
         )
 
     # --- what it holds ------------------------------------------------------------------------
@@ -282,7 +315,10 @@ def _restore(
     else:
         native = _native.Problem.from_toml(text, name)
     for doc, doc_name, force in applied:
-        native = native.with_tolerances(doc, doc_name, force)
+        if doc == "poses":
+            native = native.with_poses(json.loads(doc_name))
+        else:
+            native = native.with_tolerances(doc, doc_name, force)
     return Problem(native, toml=text, name=name, applied=applied)
 
 

@@ -9,6 +9,7 @@ use tolalloc::Error;
 use tolalloc::allocate::AllocateOptions;
 use tolalloc::report::allocation as report;
 use tolalloc::report::pareto_svg::pareto_svg;
+use tolalloc::verify::Watch;
 use tolalloc::workflow::{self, Request, Simulation};
 
 /// Most targets of one sweep: each is a whole allocation.
@@ -85,7 +86,11 @@ pub fn run_allocate(args: &AllocateArgs) -> Result<u8, Error> {
     };
     let bar = args.verify.and_then(super::verify::progress_bar);
     let progress = super::verify::progress(&bar);
-    let outcome = workflow::allocate(&problem, &request, bar.as_ref().map(|_| &progress as _))?;
+    let watch = Watch {
+        progress: bar.as_ref().map(|_| &progress as _),
+        cancel: None,
+    };
+    let outcome = workflow::allocate(&problem, &request, watch)?;
     if let Some(bar) = &bar {
         bar.finish_and_clear();
     }

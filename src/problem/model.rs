@@ -7,6 +7,7 @@
 //! [`crate::error_model`] for chains, and in the file's parameter order for linear models.
 
 use crate::cost::CostModel;
+use crate::error::Error;
 use crate::error_model::{JacobianWorkspace, Source, parameter_jacobian_into, source_count};
 use crate::kinematics::{Chain, JointKind};
 use crate::measures::{Case, Distribution, Measure};
@@ -442,6 +443,64 @@ impl Problem {
             s.tolerance = t;
         }
         p
+    }
+
+    /// The same problem judged at the poses `q` instead of its pose set (joint values pose after
+    /// pose, rad or m), named `pose 1`, `pose 2`, ... as a `[poses] list`. Every pose needs one
+    /// finite value per joint, within the joint limits; anything else is an argument error named
+    /// `what` that says which pose and joint.
+    pub fn with_poses(&self, q: &[f64], what: &str) -> Result<Problem, Error> {
+        let Model::Chain { chain, .. } = &self.model else {
+            return Err(Error::argument(
+                what,
+                format!("problem {:?} is a linear model without poses", self.name),
+            ));
+        };
+        let n = chain.dof();
+        if q.is_empty() || !q.len().is_multiple_of(n) {
+            return Err(Error::argument(
+                what,
+                format!(
+                    "expected at least one pose of {n} joint values (the chain has {n} joints), \
+                     found {} values",
+                    q.len()
+                ),
+            ));
+        }
+        let mut poses = PoseSet::new(n);
+        for (i, pose) in q.chunks_exact(n).enumerate() {
+            for (j, (&v, link)) in pose.iter().zip(&chain.links).enumerate() {
+                let bad = if !v.is_finite() {
+                    Some("is not a finite number".to_string())
+                } else {
+                    link.limits
+                        .filter(|&(lo, hi)| !(lo..=hi).contains(&v))
+                        .map(|(lo, hi)| {
+                            let unit = self.units.unit(self.joint_dimension(j)).si();
+                            format!(
+                                "{} is outside the joint limits [{}, {}] {}",
+                                v / unit,
+                                lo / unit,
+                                hi / unit,
+                                self.units.symbol(self.joint_dimension(j))
+                            )
+                        })
+                };
+                if let Some(why) = bad {
+                    return Err(Error::argument(
+                        what,
+                        format!("pose {}: joint {}: {why}", i + 1, j + 1),
+                    ));
+                }
+            }
+            poses.push_listed(pose);
+        }
+        let mut p = self.clone();
+        p.model = Model::Chain {
+            chain: chain.clone(),
+            poses,
+        };
+        Ok(p)
     }
 
     /// The same problem with `found` (poses of the chain, within its limits) added to its pose

@@ -55,9 +55,10 @@
 //! # JSON of a Pareto sweep
 //!
 //! `{ "problem", "measure", "units": { "length", "angle" }, "unit", "points": [ { "target",
-//! "total_cost" | null, "marginal_cost" | null, "status" } ] }` with `target` in `units.length`
-//! and `marginal_cost` per `units.length`, as in the other documents; `unit` repeats
-//! `units.length` for readers of earlier versions.
+//! "total_cost" | null, "marginal_cost" | null, "status", "tolerances" | null } ] }` with
+//! `target` in `units.length` and `marginal_cost` per `units.length`, as in the other documents;
+//! `tolerances` is the allocation's list at that target (as in an allocation document; `null`
+//! without a solution); `unit` repeats `units.length` for readers of earlier versions.
 
 use super::{Sig, csv_field, format_sig};
 use crate::allocate::{
@@ -118,6 +119,25 @@ struct JsonTolerance<'a> {
     at_upper: bool,
     no_influence: bool,
     bounds: Option<[f64; 2]>,
+}
+
+/// One allocated tolerance in display units.
+fn tolerance_json<'a>(u: &Units, t: &'a AllocatedTolerance) -> JsonTolerance<'a> {
+    JsonTolerance {
+        name: &t.name,
+        group: t.group.name(),
+        value: (!is_exact(t)).then(|| u.0.from_si(t.dimension, t.value)),
+        unit: u.0.symbol(t.dimension),
+        free: t.free,
+        cost: t.cost,
+        at_bound: t.at_bound(),
+        at_lower: t.at_lower,
+        at_upper: t.at_upper,
+        no_influence: t.no_influence,
+        bounds: t
+            .bounds
+            .map(|(lo, hi)| [u.0.from_si(t.dimension, lo), u.0.from_si(t.dimension, hi)]),
+    }
 }
 
 #[derive(Serialize)]
@@ -317,25 +337,7 @@ pub fn document<'a>(problem: &'a Problem, outcome: &'a Outcome) -> AllocationDoc
             repeatability: a.targets.repeatability.map(|v| u.len(v)),
         },
         total_cost: a.total_cost,
-        tolerances: a
-            .tolerances
-            .iter()
-            .map(|t| JsonTolerance {
-                name: &t.name,
-                group: t.group.name(),
-                value: (!is_exact(t)).then(|| u.0.from_si(t.dimension, t.value)),
-                unit: u.0.symbol(t.dimension),
-                free: t.free,
-                cost: t.cost,
-                at_bound: t.at_bound(),
-                at_lower: t.at_lower,
-                at_upper: t.at_upper,
-                no_influence: t.no_influence,
-                bounds: t
-                    .bounds
-                    .map(|(lo, hi)| [u.0.from_si(t.dimension, lo), u.0.from_si(t.dimension, hi)]),
-            })
-            .collect(),
+        tolerances: a.tolerances.iter().map(|t| tolerance_json(&u, t)).collect(),
         achieved: a.achieved.as_ref().map(|ach| JsonAchieved {
             position: u.len(ach.position.value),
             position_pose: &ach.position.pose,
@@ -702,16 +704,18 @@ struct JsonPareto<'a> {
     measure: &'static str,
     units: DisplayUnits,
     unit: &'static str,
-    points: Vec<JsonPoint>,
+    points: Vec<JsonPoint<'a>>,
 }
 
 #[derive(Serialize)]
-struct JsonPoint {
+struct JsonPoint<'a> {
     target: f64,
     total_cost: Option<f64>,
     marginal_cost: Option<f64>,
     status: &'static str,
     status_detail: Option<String>,
+    /// The tolerances allocated at this target; `null` without a solution.
+    tolerances: Option<Vec<JsonTolerance<'a>>>,
 }
 
 /// A Pareto sweep as JSON (schema in the module docs).
@@ -734,6 +738,10 @@ pub fn pareto_json(problem: &Problem, sweep: &Pareto) -> String {
                     Status::SolverFailure(s) => Some(s.to_string()),
                     _ => None,
                 },
+                tolerances: p
+                    .status
+                    .has_solution()
+                    .then(|| p.tolerances.iter().map(|t| tolerance_json(&u, t)).collect()),
             })
             .collect(),
     };

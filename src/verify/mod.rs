@@ -51,7 +51,7 @@ use rayon::prelude::*;
 use robot::{Block, NominalKernel, Piece, PieceKernel};
 use serde::Serialize;
 use std::fmt;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use stream::{Binning, Moments};
 
 /// Robots per chunk: the unit of parallel work and of random streams. Part of the definition of a
@@ -71,6 +71,25 @@ const BLOCK: usize = 512;
 /// Upper bound on the memory of the pieces alive at once (bytes).
 const BATCH_MEMORY: usize = 64 << 20;
 
+/// How a caller follows and stops a long run: a progress callback (robots simulated so far,
+/// from worker threads) and a flag another thread sets to stop it.
+#[derive(Clone, Copy, Default)]
+pub struct Watch<'a> {
+    /// Called with the number of robots simulated so far, after each chunk.
+    pub progress: Option<&'a (dyn Fn(u64) + Sync)>,
+    /// Set to stop the run ([`Error::Interrupted`]).
+    pub cancel: Option<&'a AtomicBool>,
+}
+
+impl fmt::Debug for Watch<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Watch")
+            .field("progress", &self.progress.map(|_| "callback"))
+            .field("cancel", &self.cancel)
+            .finish()
+    }
+}
+
 /// Settings of one Monte Carlo run.
 #[derive(Clone, Copy)]
 pub struct MonteCarloOptions<'a> {
@@ -87,6 +106,9 @@ pub struct MonteCarloOptions<'a> {
     /// Called from worker threads with the number of robots simulated so far, after each chunk.
     /// Calls from different threads may arrive slightly out of order.
     pub progress: Option<&'a (dyn Fn(u64) + Sync)>,
+    /// Set by another thread to stop the run: it ends after the pieces under way, with
+    /// [`Error::Interrupted`].
+    pub cancel: Option<&'a AtomicBool>,
 }
 
 impl MonteCarloOptions<'_> {
@@ -122,6 +144,7 @@ impl MonteCarloOptions<'_> {
             target_position: None,
             target_orientation: None,
             progress: None,
+            cancel: None,
         }
     }
 }
@@ -142,6 +165,7 @@ impl fmt::Debug for MonteCarloOptions<'_> {
             .field("target_position", &self.target_position)
             .field("target_orientation", &self.target_orientation)
             .field("progress", &self.progress.map(|_| "callback"))
+            .field("cancel", &self.cancel)
             .finish()
     }
 }
@@ -318,7 +342,7 @@ pub fn monte_carlo(
 ) -> Result<MonteCarloReport, Error> {
     let (chain, poses) = simulated_chain(problem)?;
     let sim = Simulation::new(problem, chain, poses, options)?;
-    Ok(sim.run(Isa::detect(), options.progress))
+    sim.run(Isa::detect(), options.progress, options.cancel)
 }
 
 /// Everything a piece needs, fixed before sampling.
@@ -463,7 +487,13 @@ impl<'p> Simulation<'p> {
 
     /// The simulation with lanes `isa`: the pieces (block, chunk) in batches on the current
     /// rayon pool, merged in order.
-    fn run(&self, isa: Isa, progress: Option<&(dyn Fn(u64) + Sync)>) -> MonteCarloReport {
+    fn run(
+        &self,
+        isa: Isa,
+        progress: Option<&(dyn Fn(u64) + Sync)>,
+        cancel: Option<&AtomicBool>,
+    ) -> Result<MonteCarloReport, Error> {
+        let cancelled = || cancel.is_some_and(|c| c.load(Ordering::Relaxed));
         let count = self.poses.len();
         let samples = self.options.samples;
         let chunks = samples.div_ceil(CHUNK);
@@ -493,9 +523,12 @@ impl<'p> Simulation<'p> {
                 .collect();
             blocks.extend(made);
             let block_of = |b: u64| &blocks[(b - blocks[0].0) as usize].1;
-            let batch: Vec<Piece> = (first..last)
+            let batch: Option<Vec<Piece>> = (first..last)
                 .into_par_iter()
                 .map(|i| {
+                    if cancelled() {
+                        return None;
+                    }
                     let block = block_of(i / chunks);
                     let piece = isa.run(PieceKernel {
                         sim: self,
@@ -508,9 +541,12 @@ impl<'p> Simulation<'p> {
                         // Robots' worth of evaluations, so the count ends at `samples`.
                         progress((n as u128 * samples as u128 / evaluations) as u64);
                     }
-                    piece
+                    Some(piece)
                 })
                 .collect();
+            let Some(batch) = batch else {
+                return Err(Error::Interrupted);
+            };
             for (i, piece) in (first..last).zip(batch) {
                 let block = block_of(i / chunks);
                 let acc = open.get_or_insert_with(|| OpenBlock {
@@ -526,7 +562,7 @@ impl<'p> Simulation<'p> {
             }
             first = last;
         }
-        self.report(totals)
+        Ok(self.report(totals))
     }
 
     /// Bytes of one piece's counters, for the batch size.

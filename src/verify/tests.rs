@@ -275,6 +275,36 @@ fn progress_reaches_the_sample_count() {
     assert_eq!(last.load(Ordering::Relaxed), 2 * CHUNK + 5);
 }
 
+/// A run whose cancel flag is set (here by its own progress callback, after the first chunk)
+/// stops with `Interrupted` before simulating every robot; an unset flag changes nothing.
+#[test]
+fn a_cancelled_run_stops_early() {
+    let p = planar_3r(10e-6, 1e-4);
+    let cancel = AtomicBool::new(false);
+    let last = AtomicU64::new(0);
+    let progress = |n: u64| {
+        last.fetch_max(n, Ordering::Relaxed);
+        cancel.store(true, Ordering::Relaxed);
+    };
+    let samples = 400 * CHUNK;
+    let options = MonteCarloOptions {
+        progress: Some(&progress),
+        cancel: Some(&cancel),
+        ..MonteCarloOptions::new(samples, 1)
+    };
+    assert!(matches!(monte_carlo(&p, &options), Err(Error::Interrupted)));
+    assert!(last.load(Ordering::Relaxed) < samples);
+    let unset = AtomicBool::new(false);
+    let with_flag = MonteCarloOptions {
+        cancel: Some(&unset),
+        ..MonteCarloOptions::new(CHUNK + 5, 1)
+    };
+    assert_eq!(
+        monte_carlo(&p, &with_flag).unwrap(),
+        monte_carlo(&p, &MonteCarloOptions::new(CHUNK + 5, 1)).unwrap()
+    );
+}
+
 /// With every tolerance zero the as-built robots are the nominal one: errors are exactly zero
 /// (the nominal pose comes from the same arithmetic) and every pair is within any target.
 #[test]
@@ -394,9 +424,9 @@ fn every_lane_type_gives_the_portable_report() {
             ..MonteCarloOptions::new(CHUNK + 3, 8)
         };
         let sim = Simulation::new(&p, chain, poses, &options).unwrap();
-        let portable = sim.run(Isa::Portable, None);
+        let portable = sim.run(Isa::Portable, None, None).unwrap();
         for isa in Isa::vector_or_skip() {
-            assert_eq!(sim.run(isa, None), portable, "{isa:?}");
+            assert_eq!(sim.run(isa, None, None).unwrap(), portable, "{isa:?}");
         }
     }
 }

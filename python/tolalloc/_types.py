@@ -1,0 +1,163 @@
+"""Types of the package's arguments and of the documents it returns.
+
+The documents are the JSON the command line prints with ``--format json``, parsed; the
+``TypedDict`` classes name their main keys for type checkers and editors (``total=False``: a key
+that a document leaves out, or that a later version adds, is not an error). See the module docs
+of ``src/report/`` for every key.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Dict, List, Optional, Sequence, Union
+
+try:  # Literal, Protocol and TypedDict are in typing from Python 3.8
+    from typing import Literal, Protocol, TypedDict
+except ImportError:  # pragma: no cover
+    from typing_extensions import Literal, Protocol, TypedDict  # type: ignore[assignment]
+
+__all__ = [
+    "ArrayLike",
+    "Measure",
+    "Dist",
+    "Convention",
+    "Length",
+    "Units",
+    "AnalysisDocument",
+    "AllocationDocument",
+    "ToleranceEntry",
+    "ParetoDocument",
+    "ParetoPoint",
+    "VerifyDocument",
+    "Statistics",
+]
+
+#: The accuracy measures (see ``tolalloc analyze --help``).
+Measure = Literal["paper", "worst-case", "rss"]
+#: Distributions of the source errors for the ``"rss"`` measure and the Monte Carlo.
+Dist = Literal["uniform", "normal"]
+#: DH conventions: ``"modified"`` (Craig) or ``"standard"``.
+Convention = Literal["modified", "standard"]
+#: A length: a quantity string (``"0.4 mm"``) or a number in the problem's display length unit.
+Length = Union[str, float]
+
+
+class SupportsArray(Protocol):
+    """Anything numpy can turn into an array (numpy arrays among them)."""
+
+    def __array__(self, *args: Any, **kwargs: Any) -> Any: ...
+
+
+#: Numbers, nested sequences of numbers, or arrays (numpy or anything with ``__array__``).
+ArrayLike = Union[Sequence[Any], SupportsArray]
+
+
+class Units(TypedDict):
+    """The display units of every length and angle in a document."""
+
+    length: str
+    angle: str
+
+
+class ToleranceEntry(TypedDict, total=False):
+    """One source of an allocation: its tolerance (``None`` when exact) and how it was chosen."""
+
+    name: str
+    group: str
+    value: Optional[float]
+    unit: str
+    free: bool
+    cost: Optional[float]
+    at_bound: bool
+    at_lower: bool
+    at_upper: bool
+    no_influence: bool
+    bounds: Optional[List[float]]
+
+
+class AnalysisDocument(TypedDict, total=False):
+    """What :func:`tolalloc.analyze` returns."""
+
+    problem: str
+    measure: str
+    units: Units
+    repeatability: Dict[str, Any]
+    accuracy: Dict[str, Any]
+    static_accuracy: Dict[str, Any]
+    worst_pose: Dict[str, Any]
+    poses: List[Dict[str, Any]]
+    degree_of_influence: List[Dict[str, Any]]
+    ranking: List[Dict[str, Any]]
+    workspace: Optional[Dict[str, Any]]
+    per_pose: Dict[str, Any]
+
+
+class AllocationDocument(TypedDict, total=False):
+    """What :func:`tolalloc.allocate` returns."""
+
+    problem: str
+    status: str
+    status_detail: Optional[str]
+    measure: str
+    units: Units
+    targets: Dict[str, Optional[float]]
+    total_cost: Optional[float]
+    tolerances: List[ToleranceEntry]
+    achieved: Optional[Dict[str, Any]]
+    binding: List[Dict[str, Any]]
+    marginal_cost: Dict[str, Any]
+    infeasibility: Optional[Dict[str, Any]]
+    solver: Dict[str, Any]
+    check: Optional[Dict[str, Any]]
+    workspace: Optional[Dict[str, Any]]
+    monte_carlo: Optional[Dict[str, Any]]
+
+
+class ParetoPoint(TypedDict, total=False):
+    """One target of a Pareto sweep, with the tolerances allocated there."""
+
+    target: float
+    total_cost: Optional[float]
+    marginal_cost: Optional[float]
+    status: str
+    status_detail: Optional[str]
+    tolerances: Optional[List[ToleranceEntry]]
+
+
+class ParetoDocument(TypedDict, total=False):
+    """What :func:`tolalloc.pareto` returns."""
+
+    problem: str
+    measure: str
+    units: Units
+    unit: str
+    points: List[ParetoPoint]
+    per_point: Dict[str, Any]
+
+
+class Statistics(TypedDict, total=False):
+    """The distribution of one error over the simulated robots."""
+
+    max: float
+    p99_73: float
+    p99: float
+    p95: float
+    mean: float
+    rms: float
+
+
+class VerifyDocument(TypedDict, total=False):
+    """What :func:`tolalloc.verify` returns."""
+
+    problem: str
+    samples: int
+    seed: int
+    distribution: Any
+    units: Units
+    evaluations: int
+    position: Statistics
+    orientation: Statistics
+    within_target: Optional[float]
+    linear: Dict[str, Any]
+    poses: List[Dict[str, Any]]
+    histogram: Dict[str, Any]
+    per_pose: Dict[str, Any]
