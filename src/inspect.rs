@@ -53,7 +53,8 @@ fn poses<'q>(problem: &Problem, q: &'q [f64], what: &str) -> Result<Vec<&'q [f64
             return Err(Error::argument(
                 what,
                 format!(
-                    "pose {i}: joint {} is {}, expected a finite number",
+                    "pose {}: joint {} is {}, expected a finite number",
+                    i + 1,
                     j + 1,
                     pose[j]
                 ),
@@ -176,7 +177,7 @@ pub fn inverse_kinematics(
         if !target.point.iter().all(|v| v.is_finite()) {
             return Err(Error::argument(
                 "targets",
-                format!("target {i}: the tool point must be finite"),
+                format!("target {}: the tool point must be finite", i + 1),
             ));
         }
     }
@@ -259,7 +260,7 @@ mod tests {
             other => panic!("{other:?}"),
         };
         assert!(message(&[0.0; 7]).contains("expected 6 joint values per pose"));
-        assert!(message(&[0.0, 0.0, f64::NAN, 0.0, 0.0, 0.0]).contains("pose 0: joint 3"));
+        assert!(message(&[0.0, 0.0, f64::NAN, 0.0, 0.0, 0.0]).contains("pose 1: joint 3"));
         let wrong = tool_frames(&p, &[0.0; 6], Some(&[0.0; 3]));
         assert!(matches!(wrong, Err(Error::Argument { .. })));
     }

@@ -740,8 +740,9 @@ fn py_ik(
             let off = (m.transpose() * m - Matrix3::identity()).norm();
             if !(off < 1e-6 && m.determinant() > 0.0) {
                 return Err(PyValueError::new_err(format!(
-                    "target {i}: the upper-left 3 x 3 block is not a rotation (|RᵀR − I| = \
+                    "target {}: the upper-left 3 x 3 block is not a rotation (|RᵀR − I| = \
                      {off:.3e}, det = {:.6})",
+                    i + 1,
                     m.determinant()
                 )));
             }

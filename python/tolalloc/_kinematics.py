@@ -44,7 +44,7 @@ def _poses(p: Problem, q: ArrayLike) -> Tuple[List[float], int, bool]:
         row = _tolist(row)
         if not isinstance(row, (list, tuple)) or len(row) != dof:
             found = len(row) if isinstance(row, (list, tuple)) else type(row).__name__
-            raise ValueError(f"q: pose {i}: expected {dof} joint values, found {found}")
+            raise ValueError(f"q: pose {i + 1}: expected {dof} joint values, found {found}")
         flat.extend(float(v) for v in row)
     return flat, len(rows), single
 
@@ -201,7 +201,7 @@ def ik(
             poses = is_pose
         if (poses and not is_pose) or (not poses and not is_point):
             raise ValueError(
-                f"target {i}: expected {'a 4 x 4 pose' if poses else 'a point [x, y, z]'}, "
+                f"target {i + 1}: expected {'a 4 x 4 pose' if poses else 'a point [x, y, z]'}, "
                 "like the first target"
             )
         if is_pose:

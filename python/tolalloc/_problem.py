@@ -129,7 +129,7 @@ class Problem:
         *,
         convention: Convention,
         joints: Optional[Union[str, Sequence[str]]] = None,
-        limits: Optional[Sequence[Optional[Sequence[Any]]]] = None,
+        limits: Optional[Union[ArrayLike, Sequence[Optional[Sequence[Any]]]]] = None,
         poses: Optional[Union[ArrayLike, Mapping[str, Any]]] = None,
         base: Optional[Mapping[str, Any]] = None,
         tool: Optional[Mapping[str, Any]] = None,
@@ -170,11 +170,14 @@ class Problem:
             for link, kind in zip(links, kinds):
                 link["joint"] = kind
         if limits is not None:
-            if len(limits) != len(links):
+            ranges: Any = limits
+            if hasattr(ranges, "tolist"):
+                ranges = ranges.tolist()
+            if len(ranges) != len(links):
                 raise _input_error(
-                    "<dict>", "limits", f"{len(limits)} entries for {len(links)} DH rows"
+                    "<dict>", "limits", f"{len(ranges)} entries for {len(links)} DH rows"
                 )
-            for link, lim in zip(links, limits):
+            for link, lim in zip(links, ranges):
                 if lim is not None:
                     link["limits"] = list(lim)
         pose_table: Optional[Mapping[str, Any]]

@@ -78,15 +78,23 @@ class AnalysisDocument(TypedDict, total=False):
     """What :func:`tolalloc.analyze` returns."""
 
     problem: str
+    file: str
     measure: str
+    distribution: Any
     units: Units
     repeatability: Dict[str, Any]
     accuracy: Dict[str, Any]
     static_accuracy: Dict[str, Any]
     worst_pose: Dict[str, Any]
+    pose_count: int
     poses: List[Dict[str, Any]]
-    degree_of_influence: List[Dict[str, Any]]
-    ranking: List[Dict[str, Any]]
+    worst_poses: Any
+    degree_of_influence_pose: Any
+    degree_of_influence: Any
+    ranking: List[Any]
+    exact: List[Any]
+    no_influence: List[Any]
+    dependent: List[Any]
     workspace: Optional[Dict[str, Any]]
     per_pose: Dict[str, Any]
 
@@ -103,8 +111,11 @@ class AllocationDocument(TypedDict, total=False):
     total_cost: Optional[float]
     tolerances: List[ToleranceEntry]
     achieved: Optional[Dict[str, Any]]
-    binding: List[Dict[str, Any]]
-    marginal_cost: Dict[str, Any]
+    binding: Any
+    marginal_cost: Any
+    marginal_cost_orientation: Any
+    marginal_cost_repeatability: Any
+    no_influence: List[Any]
     infeasibility: Optional[Dict[str, Any]]
     solver: Dict[str, Any]
     check: Optional[Dict[str, Any]]
@@ -148,7 +159,6 @@ class Statistics(TypedDict, total=False):
 class VerifyDocument(TypedDict, total=False):
     """What :func:`tolalloc.verify` returns."""
 
-    problem: str
     samples: int
     seed: int
     distribution: Any
@@ -156,6 +166,8 @@ class VerifyDocument(TypedDict, total=False):
     evaluations: int
     position: Statistics
     orientation: Statistics
+    target_position: Optional[float]
+    target_orientation: Optional[float]
     within_target: Optional[float]
     linear: Dict[str, Any]
     poses: List[Dict[str, Any]]
