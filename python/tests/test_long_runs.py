@@ -13,27 +13,27 @@ from conftest import PROBLEMS
 ALLOC = PROBLEMS / "puma560_alloc.toml"
 
 
-def test_an_interrupted_verify_returns_promptly_with_keyboard_interrupt():
-    # 10^9 robots at 200 poses would take hours; the interrupt arrives after half a second.
-    timer = threading.Timer(0.5, _thread.interrupt_main)
+def seconds_until_interrupted(run, after):
+    """Runs ``run()`` with a Ctrl-C arriving from another thread ``after`` seconds in; the
+    seconds it took to raise ``KeyboardInterrupt``."""
+    timer = threading.Timer(after, _thread.interrupt_main)
     started = time.monotonic()
     timer.start()
     try:
         with pytest.raises(KeyboardInterrupt):
-            tolalloc.verify(ALLOC, samples=10**9)
+            run()
     finally:
         timer.cancel()
-    assert time.monotonic() - started < 10
+    return time.monotonic() - started
+
+
+def test_an_interrupted_verify_returns_promptly_with_keyboard_interrupt():
+    # 10^9 robots at 200 poses would take hours; the interrupt arrives after half a second.
+    assert seconds_until_interrupted(lambda: tolalloc.verify(ALLOC, samples=10**9), 0.5) < 10
 
 
 def test_an_interrupted_allocate_verify_raises_keyboard_interrupt():
-    timer = threading.Timer(1.0, _thread.interrupt_main)
-    timer.start()
-    try:
-        with pytest.raises(KeyboardInterrupt):
-            tolalloc.allocate(ALLOC, verify=10**9)
-    finally:
-        timer.cancel()
+    assert seconds_until_interrupted(lambda: tolalloc.allocate(ALLOC, verify=10**9), 1.0) < 20
 
 
 def test_progress_counts_up_to_the_samples():

@@ -31,6 +31,7 @@ from ._errors import (
 )
 from ._errors import whole as _whole
 from ._problem import PathLike, Problem, Tolerances, as_problem
+from . import _types
 from ._types import (
     AllocationDocument,
     AnalysisDocument,
@@ -68,23 +69,10 @@ __all__ = [
     "Jacobian",
     "IkResult",
     "AXES",
-    "Measure",
-    "Dist",
-    "Convention",
-    "Length",
-    "ArrayLike",
     "Progress",
-    "Units",
-    "AnalysisDocument",
-    "AllocationDocument",
-    "ToleranceEntry",
-    "ParetoDocument",
-    "ParetoPoint",
-    "VerifyDocument",
-    "Statistics",
     "__version__",
 ]
-__all__ += _errors.__all__
+__all__ += _types.__all__ + _errors.__all__
 
 
 def _prepare(
