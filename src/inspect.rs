@@ -1,6 +1,6 @@
 //! A problem's chain at joint values the caller gives, not only at its pose set: the tool frame,
 //! the 6 × S parameter Jacobian, the linearised error vector of the problem's tolerances, and
-//! the inverse kinematics of a tool target. What a script needs to check a model against a CAD
+//! the inverse kinematics of a tool target, the worst pose of the tolerances. What a script needs to check a model against a CAD
 //! assembly and to probe poses of its own.
 //!
 //! Every function takes many poses at once (joint values pose after pose, `dof` per pose, SI:
@@ -12,7 +12,10 @@ use crate::error_model::perturb;
 use crate::kinematics::{Chain, Frame, fk};
 use crate::measures::{Measure, Settings};
 use crate::problem::Problem;
-use crate::workspace::{ChainModel, IkOptions, IkResult, PoseTarget, solve_ik};
+use crate::workspace::{
+    ChainModel, IkOptions, IkResult, JointBox, Objective, PoseTarget, SearchOptions, Target,
+    Tolerances, WorkspaceError, WorstPose, solve_ik, worst_pose_seeded,
+};
 use nalgebra::Matrix6xX;
 
 /// The chain of `problem`, or an input error naming the `[linear]` model.
@@ -187,6 +190,29 @@ pub fn inverse_kinematics(
             solve_ik(c, target, options).map_err(|e| Error::argument("targets", e.to_string()))
         })
         .collect()
+}
+
+/// The worst pose of the problem's tolerances for `target` under `settings` over the joint box
+/// of its limits (a turn for a revolute joint without limits): the best of `options.starts`
+/// space-filling starts and of `seeds` (poses to refine, such as a script's own candidates),
+/// refined by local ascent ([`crate::workspace::worst_pose_seeded`]).
+pub fn worst_pose(
+    problem: &Problem,
+    settings: Settings,
+    target: Target,
+    seeds: &[f64],
+    options: &SearchOptions,
+) -> Result<WorstPose, Error> {
+    let c = chain(problem)?;
+    let seeds: Vec<Vec<f64>> = poses(problem, seeds, "seeds")?
+        .into_iter()
+        .map(<[f64]>::to_vec)
+        .collect();
+    let workspace = |e: WorkspaceError| Error::argument("worst_pose", e.to_string());
+    let tolerances = Tolerances::new(c, &problem.tolerances()).map_err(workspace)?;
+    let objective = Objective::new(c, settings, target, &tolerances).map_err(workspace)?;
+    let region = JointBox::full(c).map_err(workspace)?;
+    worst_pose_seeded(c, &region, &objective, &seeds, options).map_err(workspace)
 }
 
 #[cfg(test)]

@@ -21,7 +21,9 @@ use crate::units;
 use crate::units::Dimension;
 use crate::verify::{self, MonteCarloOptions, Watch};
 use crate::workflow::{self, Request, Simulation};
-use crate::workspace::{IkOptions, OrientationTarget, PoseTarget};
+use crate::workspace::{
+    IkOptions, LocalMaximum, OrientationTarget, PoseTarget, SearchOptions, Target,
+};
 use nalgebra::{Matrix3, Vector3};
 use pyo3::exceptions::{PyKeyboardInterrupt, PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -789,6 +791,74 @@ fn py_ik(
     })
 }
 
+/// The worst pose of the problem's tolerances over its joint limits for `target`
+/// (`"position"`, `"orientation"` or `"repeatability"`): `(value, q, others, starts,
+/// local_searches)` with `others` the next distinct local maxima as `(value, q)`, values and
+/// joint values in display units. `seeds` (flat joint values, display units) are refined too.
+#[pyfunction]
+#[pyo3(name = "worst_pose", signature = (problem, target = "position", measure = None, dist = None, k = None, seeds = Vec::new(), starts = 1000, local_searches = 16, seed = 0))]
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+fn py_worst_pose(
+    py: Python<'_>,
+    problem: &PyProblem,
+    target: &str,
+    measure: Option<&str>,
+    dist: Option<&str>,
+    k: Option<f64>,
+    seeds: Vec<f64>,
+    starts: usize,
+    local_searches: usize,
+    seed: u32,
+) -> PyResult<(f64, Vec<f64>, Vec<(f64, Vec<f64>)>, usize, usize)> {
+    let p = &problem.inner;
+    let settings = Settings {
+        measure: measure.map_or(Ok(p.analysis().measure), parse_measure)?,
+        distribution: resolve_distribution(dist, k, p.analysis().distribution)?,
+    };
+    let target = match target {
+        "position" => Target::Position,
+        "orientation" => Target::Orientation,
+        "repeatability" => Target::Repeatability,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "target: expected \"position\", \"orientation\" or \"repeatability\", found {other:?}"
+            )));
+        }
+    };
+    let options = SearchOptions {
+        starts,
+        local_searches,
+        seed,
+        ..SearchOptions::default()
+    };
+    let seeds = joints_to_si(p, &seeds);
+    let units = p.units();
+    let value_dim = match target {
+        Target::Orientation => Dimension::Angle,
+        _ => Dimension::Length,
+    };
+    let shown = |m: &LocalMaximum| -> (f64, Vec<f64>) {
+        (
+            units.from_si(value_dim, m.value),
+            m.q.iter()
+                .enumerate()
+                .map(|(j, &v)| units.from_si(p.joint_dimension(j), v))
+                .collect(),
+        )
+    };
+    run(py, || {
+        let found = inspect::worst_pose(p, settings, target, &seeds, &options)?;
+        let (value, q) = shown(&found.worst);
+        Ok((
+            value,
+            q,
+            found.others.iter().map(shown).collect(),
+            found.coverage.starts,
+            found.coverage.local_searches,
+        ))
+    })
+}
+
 /// Writes Python data (dicts, lists, tuples, strings, numbers, booleans; `None` values of dict
 /// keys are left out) as a TOML document.
 #[pyfunction]
@@ -891,6 +961,7 @@ fn native_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(py_jacobian, m)?)?;
     m.add_function(wrap_pyfunction!(py_errors, m)?)?;
     m.add_function(wrap_pyfunction!(py_ik, m)?)?;
+    m.add_function(wrap_pyfunction!(py_worst_pose, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -205,3 +205,21 @@ def test_pareto_points_carry_their_allocations():
 def test_the_typed_documents_name_every_key(call, kind):
     document = call()
     assert set(document) <= set(kind.__annotations__), set(document) - set(kind.__annotations__)
+
+
+def test_the_worst_pose_is_at_least_as_bad_as_its_seeds_and_is_what_errors_say():
+    p = tolalloc.Problem.from_path(PROBLEMS / "puma560_alloc.toml")
+    q = np.array([pose for _, pose in p.poses])
+    seeded = tolalloc.errors(p, q, measure="worst-case")
+    found = tolalloc.worst_pose(p, measure="worst-case", seeds=q, starts=64, local_searches=2)
+    # Ascent from every seed only climbs, so the pose set's worst is a floor.
+    assert found.value >= np.max(np.linalg.norm(seeded[:, :3], axis=1)) * (1 - 1e-12)
+    # The value reported is the measure at the pose reported.
+    at = tolalloc.errors(p, found.q, measure="worst-case")
+    assert found.value == pytest.approx(np.linalg.norm(at[:3]), rel=1e-9)
+    assert found.starts == 64
+    for value, pose in found.others:
+        assert value <= found.value
+        assert np.linalg.norm(tolalloc.errors(p, pose, measure="worst-case")[:3]) == pytest.approx(value, rel=1e-9)
+    with pytest.raises(ValueError, match="target"):
+        tolalloc.worst_pose(p, target="speed")

@@ -66,8 +66,10 @@ __all__ = [
     "jacobian",
     "errors",
     "ik",
+    "worst_pose",
     "Jacobian",
     "IkResult",
+    "WorstPose",
     "AXES",
     "Progress",
     "__version__",
@@ -318,4 +320,14 @@ def verify(
     return cast(VerifyDocument, with_columns(document, "poses", "per_pose"))
 
 
-from ._kinematics import AXES, IkResult, Jacobian, errors, fk, ik, jacobian  # noqa: E402
+from ._kinematics import (  # noqa: E402
+    AXES,
+    IkResult,
+    Jacobian,
+    WorstPose,
+    errors,
+    fk,
+    ik,
+    jacobian,
+    worst_pose,
+)

@@ -17,7 +17,7 @@ from ._errors import whole as _whole
 from ._problem import Problem, as_problem, PathLike
 from ._types import ArrayLike, Dist, Measure
 
-__all__ = ["fk", "jacobian", "errors", "ik", "Jacobian", "IkResult", "AXES"]
+__all__ = ["fk", "jacobian", "errors", "ik", "worst_pose", "Jacobian", "IkResult", "WorstPose", "AXES"]
 
 #: The rows of a Jacobian and the entries of an error vector: tool position, then orientation.
 AXES: Tuple[str, ...] = ("x", "y", "z", "rx", "ry", "rz")
@@ -223,3 +223,55 @@ def ik(
         for sol, closest, n in found
     ]
     return results[0] if single else results
+
+
+class WorstPose(NamedTuple):
+    """The worst pose of a problem's tolerances over its joint limits."""
+
+    #: The measure there (display length; display angle for ``"orientation"``).
+    value: float
+    #: Its joint values (display units).
+    q: Any
+    #: The next distinct local maxima, best first, as ``(value, q)``.
+    others: List[Tuple[float, Any]]
+    #: Space-filling starts evaluated.
+    starts: int
+    #: Local ascents run.
+    local_searches: int
+
+
+def worst_pose(
+    problem: Union[Problem, PathLike],
+    target: str = "position",
+    measure: Optional[Measure] = None,
+    dist: Optional[Dist] = None,
+    k: Optional[float] = None,
+    seeds: Optional[ArrayLike] = None,
+    starts: int = 1000,
+    local_searches: int = 16,
+    seed: int = 0,
+) -> WorstPose:
+    """The pose, within the joint limits, where the problem's tolerances do the most harm:
+    ``target`` is ``"position"``, ``"orientation"`` or ``"repeatability"``, under ``measure``
+    (default: the problem's). Space-filling starts (``starts``, seeded by ``seed``) and the
+    poses ``seeds`` (one per row, display units; your own candidates) are scored, the best
+    ``local_searches`` and every seed refined by gradient ascent; the search of
+    ``analyze(..., workspace=True)`` without a ``[workspace]`` section, over the full joint box.
+    """
+    starts = _whole("starts", starts, 1)
+    local_searches = _whole("local_searches", local_searches, 0)
+    seed = _whole("seed", seed, 0)
+    if seed >= 2**32:
+        raise ValueError(f"seed: expected a whole number below 2^32, found {seed}")
+    p = as_problem(problem)
+    flat: List[float] = []
+    if seeds is not None:
+        flat, _, _ = _poses(p, seeds)
+    value, q, others, n, refined = _native.worst_pose(
+        p._native, target, measure, dist, k, flat, starts, local_searches, seed
+    )
+
+    def joints(values: List[float]) -> Any:
+        return _shaped(values, 1, (len(values),), True)
+
+    return WorstPose(value, joints(q), [(v, joints(x)) for v, x in others], n, refined)

@@ -110,3 +110,16 @@ def ik(
 
 def to_toml(data: Any) -> str:
     """Python data written as a TOML document (``None`` values of dict keys left out)."""
+
+def worst_pose(
+    problem: Problem,
+    target: str = "position",
+    measure: Optional[str] = None,
+    dist: Optional[str] = None,
+    k: Optional[float] = None,
+    seeds: List[float] = ...,
+    starts: int = 1000,
+    local_searches: int = 16,
+    seed: int = 0,
+) -> Tuple[float, List[float], List[Tuple[float, List[float]]], int, int]:
+    """The worst value, its joint values, the other maxima, starts and local searches."""
