@@ -105,19 +105,32 @@ impl InputError {
     }
 }
 
+/// Writes `file:line:column: key: ` leaving out the parts that are unknown: the start of every
+/// located message (problem files, URDF files).
+pub(crate) fn write_location(
+    f: &mut fmt::Formatter<'_>,
+    file: &str,
+    line: Option<impl fmt::Display>,
+    column: Option<impl fmt::Display>,
+    key: Option<&str>,
+) -> fmt::Result {
+    f.write_str(file)?;
+    if let Some(line) = line {
+        write!(f, ":{line}")?;
+        if let Some(column) = column {
+            write!(f, ":{column}")?;
+        }
+    }
+    f.write_str(": ")?;
+    if let Some(key) = key {
+        write!(f, "{key}: ")?;
+    }
+    Ok(())
+}
+
 impl fmt::Display for InputError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.file)?;
-        if let Some(line) = self.line {
-            write!(f, ":{line}")?;
-            if let Some(column) = self.column {
-                write!(f, ":{column}")?;
-            }
-        }
-        f.write_str(": ")?;
-        if let Some(key) = &self.key {
-            write!(f, "{key}: ")?;
-        }
+        write_location(f, &self.file, self.line, self.column, self.key.as_deref())?;
         f.write_str(&self.message)
     }
 }

@@ -9,7 +9,7 @@ use crate::kinematics::{Chain, Convention, Frame, JointKind, Link};
 use crate::measures::Measure;
 use crate::problem::Problem;
 use crate::units::Dimension;
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, Matrix6xX};
 use proptest::prelude::*;
 use std::fmt::Write;
 
@@ -383,4 +383,28 @@ pub(crate) fn dh_chain_and_pose(
             chain.tool = tool;
             (chain, q)
         })
+}
+
+/// Asserts that every column of the parameter Jacobian `j` is the central difference (step
+/// 1e-6, tolerance 1e-7) of `as_built(δ)`, the tool frame of the robot with source errors δ,
+/// about the `nominal` tool frame: position rows from the tool point, orientation rows from the
+/// rotation error.
+pub fn assert_columns_are_central_differences(
+    j: &Matrix6xX<f64>,
+    nominal: &Frame,
+    as_built: impl Fn(&[f64]) -> Frame,
+) {
+    let h = 1e-6;
+    for col in 0..j.ncols() {
+        let mut delta = vec![0.0; j.ncols()];
+        delta[col] = h;
+        let tp = as_built(&delta);
+        delta[col] = -h;
+        let tm = as_built(&delta);
+        let dv = (tp.p - tm.p) / (2.0 * h);
+        let dw = (tp.rotation_error(nominal) - tm.rotation_error(nominal)) / (2.0 * h);
+        let analytic = j.column(col);
+        approx::assert_relative_eq!(analytic.fixed_rows::<3>(0).into_owned(), dv, epsilon = 1e-7);
+        approx::assert_relative_eq!(analytic.fixed_rows::<3>(3).into_owned(), dw, epsilon = 1e-7);
+    }
 }

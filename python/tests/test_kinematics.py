@@ -223,3 +223,24 @@ def test_the_worst_pose_is_at_least_as_bad_as_its_seeds_and_is_what_errors_say()
         assert np.linalg.norm(tolalloc.errors(p, pose, measure="worst-case")[:3]) == pytest.approx(value, rel=1e-9)
     with pytest.raises(ValueError, match="target"):
         tolalloc.worst_pose(p, target="speed")
+
+
+def rpy_matrix(roll, pitch, yaw):
+    """URDF's R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    cr, sr, cp, sp, cy, sy = (f(math.radians(a)) for a in (roll, pitch, yaw) for f in (math.cos, math.sin))
+    rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+    ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+    rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    return rz @ ry @ rx
+
+
+@pytest.mark.parametrize("name", ["puma560_alloc.toml", "ur5e_urdf.toml", "panda_urdf.toml"])
+def test_fk_is_the_nominal_tool_pose_the_analysis_reports(name):
+    p = tolalloc.Problem.from_path(PROBLEMS / name)
+    report = tolalloc.analyze(p)
+    q = np.array([pose for _, pose in p.poses])
+    frames = tolalloc.fk(p, q)
+    for row, frame in zip(report["poses"], frames):
+        nominal = row["nominal"]
+        np.testing.assert_allclose(frame[:3, 3], nominal["position"], atol=1e-9)
+        np.testing.assert_allclose(frame[:3, :3], rpy_matrix(*nominal["rpy"]), atol=1e-9)

@@ -95,6 +95,7 @@ class AnalysisDocument(TypedDict, total=False):
     exact: List[Any]
     no_influence: List[Any]
     dependent: List[Any]
+    identifiability: Optional[Dict[str, Any]]
     workspace: Optional[Dict[str, Any]]
     per_pose: Dict[str, Any]
 

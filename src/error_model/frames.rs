@@ -396,6 +396,7 @@ mod tests {
     use super::*;
     use crate::kinematics::frames::fk;
     use crate::kinematics::frames::testing::chain_and_pose;
+    use crate::test_support::assert_columns_are_central_differences;
     use approx::assert_relative_eq;
     use proptest::prelude::*;
 
@@ -408,20 +409,10 @@ mod tests {
         #[test]
         fn jacobian_matches_central_differences((chain, q) in chain_and_pose()) {
             let j = parameter_jacobian(&chain, &q);
-            let nominal = fk(&chain, &q);
-            let h = 1e-6;
-            for col in 0..j.ncols() {
-                let mut delta = vec![0.0; j.ncols()];
-                delta[col] = h;
-                let (cp, qp) = perturb(&chain, &q, &delta);
-                delta[col] = -h;
-                let (cm, qm) = perturb(&chain, &q, &delta);
-                let (tp, tm) = (fk(&cp, &qp), fk(&cm, &qm));
-                let dv = (tp.p - tm.p) / (2.0 * h);
-                let dw = (tp.rotation_error(&nominal) - tm.rotation_error(&nominal)) / (2.0 * h);
-                assert_relative_eq!(j.fixed_view::<3, 1>(0, col).into_owned(), dv, epsilon = 1e-7);
-                assert_relative_eq!(j.fixed_view::<3, 1>(3, col).into_owned(), dw, epsilon = 1e-7);
-            }
+            assert_columns_are_central_differences(&j, &fk(&chain, &q), |delta| {
+                let (built, q) = perturb(&chain, &q, delta);
+                fk(&built, &q)
+            });
         }
 
         /// The offset and resolution columns are the geometric Jacobian's joint columns.

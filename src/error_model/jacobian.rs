@@ -132,6 +132,7 @@ mod tests {
     use super::*;
     use crate::error_model::{SourceKind, influence_matrix, perturb, sources};
     use crate::kinematics::fk;
+    use crate::test_support::assert_columns_are_central_differences;
     use approx::assert_relative_eq;
     use proptest::prelude::*;
 
@@ -146,21 +147,10 @@ mod tests {
         #[test]
         fn jacobian_matches_central_differences((chain, q) in chain_strategy()) {
             let j = parameter_jacobian(&chain, &q);
-            let nominal = fk(&chain, &q);
-            let h = 1e-6;
-            for col in 0..j.ncols() {
-                let mut delta = vec![0.0; j.ncols()];
-                delta[col] = h;
-                let (cp, qp) = perturb(&chain, &q, &delta);
-                delta[col] = -h;
-                let (cm, qm) = perturb(&chain, &q, &delta);
-                let (tp, tm) = (fk(&cp, &qp), fk(&cm, &qm));
-                let dv = (tp.p - tm.p) / (2.0 * h);
-                let dw = (tp.rotation_error(&nominal) - tm.rotation_error(&nominal)) / (2.0 * h);
-                let analytic = j.column(col);
-                assert_relative_eq!(analytic.fixed_rows::<3>(0).into_owned(), dv, epsilon = 1e-7);
-                assert_relative_eq!(analytic.fixed_rows::<3>(3).into_owned(), dw, epsilon = 1e-7);
-            }
+            assert_columns_are_central_differences(&j, &fk(&chain, &q), |delta| {
+                let (built, q) = perturb(&chain, &q, delta);
+                fk(&built, &q)
+            });
         }
 
         /// The Jacobian equals the influence-matrix product of eq. (9), ∂T = ⁰Tᵢ · T*ₓ · ⁱTₙ, read

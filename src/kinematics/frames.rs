@@ -254,6 +254,12 @@ pub(crate) fn axis_rotation(axis: &Unit<Vector3<f64>>, angle: f64) -> Matrix3<f6
 /// assert!((t.p - Vector3::new(0.0, 0.5, 1.0)).norm() < 1e-12);
 /// ```
 pub fn fk(chain: &FrameChain, q: &[f64]) -> Frame {
+    walk(chain, q, |_| {}) * chain.tool
+}
+
+/// The frame of every joint's child link in turn, each handed to `visit`; returns the last
+/// (the flange, before the tool).
+fn walk(chain: &FrameChain, q: &[f64], mut visit: impl FnMut(Frame)) -> Frame {
     assert_eq!(q.len(), chain.dof(), "one joint value per moving joint");
     let mut t = chain.base;
     let mut q = q.iter();
@@ -262,8 +268,9 @@ pub fn fk(chain: &FrameChain, q: &[f64]) -> Frame {
             Motion::Fixed => joint.origin,
             _ => joint.transform(*q.next().expect("counted above")),
         };
+        visit(t);
     }
-    t * chain.tool
+    t
 }
 
 /// The frame of every joint's child link, in the world frame, at joint values `q`, then the
@@ -272,18 +279,9 @@ pub fn fk(chain: &FrameChain, q: &[f64]) -> Frame {
 /// # Panics
 /// If `q.len() != chain.dof()`.
 pub fn link_frames(chain: &FrameChain, q: &[f64], out: &mut Vec<Frame>) {
-    assert_eq!(q.len(), chain.dof(), "one joint value per moving joint");
     out.clear();
-    let mut t = chain.base;
-    let mut q = q.iter();
-    for joint in &chain.joints {
-        t = t * match joint.motion {
-            Motion::Fixed => joint.origin,
-            _ => joint.transform(*q.next().expect("counted above")),
-        };
-        out.push(t);
-    }
-    out.push(t * chain.tool);
+    let flange = walk(chain, q, |t| out.push(t));
+    out.push(flange * chain.tool);
 }
 
 /// The geometric Jacobian of the tool, 6 × dof: column `k` is the tool's velocity per unit

@@ -168,17 +168,13 @@ fn xacro_hint(found: &str) -> &'static str {
 
 impl fmt::Display for UrdfError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.file)?;
-        if let Some(line) = self.line {
-            write!(f, ":{line}")?;
-            if let Some(column) = self.column {
-                write!(f, ":{column}")?;
-            }
-        }
-        f.write_str(": ")?;
-        if let Some(element) = &self.element {
-            write!(f, "{element}: ")?;
-        }
+        crate::error::write_location(
+            f,
+            &self.file,
+            self.line,
+            self.column,
+            self.element.as_deref(),
+        )?;
         write!(f, "{}", self.kind)
     }
 }

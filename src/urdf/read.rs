@@ -527,19 +527,22 @@ impl<'a, 'input> Reader<'a, 'input> {
         let text = a.value();
         let element = || Some(describe(joint, node.tag_name().name(), attr, text));
         let at = a.range().start;
+        let bad_count = || {
+            self.error_at(
+                at,
+                element(),
+                UrdfErrorKind::BadNumber {
+                    expected: count_name(N),
+                    found: text.into(),
+                },
+            )
+        };
         let mut out = [0.0; N];
         let mut tokens = text.split_whitespace();
         for slot in out.iter_mut() {
             let token = tokens.next();
             let Some(v) = token.and_then(|t| t.parse::<f64>().ok()) else {
-                return Err(self.error_at(
-                    at,
-                    element(),
-                    UrdfErrorKind::BadNumber {
-                        expected: count_name(N),
-                        found: text.into(),
-                    },
-                ));
+                return Err(bad_count());
             };
             if !v.is_finite() {
                 return Err(self.error_at(
@@ -551,14 +554,7 @@ impl<'a, 'input> Reader<'a, 'input> {
             *slot = v;
         }
         if tokens.next().is_some() {
-            return Err(self.error_at(
-                at,
-                element(),
-                UrdfErrorKind::BadNumber {
-                    expected: count_name(N),
-                    found: text.into(),
-                },
-            ));
+            return Err(bad_count());
         }
         Ok(Some(out))
     }
