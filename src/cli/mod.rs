@@ -6,7 +6,7 @@ mod analyze;
 mod output;
 mod verify;
 
-pub use output::{Destination, emit, warn};
+pub use output::{Destination, emit, emit_with, warn};
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::path::{Path, PathBuf};

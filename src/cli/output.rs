@@ -107,12 +107,44 @@ pub fn warn(message: &str) {
 /// Write `text` to standard output. A closed pipe (`tolalloc ... | head`) is not an error: the
 /// reader has what it wanted.
 pub fn emit(text: &str) -> Result<(), Error> {
+    emit_with(|out| {
+        let _ = out.write_str(text);
+    })
+}
+
+/// Write to standard output piece by piece through `write`, buffered, so that a long report is
+/// never held whole as text; errors as for [`emit`].
+pub fn emit_with(write: impl FnOnce(&mut dyn std::fmt::Write)) -> Result<(), Error> {
     use std::io::Write;
-    match std::io::stdout().lock().write_all(text.as_bytes()) {
+    let mut out = Stdout {
+        inner: std::io::BufWriter::new(std::io::stdout().lock()),
+        error: None,
+    };
+    write(&mut out);
+    let flushed = out.inner.flush();
+    match out.error.map_or(flushed, Err) {
         Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(Error::Io {
             path: "standard output".into(),
             source: e,
         }),
         _ => Ok(()),
+    }
+}
+
+/// Standard output as a [`std::fmt::Write`]: the first I/O error is kept and ends the writing.
+struct Stdout<W: std::io::Write> {
+    inner: W,
+    error: Option<std::io::Error>,
+}
+
+impl<W: std::io::Write> std::fmt::Write for Stdout<W> {
+    fn write_str(&mut self, s: &str) -> std::fmt::Result {
+        if self.error.is_some() {
+            return Err(std::fmt::Error);
+        }
+        self.inner.write_all(s.as_bytes()).map_err(|e| {
+            self.error = Some(e);
+            std::fmt::Error
+        })
     }
 }

@@ -1,6 +1,8 @@
 //! `tolalloc verify`: Monte Carlo of the nonlinear kinematics against the linear predictions.
 
-use super::{Destination, DistributionArgs, Format, FormatArg, TolerancesArgs, count, emit, load};
+use super::{
+    Destination, DistributionArgs, Format, FormatArg, TolerancesArgs, count, emit_with, load,
+};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
@@ -73,12 +75,13 @@ pub fn run(args: &VerifyArgs) -> Result<u8, Error> {
     }
     let mc = mc?;
     let units = problem.units();
-    let text = match args.format.format {
-        Format::Table => report::format_table(&mc, units),
-        Format::Json => report::json(&mc, units),
-        Format::Csv => report::csv(&mc, units),
-    };
-    emit(&text)?;
+    emit_with(|out| match args.format.format {
+        Format::Table => report::write_table(&mc, units, out),
+        Format::Json => report::write_json(&mc, units, out),
+        Format::Csv => {
+            let _ = out.write_str(&report::csv(&mc, units));
+        }
+    })?;
     let target = problem.allocation().map(|s| s.target_position);
     histogram.commit_file(|| histogram_svg(&mc, target, units.length))?;
     Ok(0)

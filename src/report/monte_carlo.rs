@@ -18,6 +18,13 @@ fn sig(x: f64) -> String {
 /// Values are in `units`.
 pub fn format_table(report: &MonteCarloReport, units: DisplayUnits) -> String {
     let mut out = String::new();
+    write_table(report, units, &mut out);
+    out
+}
+
+/// [`format_table`] written to `out` line by line (a report of a million poses need not be held
+/// as text too). Errors of `out` are the writer's to keep.
+pub fn write_table(report: &MonteCarloReport, units: DisplayUnits, out: &mut dyn Write) {
     let dist = match report.distribution {
         Distribution::Uniform => "uniform on ±t".to_string(),
         Distribution::Normal { k } => format!("normal, t = {k}σ"),
@@ -135,7 +142,6 @@ pub fn format_table(report: &MonteCarloReport, units: DisplayUnits) -> String {
             100.0 * f
         );
     }
-    out
 }
 
 /// `stats` with every value divided by `unit` (SI per display unit).
@@ -173,7 +179,62 @@ pub struct MonteCarloDocument {
 
 /// The report as JSON text (keys in alphabetical order, as every document of the command line).
 pub fn json(report: &MonteCarloReport, units: DisplayUnits) -> String {
-    super::json_text(&document(report, units))
+    let mut out = String::new();
+    write_json(report, units, &mut out);
+    out
+}
+
+/// [`json`] written to `out` pose by pose: the same text, without the document of every pose
+/// held at once (a document tree of a million poses takes gigabytes).
+pub fn write_json(report: &MonteCarloReport, units: DisplayUnits, out: &mut dyn Write) {
+    let (length, angle) = (units.length.metres(), units.angle.radians());
+    let outline = without_poses(report);
+    let text = super::json_text(&document(&outline, units));
+    // The outline has `"poses": []` at the first level; the poses go there, each printed as a
+    // document of its own, indented to that depth.
+    let marker = "\n  \"poses\": [],\n";
+    let Some(at) = text.find(marker) else {
+        let _ = out.write_str(&text);
+        return;
+    };
+    let _ = out.write_str(&text[..at]);
+    let _ = out.write_str("\n  \"poses\": [");
+    for (i, p) in report.poses.iter().enumerate() {
+        let pose = super::json_text(&scale_pose(p, length, angle));
+        let _ = out.write_str(if i == 0 { "\n" } else { ",\n" });
+        for (k, line) in pose.trim_end().lines().enumerate() {
+            if k > 0 {
+                let _ = out.write_str("\n");
+            }
+            let _ = write!(out, "    {line}");
+        }
+    }
+    let _ = out.write_str(if report.poses.is_empty() {
+        "],\n"
+    } else {
+        "\n  ],\n"
+    });
+    let _ = out.write_str(&text[at + marker.len()..]);
+}
+
+/// `report` without its per-pose statistics.
+fn without_poses(report: &MonteCarloReport) -> MonteCarloReport {
+    MonteCarloReport {
+        poses: Vec::new(),
+        histogram: report.histogram.clone(),
+        ..*report
+    }
+}
+
+/// One pose's report in display units.
+fn scale_pose(p: &PoseReport, length: f64, angle: f64) -> PoseReport {
+    PoseReport {
+        name: p.name.clone(),
+        position: scale_stats(&p.position, length),
+        orientation: scale_stats(&p.orientation, angle),
+        within_target: p.within_target,
+        linear: scale_linear(&p.linear, length, angle),
+    }
 }
 
 /// The report's document in display units.
@@ -188,19 +249,13 @@ pub fn document(report: &MonteCarloReport, units: DisplayUnits) -> MonteCarloDoc
         poses: report
             .poses
             .iter()
-            .map(|p| PoseReport {
-                name: p.name.clone(),
-                position: scale_stats(&p.position, length),
-                orientation: scale_stats(&p.orientation, angle),
-                within_target: p.within_target,
-                linear: scale_linear(&p.linear, length, angle),
-            })
+            .map(|p| scale_pose(p, length, angle))
             .collect(),
         histogram: crate::verify::Histogram {
             bin_width: report.histogram.bin_width / length,
             ..report.histogram.clone()
         },
-        ..report.clone()
+        ..without_poses(report)
     };
     MonteCarloDocument {
         report: scaled,

@@ -376,6 +376,28 @@ fn bad_inputs_are_errors() {
 }
 
 /// The report serialises, and the table and SVG mention what they should.
+
+/// The JSON written pose by pose is the text of the whole document printed at once (keys in
+/// alphabetical order at every level), with one pose and with many.
+#[test]
+fn streamed_json_is_the_documents_text() {
+    use crate::report::monte_carlo::{document, json};
+    for p in [puma560(), planar_3r_poses(3)] {
+        let options = MonteCarloOptions {
+            target_position: Some(0.05e-3),
+            ..MonteCarloOptions::new(500, 4)
+        };
+        let report = monte_carlo(&p.single_case(0), &options).unwrap();
+        let whole = monte_carlo(&p, &options).unwrap();
+        for r in [&report, &whole] {
+            let units = crate::units::DisplayUnits::default();
+            assert_eq!(
+                json(r, units),
+                crate::report::json_text(&document(r, units))
+            );
+        }
+    }
+}
 #[test]
 fn table_json_and_svg_render() {
     let p = puma560();
