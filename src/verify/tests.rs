@@ -375,8 +375,6 @@ fn bad_inputs_are_errors() {
     assert_eq!(argument(&target), "target_position");
 }
 
-/// The report serialises, and the table and SVG mention what they should.
-
 /// The JSON written pose by pose is the text of the whole document printed at once (keys in
 /// alphabetical order at every level), with one pose and with many.
 #[test]
@@ -398,6 +396,8 @@ fn streamed_json_is_the_documents_text() {
         }
     }
 }
+
+/// The report serialises, and the table and SVG mention what they should.
 #[test]
 fn table_json_and_svg_render() {
     let p = puma560();
