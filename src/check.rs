@@ -4,8 +4,8 @@
 
 use crate::allocate::{Allocation, Certificate, TargetKind};
 use crate::analysis::{InfluenceRow, PerCase, analyze};
-use crate::kinematics::Chain;
-use crate::measures::nonlinear::{Nonlinear, PoseInput, PoseStream};
+use crate::error_model::Robot;
+use crate::measures::nonlinear::{Plan, PoseInput, PoseStream};
 use crate::measures::{ErrorValue, RowBuffer, Settings, linear_error};
 use crate::problem::{Model, PoseSet, Problem};
 use rayon::prelude::*;
@@ -137,7 +137,7 @@ pub fn run(problem: &Problem, allocation: &Allocation, options: &CheckOptions) -
             }
         })
         .collect();
-    let chain = problem.chain();
+    let chain = problem.robot();
     let count = problem.case_count();
     let repeatability = targets.repeatability.is_some();
 
@@ -153,7 +153,7 @@ pub fn run(problem: &Problem, allocation: &Allocation, options: &CheckOptions) -
                 orientation: chain.map(|_| 0.0),
             };
             let mut rep = repeatability.then_some(0.0f64);
-            let mut rows = chain.map(|c| RowBuffer::new(c.dof()));
+            let mut rows = chain.map(RowBuffer::new);
             for i in range {
                 let (position, orientation) = case_rows(problem, i, &mut rows);
                 let p = linear_error(&settings, position, &t);
@@ -224,10 +224,17 @@ pub fn run(problem: &Problem, allocation: &Allocation, options: &CheckOptions) -
                 subset.sort_unstable();
                 (subset, scope)
             };
-            let (Model::Chain { chain, poses }, Some(_)) = (problem.model(), chain) else {
+            let (
+                Model::Chain {
+                    robot: chain,
+                    poses,
+                },
+                Some(_),
+            ) = (problem.model(), chain)
+            else {
                 unreachable!("a problem with a chain is a chain model")
             };
-            let plan = Nonlinear::new(&settings, chain, &[&t]);
+            let plan = Plan::new(&settings, chain, &[&t]);
             let maxima: Vec<ErrorValue> = subset
                 .par_chunks(CHUNK / 8)
                 .map(|chunk| {
@@ -235,7 +242,7 @@ pub fn run(problem: &Problem, allocation: &Allocation, options: &CheckOptions) -
                         chain,
                         poses,
                         indices: chunk.iter(),
-                        rows: RowBuffer::new(chain.dof()),
+                        rows: RowBuffer::new(chain),
                         max: (0.0, 0.0),
                     };
                     plan.run(&mut stream);
@@ -325,8 +332,8 @@ fn case_rows<'a>(
     Option<&'a nalgebra::DMatrix<f64>>,
 ) {
     match (problem.model(), rows) {
-        (Model::Chain { chain, poses }, Some(rows)) => {
-            let (p, o) = rows.rows(chain, poses.q(i));
+        (Model::Chain { robot, poses }, Some(rows)) => {
+            let (p, o) = rows.rows(robot, poses.q(i));
             (p, Some(o))
         }
         (Model::Linear { cases }, _) => (&cases[i].rows, None),
@@ -337,7 +344,7 @@ fn case_rows<'a>(
 /// Poses of a chain by index, handed to the nonlinear evaluation with their rows; keeps the
 /// largest values.
 struct SubsetStream<'a, I: Iterator<Item = &'a usize>> {
-    chain: &'a Chain,
+    chain: &'a Robot,
     poses: &'a PoseSet,
     indices: I,
     rows: RowBuffer,

@@ -21,7 +21,7 @@
 
 use crate::allocate::{self, AllocateOptions, Allocation};
 use crate::error::{Error, InputError};
-use crate::kinematics::Chain;
+use crate::error_model::Robot as Chain;
 use crate::measures::Settings;
 use crate::problem::{Problem, Region, WorkspaceSpec};
 use crate::workspace::{
@@ -135,7 +135,7 @@ enum Prepared<'a> {
 
 /// The chain and workspace of `problem`, or the error that it has none.
 fn region_of(problem: &Problem) -> Result<(&Chain, &WorkspaceSpec), Error> {
-    match (problem.chain(), problem.workspace()) {
+    match (problem.robot(), problem.workspace()) {
         (Some(chain), Some(spec)) => Ok((chain, spec)),
         _ => Err(InputError::at_key(
             problem.file(),

@@ -242,8 +242,8 @@ impl PyProblem {
     fn __repr__(&self) -> String {
         let p = &self.inner;
         let size = match p.model() {
-            Model::Chain { chain, poses } => {
-                format!("{} joints, {} poses", chain.links.len(), poses.len())
+            Model::Chain { robot, poses } => {
+                format!("{} joints, {} poses", robot.dof(), poses.len())
             }
             Model::Linear { cases } => format!("{} cases", cases.len()),
         };

@@ -28,9 +28,10 @@ fn load(name: &str) -> Problem {
 /// The paper's measure, eqs. (11)-(12), first order: every selected source shifted by +t; the
 /// norm of the position error.
 fn paper_accuracy(p: &Problem, include: impl Fn(&tolalloc::error_model::Source) -> bool) -> f64 {
-    let tolalloc::problem::Model::Chain { chain, poses } = p.model() else {
+    let tolalloc::problem::Model::Chain { robot, poses } = p.model() else {
         panic!("a chain")
     };
+    let chain = robot.dh().expect("a DH chain");
     let t: Vec<f64> = p
         .sources()
         .iter()
@@ -94,9 +95,9 @@ fn bundled_allocation_targets_are_reachable_at_the_lower_bounds() {
                 .sqrt()
         };
         match p.model() {
-            Model::Chain { chain, poses } => {
+            Model::Chain { robot, poses } => {
                 for i in 0..poses.len() {
-                    let j = tolalloc::error_model::parameter_jacobian(chain, poses.q(i));
+                    let j = robot.parameter_jacobian(poses.q(i));
                     let j = nalgebra::DMatrix::from_column_slice(6, j.ncols(), j.as_slice());
                     let pose = poses.name(i);
                     assert!(worst(j.rows(0, 3)) < a.target_position, "{name} {pose}");
@@ -217,9 +218,10 @@ fn the_base_problem_is_valid() {
     assert_eq!(p.name(), "test");
     assert_eq!(p.sources().len(), 13);
     // Bare numbers take the default units (mm, deg); the joint-1 limits are ±90°.
-    let tolalloc::problem::Model::Chain { chain, poses } = p.model() else {
+    let tolalloc::problem::Model::Chain { robot, poses } = p.model() else {
         panic!()
     };
+    let chain = robot.dh().unwrap();
     assert_eq!(
         chain.links[0].limits,
         Some((-std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2))

@@ -6,7 +6,7 @@
 //! every core.
 
 use super::Targets;
-use crate::kinematics::Chain;
+use crate::error_model::Robot;
 use crate::measures::{Measure, RowBuffer, Settings, linear_error};
 use crate::problem::{Model, Problem};
 use nalgebra::{DMatrix, Matrix6xX};
@@ -32,7 +32,7 @@ pub(crate) struct Buffer(Option<RowBuffer>);
 
 impl Buffer {
     /// The Jacobian of a chain pose.
-    fn jacobian(&mut self, chain: &Chain, q: &[f64]) -> &Matrix6xX<f64> {
+    fn jacobian(&mut self, chain: &Robot, q: &[f64]) -> &Matrix6xX<f64> {
         self.0
             .as_mut()
             .expect("a chain's buffer has rows")
@@ -70,11 +70,11 @@ impl<'a> Evaluator<'a> {
 
     /// Whether orientation rows exist and are targeted.
     pub fn orientation_targeted(&self) -> bool {
-        self.targets.orientation.is_some() && self.problem.chain().is_some()
+        self.targets.orientation.is_some() && self.problem.robot().is_some()
     }
 
     pub fn buffer(&self) -> Buffer {
-        Buffer(self.problem.chain().map(|c| RowBuffer::new(c.dof())))
+        Buffer(self.problem.robot().map(RowBuffer::new))
     }
 
     /// Call `f` with the position rows (m × S) and orientation rows (3 × S, chains only) of case `i`.
@@ -85,7 +85,13 @@ impl<'a> Evaluator<'a> {
         f: impl FnOnce(&DMatrix<f64>, Option<&DMatrix<f64>>) -> R,
     ) -> R {
         match (self.problem.model(), &mut buf.0) {
-            (Model::Chain { chain, poses }, Some(rows)) => {
+            (
+                Model::Chain {
+                    robot: chain,
+                    poses,
+                },
+                Some(rows),
+            ) => {
                 let (p, o) = rows.rows(chain, poses.q(i));
                 f(p, Some(o))
             }
@@ -98,7 +104,10 @@ impl<'a> Evaluator<'a> {
     /// every source but the joint resolutions at 0.
     pub fn values(&self, i: usize, buf: &mut Buffer, t: &[f64], t_joint: &[f64]) -> CaseValues {
         match self.problem.model() {
-            Model::Chain { chain, poses } => {
+            Model::Chain {
+                robot: chain,
+                poses,
+            } => {
                 let j = buf.jacobian(chain, poses.q(i));
                 self.values_of_jacobian(j.as_slice(), t, t_joint)
             }
@@ -256,7 +265,10 @@ impl<'a> Evaluator<'a> {
             let mut influence = vec![0.0f64; s];
             let (tv, uv): (Vec<CaseValues>, Vec<CaseValues>) = range
                 .map(|i| match self.problem.model() {
-                    Model::Chain { chain, poses } => {
+                    Model::Chain {
+                        robot: chain,
+                        poses,
+                    } => {
                         let j = buf.jacobian(chain, poses.q(i)).as_slice();
                         let rows = if orientation { 6 } else { 3 };
                         for (col, m) in j.chunks_exact(6).zip(influence.iter_mut()) {

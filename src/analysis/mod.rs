@@ -8,9 +8,8 @@
 //! row of figures per case. Memory is independent of the number of cases unless the per-case rows
 //! are kept, and nothing is allocated per case.
 
-use crate::error_model::{Group, JacobianWorkspace};
-use crate::kinematics::Chain;
-use crate::measures::nonlinear::{Nonlinear, PoseInput, PoseStream};
+use crate::error_model::{Group, JacobianWorkspace, Robot};
+use crate::measures::nonlinear::{Plan, PoseInput, PoseStream};
 use crate::measures::{Case, CaseFigures, ErrorValue, RowBuffer, Settings, linear_error};
 use crate::problem::{Model, PoseSet, Problem};
 use nalgebra::DMatrix;
@@ -152,7 +151,7 @@ pub fn group_combinations(groups: &[Group]) -> Vec<Vec<Group>> {
 /// assert!((analysis.repeatability.max_linear.position * 1e3 - 0.1034).abs() < 5e-5);
 /// ```
 pub fn analyze(problem: &Problem, settings: &Settings, per_case: PerCase) -> Analysis {
-    let chain = problem.chain();
+    let chain = problem.robot();
     let tol = |keep: &dyn Fn(Group) -> bool| -> Vec<f64> {
         problem
             .sources()
@@ -177,7 +176,7 @@ pub fn analyze(problem: &Problem, settings: &Settings, per_case: PerCase) -> Ana
 
     // One pass over the cases, chunk by chunk on every core, merged in case order.
     let set_refs = sets.each_ref().map(|t| t.as_slice());
-    let plan = chain.map(|c| Nonlinear::new(settings, c, &set_refs));
+    let plan = chain.map(|c| Plan::new(settings, c, &set_refs));
     let sources = problem.sources().len();
     let chunks: Vec<Chunk> = (0..count.div_ceil(CHUNK))
         .into_par_iter()
@@ -185,14 +184,14 @@ pub fn analyze(problem: &Problem, settings: &Settings, per_case: PerCase) -> Ana
             let range = k * CHUNK..((k + 1) * CHUNK).min(count);
             let mut chunk = Chunk::new(sources, per_case);
             match (problem.model(), &plan) {
-                (Model::Chain { chain, poses }, Some(plan)) => plan.run(&mut ChainCases {
+                (Model::Chain { robot, poses }, Some(plan)) => plan.run(&mut ChainCases {
                     settings,
-                    chain,
+                    chain: robot,
                     poses,
                     sets: &sets,
                     all: &all,
                     range,
-                    rows: RowBuffer::new(chain.dof()),
+                    rows: RowBuffer::new(robot),
                     case: 0,
                     linear: [ErrorValue {
                         position: 0.0,
@@ -234,17 +233,30 @@ pub fn analyze(problem: &Problem, settings: &Settings, per_case: PerCase) -> Ana
             .iter()
             .any(|s| s.source().group == g && s.tolerance().is_some())
     };
-    let dh: Vec<Group> = Group::DH_STATIC
-        .into_iter()
-        .filter(|&g| present(g))
-        .collect();
+    // A DH chain's table is the paper's (d, a, α combined; θ and tool alone); a frame chain's
+    // combines its origin translations and rotations, with its offsets and tool alone.
+    let frames = chain.is_some_and(|c| c.frames().is_some());
+    let (table, extras, all_static): (&[Group], [Group; 2], &[Group]) = if frames {
+        (
+            &Group::FRAME_ORIGIN,
+            [Group::Offset, Group::Tool],
+            &Group::FRAME_STATIC,
+        )
+    } else {
+        (
+            &Group::DH_STATIC,
+            [Group::Theta, Group::Tool],
+            &Group::STATIC,
+        )
+    };
+    let dh: Vec<Group> = table.iter().copied().filter(|&g| present(g)).collect();
     let mut rows_groups = group_combinations(&dh);
-    for extra in [Group::Theta, Group::Tool] {
+    for extra in extras {
         if present(extra) {
             rows_groups.push(vec![extra]);
         }
     }
-    let others: Vec<Group> = Group::STATIC.into_iter().filter(|&g| present(g)).collect();
+    let others: Vec<Group> = all_static.iter().copied().filter(|&g| present(g)).collect();
     if others.len() > dh.len() && !rows_groups.contains(&others) {
         rows_groups.push(others);
     }
@@ -326,9 +338,9 @@ fn linear_figures(
 
 /// The nonlinear position value of each tolerance vector of `sets` at the chain case `case`,
 /// all in one evaluation.
-fn nonlinear_rows(settings: &Settings, chain: &Chain, case: &Case, sets: &[Vec<f64>]) -> Vec<f64> {
+fn nonlinear_rows(settings: &Settings, chain: &Robot, case: &Case, sets: &[Vec<f64>]) -> Vec<f64> {
     let refs: Vec<&[f64]> = sets.iter().map(|t| t.as_slice()).collect();
-    Nonlinear::new(settings, chain, &refs)
+    Plan::new(settings, chain, &refs)
         .at(PoseInput::of_case(case))
         .iter()
         .map(|v| v.0)
@@ -340,7 +352,7 @@ fn nonlinear_rows(settings: &Settings, chain: &Chain, case: &Case, sets: &[Vec<f
 /// complete when its nonlinear values come back.
 struct ChainCases<'a> {
     settings: &'a Settings,
-    chain: &'a Chain,
+    chain: &'a Robot,
     poses: &'a PoseSet,
     sets: &'a [Vec<f64>; 3],
     all: &'a [f64],

@@ -20,6 +20,8 @@ pub struct JacobianWorkspace {
     /// change from pose to pose.
     alphas: Vec<f64>,
     twists: Vec<(f64, f64)>,
+    /// The buffers of the frame model's Jacobian, for a [`super::Robot::Frames`].
+    pub(crate) frame_model: super::frames::FrameJacobianWorkspace,
 }
 
 impl JacobianWorkspace {

@@ -16,9 +16,11 @@ pub mod identifiability;
 mod influence;
 mod jacobian;
 pub(crate) mod lanes;
+mod robot;
 
 pub use influence::influence_matrix;
 pub use jacobian::{JacobianWorkspace, parameter_jacobian, parameter_jacobian_into};
+pub use robot::Robot;
 
 use crate::kinematics::{Chain, Convention, JointKind};
 use crate::units::Dimension;
@@ -63,6 +65,16 @@ pub enum SourceKind {
         /// 0-based joint index.
         joint: usize,
     },
+    /// A component of joint `joint` (index into [`crate::kinematics::frames::FrameChain::joints`],
+    /// fixed joints included) of a frame chain: an origin translation or rotation, or the zero
+    /// offset of a moving joint (see [`frames`]). A frame chain's resolutions are
+    /// [`SourceKind::JointResolution`], numbered by moving joint.
+    Frame {
+        /// Index into the chain's joints.
+        joint: usize,
+        /// Which component.
+        component: frames::Component,
+    },
     /// Parameter `index` (0-based, file order) of a linear sensitivity model.
     Parameter {
         /// 0-based parameter index.
@@ -88,6 +100,12 @@ pub enum Group {
     Joint,
     /// A named parameter of a linear sensitivity model.
     Parameter,
+    /// Origin translations `x, y, z` of a frame chain's joints.
+    Translation,
+    /// Origin rotations `rx, ry, rz` of a frame chain's joints.
+    Rotation,
+    /// Zero offsets of a frame chain's moving joints.
+    Offset,
 }
 
 impl Group {
@@ -95,6 +113,15 @@ impl Group {
     pub const DH_STATIC: [Group; 3] = [Group::D, Group::A, Group::Alpha];
     /// Every static group.
     pub const STATIC: [Group; 5] = [Group::D, Group::A, Group::Alpha, Group::Theta, Group::Tool];
+    /// The static groups of a frame chain's origins, combined in degree-of-influence tables.
+    pub const FRAME_ORIGIN: [Group; 2] = [Group::Translation, Group::Rotation];
+    /// Every static group of a frame chain.
+    pub const FRAME_STATIC: [Group; 4] = [
+        Group::Translation,
+        Group::Rotation,
+        Group::Offset,
+        Group::Tool,
+    ];
 
     /// The name used in files and reports.
     pub fn name(self) -> &'static str {
@@ -106,6 +133,9 @@ impl Group {
             Group::Tool => "tool",
             Group::Joint => "joint",
             Group::Parameter => "parameter",
+            Group::Translation => "translation",
+            Group::Rotation => "rotation",
+            Group::Offset => "offset",
         }
     }
 }

@@ -1,7 +1,6 @@
 //! The linearised sensitivity of one case: a pose of a chain, or a requirement of a linear model.
 
-use crate::error_model::{JacobianWorkspace, parameter_jacobian_into, source_count};
-use crate::kinematics::Chain;
+use crate::error_model::{JacobianWorkspace, Robot};
 use nalgebra::{DMatrix, Matrix6xX};
 
 /// The linear error model at one case: `δposition = position · δx`, `δorientation = orientation · δx`.
@@ -26,9 +25,9 @@ pub(crate) struct RowBuffer {
 }
 
 impl RowBuffer {
-    /// Buffers for a chain of `dof` joints.
-    pub fn new(dof: usize) -> Self {
-        let s = source_count(dof);
+    /// Buffers for `robot`.
+    pub fn new(robot: &Robot) -> Self {
+        let s = robot.source_count();
         RowBuffer {
             ws: JacobianWorkspace::new(),
             jacobian: Matrix6xX::zeros(s),
@@ -38,14 +37,14 @@ impl RowBuffer {
     }
 
     /// The parameter Jacobian of `chain` at `q` (6 × S, rows `[v; ω]`).
-    pub fn jacobian(&mut self, chain: &Chain, q: &[f64]) -> &Matrix6xX<f64> {
-        parameter_jacobian_into(chain, q, &mut self.ws, &mut self.jacobian);
+    pub fn jacobian(&mut self, robot: &Robot, q: &[f64]) -> &Matrix6xX<f64> {
+        robot.parameter_jacobian_into(q, &mut self.ws, &mut self.jacobian);
         &self.jacobian
     }
 
     /// The position and orientation rows (3 × S each) of `chain` at `q`, as [`Case`] holds them.
-    pub fn rows(&mut self, chain: &Chain, q: &[f64]) -> (&DMatrix<f64>, &DMatrix<f64>) {
-        parameter_jacobian_into(chain, q, &mut self.ws, &mut self.jacobian);
+    pub fn rows(&mut self, robot: &Robot, q: &[f64]) -> (&DMatrix<f64>, &DMatrix<f64>) {
+        robot.parameter_jacobian_into(q, &mut self.ws, &mut self.jacobian);
         let j = self.jacobian.as_slice();
         let (p, o) = (
             self.position.as_mut_slice(),

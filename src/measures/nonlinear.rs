@@ -21,19 +21,13 @@
 
 use super::{Case, Measure, Settings};
 use crate::error_model::lanes::as_built_lane;
-#[cfg(test)]
-use crate::error_model::perturb;
-use crate::error_model::source_count;
+use crate::error_model::{Robot, source_count};
 use crate::kinematics::lanes::dh::{
     LaneLink, LaneTool, PoseLink, ToolPose, lane_pose, pose_deviation, pose_links_into, tool_pose,
 };
 use crate::kinematics::lanes::{Isa, LaneKernel, Simd};
-use crate::kinematics::{Chain, Convention, JointKind};
-#[cfg(test)]
-use crate::kinematics::{Frame, fk};
-use nalgebra::DMatrix;
-#[cfg(test)]
-use nalgebra::Vector3;
+use crate::kinematics::{Chain, Convention, Frame, JointKind};
+use nalgebra::{DMatrix, Vector3};
 
 /// One pose handed to [`Nonlinear::run`]: its joint values and the position and orientation rows
 /// (3 × S each) of its parameter Jacobian, whose signs the worst-case measure reads.
@@ -458,7 +452,7 @@ impl Run<'_, '_> {
 }
 
 /// The nonlinear value of the measure of `settings` at joint values `q`, for tolerances `t`,
-/// evaluated one perturbed chain at a time with [`fk`] and [`perturb`]; `position` and
+/// evaluated one perturbed chain at a time with [`crate::kinematics::fk`]; `position` and
 /// `orientation` are the pose's Jacobian rows (for the worst-case signs). Returns (position m,
 /// orientation rad). The definition [`Nonlinear`] implements with lanes, and its reference in
 /// tests.
@@ -471,10 +465,25 @@ pub(crate) fn nonlinear_reference(
     orientation: &DMatrix<f64>,
     t: &[f64],
 ) -> (f64, f64) {
-    let nominal = fk(chain, q);
+    let robot = Robot::Dh(chain.clone());
+    nonlinear_scalar(settings, &robot, q, position, orientation, t)
+}
+
+/// The nonlinear value of the measure of `settings` at joint values `q` of any chain model, for
+/// tolerances `t`, one as-built robot at a time ([`Robot::as_built_fk`]); `position` and
+/// `orientation` are the pose's Jacobian rows (for the worst-case signs). Returns (position m,
+/// orientation rad). The definition the DH lane kernel of [`Nonlinear`] implements.
+pub(crate) fn nonlinear_scalar(
+    settings: &Settings,
+    robot: &Robot,
+    q: &[f64],
+    position: &DMatrix<f64>,
+    orientation: &DMatrix<f64>,
+    t: &[f64],
+) -> (f64, f64) {
+    let nominal: Frame = robot.fk(q);
     let error = |delta: &[f64]| -> (Vector3<f64>, Vector3<f64>) {
-        let (c, qa) = perturb(chain, q, delta);
-        let actual: Frame = fk(&c, &qa);
+        let actual = robot.as_built_fk(q, delta);
         (actual.p - nominal.p, actual.rotation_error(&nominal))
     };
     let scaled = |sign: f64| t.iter().map(|t| sign * t).collect::<Vec<_>>();
@@ -525,6 +534,71 @@ pub(crate) fn nonlinear_reference(
             }
             (p2.sqrt(), o2.sqrt())
         }
+    }
+}
+
+/// One measure's nonlinear values for several tolerance sets of a chain of either model: the DH
+/// lane kernel for a DH chain, [`nonlinear_scalar`] pose by pose for a frame chain.
+pub(crate) enum Plan<'a> {
+    /// The lane kernel.
+    Dh(Nonlinear<'a>),
+    /// One as-built robot at a time.
+    Scalar {
+        settings: Settings,
+        robot: &'a Robot,
+        sets: Vec<Vec<f64>>,
+    },
+}
+
+impl<'a> Plan<'a> {
+    /// The measure of `settings` for tolerance vectors `sets` (source order, SI).
+    pub fn new(settings: &Settings, robot: &'a Robot, sets: &[&[f64]]) -> Self {
+        match robot {
+            Robot::Dh(chain) => Plan::Dh(Nonlinear::new(settings, chain, sets)),
+            Robot::Frames(_) => Plan::Scalar {
+                settings: *settings,
+                robot,
+                sets: sets.iter().map(|t| t.to_vec()).collect(),
+            },
+        }
+    }
+
+    /// Evaluates every pose of `poses`.
+    pub fn run(&self, poses: &mut dyn PoseStream) {
+        match self {
+            Plan::Dh(plan) => plan.run(poses),
+            Plan::Scalar {
+                settings,
+                robot,
+                sets,
+            } => loop {
+                let values: Vec<(f64, f64)> = {
+                    let Some(input) = poses.next_pose() else {
+                        break;
+                    };
+                    sets.iter()
+                        .map(|t| {
+                            nonlinear_scalar(
+                                settings,
+                                robot,
+                                input.q,
+                                input.position,
+                                input.orientation,
+                                t,
+                            )
+                        })
+                        .collect()
+                };
+                poses.values(&values);
+            },
+        }
+    }
+
+    /// The values at one pose: per set, (position m, orientation rad).
+    pub fn at(&self, input: PoseInput<'_>) -> Vec<(f64, f64)> {
+        let mut one = OnePose::new(input);
+        self.run(&mut one);
+        one.values
     }
 }
 

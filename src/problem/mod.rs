@@ -8,6 +8,7 @@
 mod model;
 mod raw;
 mod region;
+mod urdf;
 mod validate;
 
 pub use model::{

@@ -7,7 +7,7 @@
 //! [`crate::error_model`] for chains, and in the file's parameter order for linear models.
 
 use crate::cost::CostModel;
-use crate::error_model::{JacobianWorkspace, Source, parameter_jacobian_into, source_count};
+use crate::error_model::{JacobianWorkspace, Robot, Source};
 use crate::kinematics::{Chain, JointKind};
 use crate::measures::{Case, Distribution, Measure};
 use crate::units::{Dimension, DisplayUnits};
@@ -146,8 +146,8 @@ impl SourceSpec {
 pub enum Model {
     /// A serial kinematic chain and the poses it is judged at.
     Chain {
-        /// The chain.
-        chain: Chain,
+        /// The chain: DH or URDF frames.
+        robot: Robot,
         /// The pose set (at least one pose), every pose within the joint limits.
         poses: PoseSet,
     },
@@ -340,10 +340,15 @@ impl Problem {
         &self.model
     }
 
-    /// The chain, for a chain problem.
+    /// The DH chain, for a chain problem of the DH model.
     pub fn chain(&self) -> Option<&Chain> {
+        self.robot().and_then(Robot::dh)
+    }
+
+    /// The chain of either model, for a chain problem.
+    pub fn robot(&self) -> Option<&Robot> {
         match &self.model {
-            Model::Chain { chain, .. } => Some(chain),
+            Model::Chain { robot, .. } => Some(robot),
             Model::Linear { .. } => None,
         }
     }
@@ -404,10 +409,10 @@ impl Problem {
     /// If `i` is out of range.
     pub fn case(&self, i: usize, ws: &mut JacobianWorkspace) -> Case {
         match &self.model {
-            Model::Chain { chain, poses } => {
+            Model::Chain { robot, poses } => {
                 let q = poses.q(i);
-                let mut j = Matrix6xX::zeros(source_count(chain.dof()));
-                parameter_jacobian_into(chain, q, ws, &mut j);
+                let mut j = Matrix6xX::zeros(robot.source_count());
+                robot.parameter_jacobian_into(q, ws, &mut j);
                 let rows = |from: usize| DMatrix::from_fn(3, j.ncols(), |r, c| j[(from + r, c)]);
                 Case {
                     q: Some(q.to_vec()),
@@ -426,7 +431,7 @@ impl Problem {
     /// The dimension of the joint variable of joint `j` of the chain (angle for revolute,
     /// length for prismatic joints).
     pub fn joint_dimension(&self, j: usize) -> Dimension {
-        match self.chain().map(|c| c.links[j].joint) {
+        match self.robot().map(|r| r.joint_kind(j)) {
             Some(JointKind::Prismatic) => Dimension::Length,
             _ => Dimension::Angle,
         }
@@ -464,8 +469,8 @@ impl Problem {
     /// The same problem judged at case `i` alone, without its allocation.
     pub(crate) fn single_case(&self, i: usize) -> Problem {
         let model = match &self.model {
-            Model::Chain { chain, poses } => Model::Chain {
-                chain: chain.clone(),
+            Model::Chain { robot, poses } => Model::Chain {
+                robot: robot.clone(),
                 poses: poses.single(i),
             },
             Model::Linear { cases } => Model::Linear {

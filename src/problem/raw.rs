@@ -168,6 +168,36 @@ impl<'de, V: Deserialize<'de>> Deserialize<'de> for Entries<V> {
     }
 }
 
+/// A pose as written: joint values in chain order, or a table of them by joint name.
+#[derive(Debug)]
+pub(crate) enum RawPose {
+    List(Vec<Qty>),
+    Table(Entries<Qty>),
+}
+
+impl<'de> Deserialize<'de> for RawPose {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = RawPose;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("a list of joint values (or a table of them by joint name)")
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<RawPose, A::Error> {
+                let mut out = Vec::new();
+                while let Some(v) = seq.next_element()? {
+                    out.push(v);
+                }
+                Ok(RawPose::List(out))
+            }
+            fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<RawPose, A::Error> {
+                Entries::deserialize(de::value::MapAccessDeserializer::new(map)).map(RawPose::Table)
+            }
+        }
+        deserializer.deserialize_any(V)
+    }
+}
+
 /// A word from a fixed list (`convention = "modified"`), read from a string only.
 ///
 /// Deriving `Deserialize` on an enum would also take a TOML table (`{ modified = ... }`) and
@@ -337,6 +367,7 @@ table!(
     RawFrame,
     RawLink,
     RawClasses<T>,
+    RawJointTable<T>,
     RawPoses,
     RawRandom,
     RawAnalysis,
@@ -376,12 +407,20 @@ pub(crate) struct RawUnits {
 
 #[derive(Debug, Deserialize)]
 #[serde(remote = "Self", deny_unknown_fields)]
-#[serde(expecting = "a table [chain] with `convention` and [[chain.links]]")]
+#[serde(
+    expecting = "a table [chain] with `convention` and [[chain.links]], or with `urdf`, `base_link` and `tip_link`"
+)]
 pub(crate) struct RawChain {
-    pub convention: Word<Convention>,
+    pub convention: Option<Word<Convention>>,
     pub base: Option<RawFrame>,
     pub tool: Option<RawFrame>,
-    pub links: Spanned<Vec<Spanned<RawLink>>>,
+    pub links: Option<Spanned<Vec<Spanned<RawLink>>>>,
+    /// A URDF file, relative to the problem file.
+    pub urdf: Option<Spanned<String>>,
+    pub base_link: Option<Spanned<String>>,
+    pub tip_link: Option<Spanned<String>>,
+    /// Joint limits of a URDF chain by joint name, overriding the file's.
+    pub limits: Option<Spanned<Entries<QtyPair>>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -418,14 +457,52 @@ pub(crate) struct RawClasses<T> {
     pub joint_resolution: Option<Spanned<T>>,
     pub joint_resolution_linear: Option<Spanned<T>>,
     pub parameters: Option<Entries<Spanned<T>>>,
+    /// A URDF chain's sources by joint: one table per joint, keyed by component.
+    pub joints: Option<Entries<RawJointTable<T>>>,
+}
+
+/// One joint's values by component: `[tolerances.joints.elbow_joint]` with `x`, `rz`, ...
+#[derive(Debug, Deserialize)]
+#[serde(remote = "Self", deny_unknown_fields)]
+#[serde(
+    expecting = "a table of a joint's components (`x`, `y`, `z`, `rx`, `ry`, `rz`, `offset`, `resolution`)"
+)]
+pub(crate) struct RawJointTable<T> {
+    pub x: Option<Spanned<T>>,
+    pub y: Option<Spanned<T>>,
+    pub z: Option<Spanned<T>>,
+    pub rx: Option<Spanned<T>>,
+    pub ry: Option<Spanned<T>>,
+    pub rz: Option<Spanned<T>>,
+    pub offset: Option<Spanned<T>>,
+    pub resolution: Option<Spanned<T>>,
+}
+
+impl<T> RawJointTable<T> {
+    /// The components given, in source order, by name.
+    pub fn entries(&self) -> Vec<(&'static str, &Spanned<T>)> {
+        [
+            ("x", &self.x),
+            ("y", &self.y),
+            ("z", &self.z),
+            ("rx", &self.rx),
+            ("ry", &self.ry),
+            ("rz", &self.rz),
+            ("offset", &self.offset),
+            ("resolution", &self.resolution),
+        ]
+        .into_iter()
+        .filter_map(|(k, v)| v.as_ref().map(|v| (k, v)))
+        .collect()
+    }
 }
 
 #[derive(Debug, Deserialize)]
 #[serde(remote = "Self", deny_unknown_fields)]
 #[serde(expecting = "a table with `list`, `named` or `random`")]
 pub(crate) struct RawPoses {
-    pub list: Option<Vec<Spanned<Vec<Qty>>>>,
-    pub named: Option<Entries<Spanned<Vec<Qty>>>>,
+    pub list: Option<Vec<Spanned<RawPose>>>,
+    pub named: Option<Entries<Spanned<RawPose>>>,
     pub random: Option<Spanned<RawRandom>>,
 }
 

@@ -8,7 +8,8 @@ use super::raw::{
 };
 use super::validate::Ctx;
 use crate::error::Error;
-use crate::kinematics::{Chain, Frame, JointKind};
+use crate::error_model::Robot as Chain;
+use crate::kinematics::{Frame, JointKind};
 use crate::units::Dimension;
 use crate::workspace::{
     BoundOptions, Configuration, Cylinder, ImageOptions, JointBox, JointRange, JointSign,
@@ -33,7 +34,7 @@ pub(super) fn workspace(
     raw: &Spanned<RawWorkspace>,
     problem: &Problem,
 ) -> Result<WorkspaceSpec, Error> {
-    let Some(chain) = problem.chain() else {
+    let Some(chain) = problem.robot() else {
         return Err(ctx.at(
             raw.span(),
             "workspace",
@@ -175,7 +176,7 @@ fn count(
     }
 }
 
-/// Joint `name` of the chain: `q1` … `qn`.
+/// Joint `name` of the chain: `q1` … `qn`, or a frame chain's moving joint by its URDF name.
 fn joint_index(
     ctx: &Ctx<'_>,
     chain: &Chain,
@@ -183,6 +184,11 @@ fn joint_index(
     span: Range<usize>,
     key: &str,
 ) -> Result<usize, Error> {
+    if chain.frames().is_some()
+        && let Some(k) = (0..chain.dof()).find(|&k| chain.joint_name(k) == name)
+    {
+        return Ok(k);
+    }
     name.strip_prefix('q')
         .and_then(|k| k.parse::<usize>().ok())
         .filter(|&k| (1..=chain.dof()).contains(&k) && name == format!("q{k}"))
@@ -200,7 +206,7 @@ fn joint_index(
 }
 
 fn joint_dimension(chain: &Chain, j: usize) -> Dimension {
-    match chain.links[j].joint {
+    match chain.joint_kind(j) {
         JointKind::Revolute => Dimension::Angle,
         JointKind::Prismatic => Dimension::Length,
     }
@@ -229,7 +235,7 @@ fn joint_range(
             ),
         ));
     }
-    if let Some((llo, lhi)) = chain.links[j].limits
+    if let Some((llo, lhi)) = chain.joint_limits(j)
         && (lo < llo || hi > lhi)
     {
         return Err(ctx.at(

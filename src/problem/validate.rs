@@ -7,7 +7,8 @@ use super::model::{
 use super::raw::*;
 use crate::cost::{CostError, CostModel, Rule};
 use crate::error::{Error, InputError};
-use crate::error_model::{DhParam, Group, Source, SourceKind, sources};
+use crate::error_model::frames::Component;
+use crate::error_model::{DhParam, Group, Robot, Source, SourceKind};
 use crate::kinematics::{Chain, Frame, JointKind, Link};
 use crate::limits;
 use crate::measures::{Distribution, Measure};
@@ -86,6 +87,15 @@ impl Class {
         }
     }
 
+    /// What the class holds in a URDF chain.
+    fn what_frames(self) -> &'static str {
+        match self {
+            Class::Length => "the origin translations x, y, z of the joints",
+            Class::Angle => "the origin rotations rx, ry, rz of the joints",
+            other => other.what(),
+        }
+    }
+
     fn what(self) -> &'static str {
         match self {
             Class::Length => "link lengths a and the offsets d of revolute joints",
@@ -99,11 +109,11 @@ impl Class {
     }
 
     /// The class of a source; a linear model's parameters are `length` or `angle` by dimension.
-    fn of(source: &Source, chain: Option<&Chain>) -> Class {
+    fn of(source: &Source, chain: Option<&Robot>) -> Class {
         let joint = |j: usize| {
             chain
-                .and_then(|c| c.links.get(j))
-                .map_or(JointKind::Revolute, |l| l.joint)
+                .filter(|c| j < c.dof())
+                .map_or(JointKind::Revolute, |c| c.joint_kind(j))
         };
         match source.kind {
             SourceKind::Link { link, param } => match (param, joint(link)) {
@@ -113,6 +123,14 @@ impl Class {
                 (DhParam::D, JointKind::Prismatic) => Class::JointOffsetLinear,
                 (DhParam::Theta, JointKind::Revolute) => Class::JointOffset,
                 (DhParam::Theta, JointKind::Prismatic) => Class::Angle,
+            },
+            SourceKind::Frame { component, .. } => match component {
+                Component::X | Component::Y | Component::Z => Class::Length,
+                Component::Offset if source.dimension == Dimension::Length => {
+                    Class::JointOffsetLinear
+                }
+                Component::Offset => Class::JointOffset,
+                _ => Class::Angle,
             },
             SourceKind::Tool { .. } => Class::Tool,
             SourceKind::JointResolution { joint: j } => match joint(j) {
@@ -140,19 +158,34 @@ impl<T> RawClasses<T> {
         }
     }
 
-    fn overrides(&self) -> &[(String, Spanned<T>)] {
-        self.parameters.as_ref().map_or(&[], |p| &p.0)
+    /// Every per-source entry as (source name, value, key under the section): the per-joint
+    /// tables first, then `parameters` (which win where both name a source).
+    fn overrides(&self) -> Vec<(String, &Spanned<T>, String)> {
+        let mut out = Vec::new();
+        for (joint, table) in self.joints.iter().flat_map(|j| &j.0) {
+            for (component, v) in table.entries() {
+                out.push((
+                    format!("{joint}.{component}"),
+                    v,
+                    format!("joints.{joint}.{component}"),
+                ));
+            }
+        }
+        for (name, v) in self.parameters.iter().flat_map(|p| &p.0) {
+            out.push((name.clone(), v, format!("parameters.{name}")));
+        }
+        out
     }
 
     /// The entry for a source: its own override, else its class, else (for `tool`) `length`.
     fn resolve(&self, source: &Source, class: Class) -> Option<(&Spanned<T>, String)> {
-        if let Some((name, v)) = self
+        if let Some((_, v, key)) = self
             .overrides()
-            .iter()
+            .into_iter()
             .rev()
-            .find(|(n, _)| *n == source.name)
+            .find(|(n, _, _)| *n == source.name)
         {
-            return Some((v, format!("parameters.{name}")));
+            return Some((v, key));
         }
         if let Some(v) = self.get(class) {
             return Some((v, class.key().to_string()));
@@ -391,8 +424,14 @@ pub(crate) fn validate(raw: RawProblem, ctx: &mut Ctx<'_>) -> Result<Problem, Er
             ));
         }
         (Some(c), None) => {
-            let (chain, limit_spans) = chain_of(ctx, c)?;
-            let srcs = sources(&chain);
+            let (chain, limit_spans) = match &c.get_ref().urdf {
+                Some(urdf) => super::urdf::urdf_chain(ctx, c, urdf)?,
+                None => {
+                    let (chain, spans) = chain_of(ctx, c)?;
+                    (Robot::Dh(chain), spans)
+                }
+            };
+            let srcs = chain.sources();
             let tol = chain_tolerances(
                 ctx,
                 raw.tolerances.as_ref(),
@@ -401,10 +440,10 @@ pub(crate) fn validate(raw: RawProblem, ctx: &mut Ctx<'_>) -> Result<Problem, Er
                 &srcs,
                 c.get_ref().tool.is_some(),
             )?;
-            let poses = poses(ctx, raw.poses.as_ref(), &chain, &limit_spans)?;
+            let poses = poses(ctx, raw.poses.as_ref(), &chain, &limit_spans, c.span())?;
             (
                 Model::Chain {
-                    chain: chain.clone(),
+                    robot: chain.clone(),
                     poses,
                 },
                 srcs,
@@ -471,8 +510,8 @@ fn joint_dimension(kind: JointKind) -> Dimension {
     }
 }
 
-/// Per link, where its `limits` are written, if they are.
-type LimitSpans = Vec<Option<Range<usize>>>;
+/// Per joint, where its `limits` are written, if they are, and under which key.
+pub(super) type LimitSpans = Vec<Option<(Range<usize>, String)>>;
 
 /// A linear model's cases, its sources, and their tolerances.
 type LinearParts = (Vec<LinearCase>, Vec<Source>, Vec<Option<f64>>);
@@ -480,16 +519,39 @@ type LinearParts = (Vec<LinearCase>, Vec<Source>, Vec<Option<f64>>);
 /// The chain, and the span of each link's `limits` (for messages about poses).
 fn chain_of(ctx: &Ctx<'_>, raw: &Spanned<RawChain>) -> Result<(Chain, LimitSpans), Error> {
     let c = raw.get_ref();
-    if c.links.get_ref().is_empty() {
+    for (span, key) in [
+        (c.base_link.as_ref().map(|v| v.span()), "base_link"),
+        (c.tip_link.as_ref().map(|v| v.span()), "tip_link"),
+        (c.limits.as_ref().map(|v| v.span()), "limits"),
+    ] {
+        if let Some(span) = span {
+            return Err(ctx.at(
+                span,
+                format!("chain.{key}"),
+                "applies only to a URDF chain (`urdf = \"robot.urdf\"`); a DH chain's links carry their own limits",
+            ));
+        }
+    }
+    let Some(convention) = c.convention else {
         return Err(ctx.at(
-            c.links.span(),
+            raw.span(),
+            "chain.convention",
+            "missing required key `convention`",
+        ));
+    };
+    let Some(links_raw) = &c.links else {
+        return Err(ctx.at(raw.span(), "chain.links", "missing required key `links`"));
+    };
+    if links_raw.get_ref().is_empty() {
+        return Err(ctx.at(
+            links_raw.span(),
             "chain.links",
             "expected at least one link ([[chain.links]])",
         ));
     }
     let mut links = Vec::new();
     let mut limit_spans = Vec::new();
-    for (i, l) in c.links.get_ref().iter().enumerate() {
+    for (i, l) in links_raw.get_ref().iter().enumerate() {
         let key = |k: &str| format!("chain.links[{i}].{k}");
         let l = l.get_ref();
         let joint = l.joint.map_or(JointKind::Revolute, |w| w.0);
@@ -519,10 +581,10 @@ fn chain_of(ctx: &Ctx<'_>, raw: &Spanned<RawChain>) -> Result<(Chain, LimitSpans
             }
             link.limits = Some((lo, hi));
         }
-        limit_spans.push(l.limits.as_ref().map(|p| p.span()));
+        limit_spans.push(l.limits.as_ref().map(|p| (p.span(), key("limits"))));
         links.push(link);
     }
-    let mut chain = Chain::new(c.convention.0, links);
+    let mut chain = Chain::new(convention.0, links);
     if let Some(b) = &c.base {
         chain.base = frame(ctx, b, "chain.base")?;
     }
@@ -532,7 +594,7 @@ fn chain_of(ctx: &Ctx<'_>, raw: &Spanned<RawChain>) -> Result<(Chain, LimitSpans
     Ok((chain, limit_spans))
 }
 
-fn frame(ctx: &Ctx<'_>, raw: &RawFrame, key: &str) -> Result<Frame, Error> {
+pub(super) fn frame(ctx: &Ctx<'_>, raw: &RawFrame, key: &str) -> Result<Frame, Error> {
     let read = |v: Option<&[Qty; 3]>, dim, k: &str| -> Result<Vector3<f64>, Error> {
         let mut out = Vector3::zeros();
         if let Some(v) = v {
@@ -552,7 +614,7 @@ fn chain_tolerances(
     ctx: &Ctx<'_>,
     raw: Option<&Spanned<RawClasses<RawQty>>>,
     chain_span: Range<usize>,
-    chain: &Chain,
+    chain: &Robot,
     srcs: &[Source],
     has_tool: bool,
 ) -> Result<Vec<Option<f64>>, Error> {
@@ -564,7 +626,7 @@ fn chain_tolerances(
             "missing section [tolerances]: a chain needs at least `length`, `angle` and the joint resolution",
         ));
     };
-    let has = |k: JointKind| chain.links.iter().any(|l| l.joint == k);
+    let has = |k: JointKind| (0..chain.dof()).any(|j| chain.joint_kind(j) == k);
     let mut class_value: Vec<Option<Option<f64>>> = Vec::new();
     for class in Class::ALL {
         class_value.push(match raw.get_ref().get(class) {
@@ -588,7 +650,11 @@ fn chain_tolerances(
                 format!(
                     "missing key `{}`: the tolerance of {}, such as \"{}\" or \"{EXACT}\"",
                     class.key(),
-                    class.what(),
+                    if chain.frames().is_some() {
+                        class.what_frames()
+                    } else {
+                        class.what()
+                    },
                     units::example(class.dimension())
                 ),
             ));
@@ -607,10 +673,10 @@ fn chain_tolerances(
         .iter()
         .map(|s| value(Class::of(s, Some(chain))))
         .collect();
-    for (name, v) in raw.get_ref().overrides() {
-        let key = format!("tolerances.parameters.{name}");
-        let Some(i) = srcs.iter().position(|s| s.name == *name) else {
-            return Err(ctx.unknown_source(v.span(), key, name, srcs));
+    for (name, v, key) in raw.get_ref().overrides() {
+        let key = format!("tolerances.{key}");
+        let Some(i) = srcs.iter().position(|s| s.name == name) else {
+            return Err(ctx.unknown_source(v.span(), key, &name, srcs));
         };
         tol[i] = ctx.tolerance(v, srcs[i].dimension, &key)?;
     }
@@ -620,21 +686,28 @@ fn chain_tolerances(
 fn poses(
     ctx: &Ctx<'_>,
     raw: Option<&Spanned<RawPoses>>,
-    chain: &Chain,
+    chain: &Robot,
     limit_spans: &LimitSpans,
+    chain_span: Range<usize>,
 ) -> Result<PoseSet, Error> {
     let n = chain.dof();
     let mut out = PoseSet::new(n);
     let Some(raw) = raw else {
         let zero = vec![0.0; n];
-        for (j, link) in chain.links.iter().enumerate() {
-            if let (Some((lo, hi)), Some(span)) = (link.limits, limit_spans[j].clone())
+        for j in 0..n {
+            if let Some((lo, hi)) = chain.joint_limits(j)
                 && !(lo..=hi).contains(&0.0)
             {
+                let (span, key) = limit_spans[j]
+                    .clone()
+                    .unwrap_or((chain_span.clone(), "chain.urdf".into()));
                 return Err(ctx.at(
                     span,
-                    format!("chain.links[{j}].limits"),
-                    "the default pose (every joint at 0) is outside these limits; give poses in a [poses] section",
+                    key,
+                    format!(
+                        "the default pose (every joint at 0) is outside the limits of joint {}; give poses in a [poses] section",
+                        joint_label(chain, j)
+                    ),
                 ));
             }
         }
@@ -642,41 +715,78 @@ fn poses(
         return Ok(out);
     };
     let p = raw.get_ref();
-    let read = |q: &Spanned<Vec<Qty>>, key: &str| -> Result<Vec<f64>, Error> {
-        let values = q.get_ref();
-        if values.len() != n {
+    let check = |x: f64, j: usize, v: &Qty, k: String| -> Result<f64, Error> {
+        let dim = joint_dimension(chain.joint_kind(j));
+        if let Some((lo, hi)) = chain.joint_limits(j)
+            && !(lo..=hi).contains(&x)
+        {
             return Err(ctx.at(
-                q.span(),
-                key,
+                v.span(),
+                k,
                 format!(
-                    "expected {n} joint values (one per joint), found {}",
-                    values.len()
+                    "expected joint {} within its limits [{}, {}], found {}",
+                    joint_label(chain, j),
+                    ctx.show(lo, dim),
+                    ctx.show(hi, dim),
+                    v.get_ref()
                 ),
             ));
         }
-        let mut joints = Vec::with_capacity(n);
-        for (j, (v, link)) in values.iter().zip(&chain.links).enumerate() {
-            let dim = joint_dimension(link.joint);
-            let k = format!("{key}[{j}]");
-            let x = ctx.quantity(v, dim, &k)?;
-            if let Some((lo, hi)) = link.limits
-                && !(lo..=hi).contains(&x)
-            {
-                return Err(ctx.at(
-                    v.span(),
-                    k,
-                    format!(
-                        "expected joint {} within its limits [{}, {}], found {}",
-                        j + 1,
-                        ctx.show(lo, dim),
-                        ctx.show(hi, dim),
-                        v.get_ref()
-                    ),
-                ));
+        Ok(x)
+    };
+    let read = |q: &Spanned<RawPose>, key: &str| -> Result<Vec<f64>, Error> {
+        match q.get_ref() {
+            RawPose::List(values) => {
+                if values.len() != n {
+                    return Err(ctx.at(
+                        q.span(),
+                        key,
+                        format!(
+                            "expected {n} joint values (one per joint), found {}",
+                            values.len()
+                        ),
+                    ));
+                }
+                let mut joints = Vec::with_capacity(n);
+                for (j, v) in values.iter().enumerate() {
+                    let dim = joint_dimension(chain.joint_kind(j));
+                    let k = format!("{key}[{j}]");
+                    let x = ctx.quantity(v, dim, &k)?;
+                    joints.push(check(x, j, v, k)?);
+                }
+                Ok(joints)
             }
-            joints.push(x);
+            RawPose::Table(entries) => {
+                let names: Vec<String> = (0..n).map(|j| chain.joint_name(j)).collect();
+                let mut joints: Vec<Option<f64>> = vec![None; n];
+                for (name, v) in &entries.0 {
+                    let k = format!("{key}.{name}");
+                    let Some(j) = names.iter().position(|m| m == name) else {
+                        return Err(ctx.at(
+                            v.span(),
+                            k,
+                            format!(
+                                "unknown joint {name:?}; the chain's moving joints are {}",
+                                names.join(", ")
+                            ),
+                        ));
+                    };
+                    let x = ctx.quantity(v, joint_dimension(chain.joint_kind(j)), &k)?;
+                    joints[j] = Some(check(x, j, v, k)?);
+                }
+                if let Some(j) = joints.iter().position(Option::is_none) {
+                    return Err(ctx.at(
+                        q.span(),
+                        key,
+                        format!(
+                            "missing joint `{}`: a pose gives every moving joint",
+                            names[j]
+                        ),
+                    ));
+                }
+                Ok(joints.into_iter().flatten().collect())
+            }
         }
-        Ok(joints)
     };
     for (i, q) in p.list.iter().flatten().enumerate() {
         out.push_listed(&read(q, &format!("poses.list[{i}]"))?);
@@ -697,6 +807,14 @@ fn poses(
     Ok(out)
 }
 
+/// Joint `j` as messages name it: its number for a DH chain, its URDF name for a frame chain.
+fn joint_label(chain: &Robot, j: usize) -> String {
+    match chain {
+        Robot::Dh(_) => (j + 1).to_string(),
+        Robot::Frames(_) => format!("{:?}", chain.joint_name(j)),
+    }
+}
+
 /// `count` poses uniform within the joint limits (revolute joints without limits: ±180°).
 ///
 /// Uses Xoshiro256++ and maps each 64-bit output to [0, 1) by its top 53 bits, so the poses
@@ -704,7 +822,7 @@ fn poses(
 fn random_poses(
     ctx: &Ctx<'_>,
     r: &Spanned<RawRandom>,
-    chain: &Chain,
+    chain: &Robot,
     out: &mut PoseSet,
 ) -> Result<(), Error> {
     use rand_xoshiro::rand_core::{RngCore, SeedableRng};
@@ -731,17 +849,21 @@ fn random_poses(
         ));
     }
     let mut ranges = Vec::with_capacity(chain.dof());
-    for (j, link) in chain.links.iter().enumerate() {
-        ranges.push(match (link.limits, link.joint) {
+    for j in 0..chain.dof() {
+        ranges.push(match (chain.joint_limits(j), chain.joint_kind(j)) {
             (Some(l), _) => l,
             (None, JointKind::Revolute) => (-std::f64::consts::PI, std::f64::consts::PI),
             (None, JointKind::Prismatic) => {
+                let give = match chain {
+                    Robot::Dh(_) => format!("chain.links[{j}].limits"),
+                    Robot::Frames(_) => format!("chain.limits.{}", chain.joint_name(j)),
+                };
                 return Err(ctx.at(
                     r.span(),
                     "poses.random",
                     format!(
-                        "joint {} is prismatic and has no limits to sample within: give chain.links[{j}].limits",
-                        j + 1
+                        "joint {} is prismatic and has no limits to sample within: give {give}",
+                        joint_label(chain, j)
                     ),
                 ));
             }
@@ -925,7 +1047,7 @@ fn allocation(
     raw: &Spanned<RawAllocation>,
     srcs: &[Source],
     tol: &[Option<f64>],
-    chain: Option<&Chain>,
+    chain: Option<&Robot>,
 ) -> Result<(AllocationSpec, Vec<Option<Allocatable>>), Error> {
     let a = raw.get_ref();
     let target_position = ctx.positive(&a.target, Dimension::Length, "allocation.target")?;
@@ -968,8 +1090,20 @@ fn allocation(
         .is_some_and(|b| *b.get_ref());
 
     let mut fixed = vec![false; srcs.len()];
+    let source_joints = chain.map(|c| c.source_joints());
     for (i, f) in a.fixed.iter().flatten().enumerate() {
         let key = format!("allocation.fixed[{i}]");
+        // A URDF joint's name fixes every toleranced source of that joint.
+        if let (Some(frames), Some(joints)) = (chain.and_then(Robot::frames), &source_joints)
+            && let Some(j) = frames.joint_index(f.get_ref())
+        {
+            for (s, owner) in joints.iter().enumerate() {
+                if *owner == Some(j) && tol[s].is_some() {
+                    fixed[s] = true;
+                }
+            }
+            continue;
+        }
         let Some(s) = srcs.iter().position(|s| s.name == *f.get_ref()) else {
             return Err(ctx.unknown_source(f.span(), key, f.get_ref(), srcs));
         };
@@ -1085,10 +1219,10 @@ fn per_source<T, R>(
             read(v, class.dimension(), &key)?;
         }
     }
-    for (name, v) in r.overrides() {
-        let key = format!("{section}.parameters.{name}");
-        let Some(i) = srcs.iter().position(|s| s.name == *name) else {
-            return Err(ctx.unknown_source(v.span(), key, name, srcs));
+    for (name, v, key) in r.overrides() {
+        let key = format!("{section}.{key}");
+        let Some(i) = srcs.iter().position(|s| s.name == name) else {
+            return Err(ctx.unknown_source(v.span(), key, &name, srcs));
         };
         read(v, srcs[i].dimension, &key)?;
     }

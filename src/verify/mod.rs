@@ -40,9 +40,9 @@ mod stream;
 mod tests;
 
 use crate::error::{Error, InputError};
-use crate::error_model::{JacobianWorkspace, parameter_jacobian_into, source_count};
-use crate::kinematics::Chain;
+use crate::error_model::{JacobianWorkspace, Robot};
 use crate::kinematics::lanes::Isa;
+use crate::kinematics::lanes::dh::ToolPose;
 use crate::kinematics::lanes::dh::{PoseLink, pose_links_into};
 use crate::measures::Distribution;
 use crate::problem::{PoseSet, Problem};
@@ -262,8 +262,8 @@ pub fn range_factor(distribution: Distribution) -> f64 {
 
 /// The chain and poses a Monte Carlo simulates; a linear model has none, which is an input
 /// error of the problem file.
-pub fn simulated_chain(problem: &Problem) -> Result<(&Chain, &PoseSet), Error> {
-    match (problem.chain(), problem.poses()) {
+pub fn simulated_chain(problem: &Problem) -> Result<(&Robot, &PoseSet), Error> {
+    match (problem.robot(), problem.poses()) {
         (Some(chain), Some(poses)) => Ok((chain, poses)),
         _ => Err(InputError::at_key(
             problem.file(),
@@ -323,7 +323,7 @@ pub fn monte_carlo(
 
 /// Everything a piece needs, fixed before sampling.
 struct Simulation<'p> {
-    chain: &'p Chain,
+    chain: &'p Robot,
     poses: &'p PoseSet,
     options: MonteCarloOptions<'p>,
     /// (source index, scale): t for uniform (δ = t(2u − 1)), σ for normal (δ = σz).
@@ -370,11 +370,11 @@ fn range(bound: f64, factor: f64) -> f64 {
 impl<'p> Simulation<'p> {
     fn new(
         problem: &'p Problem,
-        chain: &'p Chain,
+        chain: &'p Robot,
         poses: &'p PoseSet,
         options: &MonteCarloOptions<'p>,
     ) -> Result<Self, Error> {
-        let s = source_count(chain.dof());
+        let s = chain.source_count();
         let t: Vec<f64> = problem
             .tolerances()
             .iter()
@@ -433,7 +433,7 @@ impl<'p> Simulation<'p> {
                     )
                 },
                 |(mut ws, mut j, worst), i| {
-                    parameter_jacobian_into(chain, poses.q(i), &mut ws, &mut j);
+                    chain.parameter_jacobian_into(poses.q(i), &mut ws, &mut j);
                     let here = linear_prediction(&j, &t, &sigma);
                     (ws, j, max_prediction(&[worst, here]))
                 },
@@ -497,11 +497,14 @@ impl<'p> Simulation<'p> {
                 .into_par_iter()
                 .map(|i| {
                     let block = block_of(i / chunks);
-                    let piece = isa.run(PieceKernel {
-                        sim: self,
-                        block,
-                        chunk: i % chunks,
-                    });
+                    let piece = match self.chain {
+                        Robot::Dh(_) => isa.run(PieceKernel {
+                            sim: self,
+                            block,
+                            chunk: i % chunks,
+                        }),
+                        Robot::Frames(_) => robot::frame_piece(self, block, i % chunks),
+                    };
                     let pairs = piece.robots * block.len() as u64;
                     let n = done.fetch_add(pairs, Ordering::Relaxed) + pairs;
                     if let Some(progress) = progress {
@@ -540,19 +543,39 @@ impl<'p> Simulation<'p> {
         let n = self.chain.dof();
         let first = b * BLOCK;
         let poses = first..(first + BLOCK).min(self.poses.len());
-        let mut pose_links = vec![PoseLink::default(); poses.len() * n];
-        for (i, slot) in poses.clone().zip(pose_links.chunks_exact_mut(n)) {
-            pose_links_into(self.chain, self.poses.q(i), slot);
-        }
-        let nominal = isa.run(NominalKernel {
-            chain: self.chain,
-            pose_links: &pose_links,
-        });
+        let (pose_links, nominal, frames) = match self.chain {
+            Robot::Dh(chain) => {
+                let mut pose_links = vec![PoseLink::default(); poses.len() * n];
+                for (i, slot) in poses.clone().zip(pose_links.chunks_exact_mut(n)) {
+                    pose_links_into(chain, self.poses.q(i), slot);
+                }
+                let nominal = isa.run(NominalKernel {
+                    chain,
+                    pose_links: &pose_links,
+                });
+                (pose_links, nominal, Vec::new())
+            }
+            Robot::Frames(_) => {
+                let frames: Vec<_> = poses
+                    .clone()
+                    .map(|i| self.chain.fk(self.poses.q(i)))
+                    .collect();
+                let nominal = frames
+                    .iter()
+                    .map(|f| ToolPose {
+                        r: [0, 1, 2].map(|c| [f.r[(0, c)], f.r[(1, c)], f.r[(2, c)]]),
+                        p: [f.p.x, f.p.y, f.p.z],
+                    })
+                    .collect();
+                (Vec::new(), nominal, frames)
+            }
+        };
         let mut ws = JacobianWorkspace::new();
         let mut j = Matrix6xX::zeros(self.t.len());
         let linear: Vec<LinearPrediction> = poses
             .map(|i| {
-                parameter_jacobian_into(self.chain, self.poses.q(i), &mut ws, &mut j);
+                self.chain
+                    .parameter_jacobian_into(self.poses.q(i), &mut ws, &mut j);
                 linear_prediction(&j, &self.t, &self.sigma)
             })
             .collect();
@@ -570,6 +593,7 @@ impl<'p> Simulation<'p> {
             first,
             pose_links,
             nominal,
+            frames,
             bins,
             linear,
         }

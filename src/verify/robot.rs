@@ -3,13 +3,14 @@
 
 use super::stream::{Binning, Moments};
 use super::{CHUNK, LinearPrediction, Simulation, mix};
+use crate::error_model::Robot;
 use crate::error_model::lanes::as_built_lane;
 use crate::error_model::source_count;
 use crate::kinematics::lanes::dh::{
     LaneLink, LanePose, PoseLink, ToolPose, lane_pose, pose_error, tool_pose,
 };
 use crate::kinematics::lanes::{LaneKernel, Simd};
-use crate::kinematics::{Chain, Convention};
+use crate::kinematics::{Chain, Convention, Frame};
 use crate::measures::Distribution;
 use rand::{Rng, SeedableRng};
 use rand_distr::StandardNormal;
@@ -23,6 +24,8 @@ pub(super) struct Block {
     /// `dof` entries per pose, pose after pose.
     pub pose_links: Vec<PoseLink>,
     pub nominal: Vec<ToolPose>,
+    /// The nominal tool frames of a frame chain's poses (empty for a DH chain).
+    pub frames: Vec<Frame>,
     /// (position, orientation) bins per pose.
     pub bins: Vec<(Binning, Binning)>,
     /// The linear predictions per pose.
@@ -96,9 +99,9 @@ impl LaneKernel for PieceKernel<'_> {
 
     #[inline(always)]
     fn run<const N: usize, V: Simd<N>>(self) -> Piece {
-        match self.sim.chain.convention {
-            Convention::Modified => self.run_with::<true, N, V>(),
-            Convention::Standard => self.run_with::<false, N, V>(),
+        match self.sim.chain {
+            Robot::Dh(c) if c.convention == Convention::Modified => self.run_with::<true, N, V>(),
+            _ => self.run_with::<false, N, V>(),
         }
     }
 }
@@ -108,6 +111,9 @@ impl PieceKernel<'_> {
     #[inline(always)]
     fn run_with<const MODIFIED: bool, const N: usize, V: Simd<N>>(self) -> Piece {
         let (sim, block) = (self.sim, self.block);
+        let Robot::Dh(chain) = sim.chain else {
+            unreachable!("the lane kernel simulates DH chains")
+        };
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(mix(sim.options.seed) ^ self.chunk);
         let robots = (sim.options.samples - self.chunk * CHUNK).min(CHUNK);
         let n = sim.chain.dof();
@@ -147,7 +153,7 @@ impl PieceKernel<'_> {
                 } else {
                     delta.fill(0.0);
                 }
-                as_built_lane(sim.chain, &delta, lane, &mut links, &mut tool);
+                as_built_lane(chain, &delta, lane, &mut links, &mut tool);
             }
             let per_pose = piece
                 .moments
@@ -188,4 +194,71 @@ impl PieceKernel<'_> {
         }
         piece
     }
+}
+
+/// Simulates the robots of one chunk of a frame chain at the poses of one block, one robot at a
+/// time: the robots are drawn from the chunk's stream in the order the lane kernel draws them,
+/// and each as-built chain's forward kinematics is evaluated at every pose of the block.
+pub(super) fn frame_piece(sim: &Simulation<'_>, block: &Block, chunk: u64) -> Piece {
+    let Robot::Frames(chain) = sim.chain else {
+        unreachable!("frame_piece simulates frame chains")
+    };
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(mix(sim.options.seed) ^ chunk);
+    let robots = (sim.options.samples - chunk * CHUNK).min(CHUNK);
+    let poses = block.len();
+    let slots = sim.pose_slots;
+    let mut piece = Piece {
+        robots,
+        moments: vec![[Moments::default(); 2]; poses],
+        counts: vec![0; 2 * slots * poses],
+        within: vec![0; poses],
+        overall: [sim.overall.0.zeros(), sim.overall.1.zeros()],
+    };
+    let mut delta = vec![0.0; crate::error_model::frames::source_count(chain)];
+    let uniform = sim.options.distribution == Distribution::Uniform;
+    let (tp, to) = (sim.options.target_position, sim.options.target_orientation);
+    let has_target = tp.is_some() || to.is_some();
+    let (tp, to) = (tp.unwrap_or(f64::INFINITY), to.unwrap_or(f64::INFINITY));
+    let [overall_position, overall_orientation] = &mut piece.overall;
+    let q0 = vec![0.0; chain.dof()];
+    for _ in 0..robots {
+        for &(i, scale) in &sim.drawn {
+            delta[i] = if uniform {
+                scale * (2.0 * rng.random::<f64>() - 1.0)
+            } else {
+                scale * rng.sample::<f64, _>(StandardNormal)
+            };
+        }
+        // The static sources go into the chain once per robot; the resolutions are the joint
+        // value offsets `qb − 0`.
+        let (built, offsets) = crate::error_model::frames::perturb(chain, &q0, &delta);
+        let per_pose = piece
+            .moments
+            .iter_mut()
+            .zip(piece.counts.chunks_exact_mut(2 * slots))
+            .zip(&mut piece.within);
+        for (k, ((moments, counts), within)) in per_pose.enumerate() {
+            let q: Vec<f64> = sim
+                .poses
+                .q(block.first + k)
+                .iter()
+                .zip(&offsets)
+                .map(|(q, d)| q + d)
+                .collect();
+            let actual = crate::kinematics::frames::fk(&built, &q);
+            let nominal = &block.frames[k];
+            let pos = (actual.p - nominal.p).norm();
+            let ori = actual.rotation_error(nominal).norm();
+            let (pos_bins, ori_bins) = &block.bins[k];
+            let (pos_counts, ori_counts) = counts.split_at_mut(slots);
+            sim.overall.0.push(overall_position, pos);
+            sim.overall.1.push(overall_orientation, ori);
+            moments[0].push(pos);
+            moments[1].push(ori);
+            pos_bins.push(pos_counts, pos);
+            ori_bins.push(ori_counts, ori);
+            *within += u32::from(has_target && pos <= tp && ori <= to);
+        }
+    }
+    piece
 }

@@ -1,7 +1,8 @@
 //! Tests of the Monte Carlo against the nonlinear worst case and the linear model.
 
 use super::*;
-use crate::error_model::{parameter_jacobian, perturb, sources};
+use crate::error_model::{parameter_jacobian, perturb, source_count, sources};
+use crate::kinematics::Chain;
 use crate::kinematics::{Convention, Link, fk, puma560 as puma560_chain};
 use crate::report::histogram_svg::histogram_svg;
 use crate::report::monte_carlo::format_table;
@@ -388,7 +389,7 @@ fn planar_3r_poses(count: usize) -> Problem {
 #[test]
 fn every_lane_type_gives_the_portable_report() {
     for p in [puma560(), planar_3r_poses(2 * BLOCK + 77)] {
-        let (chain, poses) = (p.chain().unwrap(), p.poses().unwrap());
+        let (chain, poses) = (p.robot().unwrap(), p.poses().unwrap());
         let options = MonteCarloOptions {
             target_position: Some(50e-6),
             ..MonteCarloOptions::new(CHUNK + 3, 8)

@@ -10,6 +10,7 @@
 //! | `region.rs` | joint-space boxes, task-space regions (box, cylinder, ball; orientation fixed, free or in a cone), configuration choices |
 //! | `model.rs` | what a chain model provides ([`ChainModel`]); `∂J/∂q` for any model of elementary motions |
 //! | `dh.rs` | the Denavit–Hartenberg chain as a model: the only DH-specific file |
+//! | `frames.rs` | the URDF-style frame chain as a model, and the robot of either model |
 //! | `measure.rs` | targets, tolerances, the measure's value, gradient and interval bounds |
 //! | `interval.rs` | interval arithmetic with outward rounding |
 //! | `sequence.rs` | space-filling (Sobol) points |
@@ -44,6 +45,7 @@ mod bound;
 pub(crate) mod coverage;
 mod dh;
 mod error;
+mod frames;
 mod ik;
 mod image;
 pub mod interval;
@@ -60,6 +62,7 @@ pub use coverage::{
 };
 pub use dh::DhBuffers;
 pub use error::WorkspaceError;
+pub use frames::{FrameBuffers, RobotBuffers};
 pub use ik::{IkOptions, IkResult, IkSolution, solve_ik, solve_ik_from};
 pub use image::{
     ImageOptions, ImagePose, TaskImage, TaskSearch, Unreachable, UnreachablePose, task_image,
