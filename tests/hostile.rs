@@ -761,6 +761,11 @@ pub fn generate() -> Vec<(String, String)> {
     let mut rng = Rng(Xoshiro256PlusPlus::seed_from_u64(SEED));
     let mut out = Vec::new();
     for (stem, text) in mutate::bundled() {
+        // A URDF problem names its URDF file relative to itself, which a variant written to
+        // tests/hostile/ would not find; the URDF reader has its own tests of bad input.
+        if text.contains("\nurdf = ") {
+            continue;
+        }
         let mut base: DocumentMut = text.parse().expect("a bundled file parses");
         fewer_poses(&mut base);
         let has_allocation = base.contains_key("allocation");

@@ -10,4 +10,5 @@ mod hostile;
 mod messages;
 mod mutate;
 mod problem_files;
+mod urdf;
 mod workspace;

@@ -50,7 +50,8 @@ fn wrong_types_are_reported_in_the_files_words() {
                 }
                 let mut edited = doc.clone();
                 assert!(mutate::replace(&mut edited, &path, new));
-                let file = format!("{name}.toml");
+                // Under its path, so that a URDF problem finds its URDF file.
+                let file = format!("problems/{name}.toml");
                 let e = match Problem::from_toml_str(&edited.to_string(), &file) {
                     Err(Error::Input(e)) => e,
                     // A string where any string will do, a list where an empty one is fine.

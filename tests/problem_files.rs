@@ -845,13 +845,18 @@ fn no_input_panics() {
             .filter(|&i| text.is_char_boundary(i))
             .step_by(11)
             .collect();
+        // Named beside the bundled files, so that a URDF problem finds its URDF file.
+        let (cut, edit) = (
+            path.with_file_name("cut.toml").display().to_string(),
+            path.with_file_name("edit.toml").display().to_string(),
+        );
         for &i in &cuts {
-            let _ = Problem::from_toml_str(&text[..i], "cut.toml");
+            let _ = Problem::from_toml_str(&text[..i], &cut);
             for c in ["0", "-", "\"", "]", "\n", "x"] {
                 let mut s = text[..i].to_string();
                 s.push_str(c);
                 s.push_str(text[i..].get(1..).unwrap_or(""));
-                let _ = Problem::from_toml_str(&s, "edit.toml");
+                let _ = Problem::from_toml_str(&s, &edit);
             }
         }
     }
