@@ -8,7 +8,11 @@
 //! row of figures per case. Memory is independent of the number of cases unless the per-case rows
 //! are kept, and nothing is allocated per case.
 
+use crate::error_model::identifiability::{
+    Identifiability, IdentifiabilityOptions, identifiability,
+};
 use crate::error_model::{Group, JacobianWorkspace, Robot};
+use crate::kinematics::Frame;
 use crate::measures::nonlinear::{Plan, PoseInput, PoseStream};
 use crate::measures::{Case, CaseFigures, ErrorValue, RowBuffer, Settings, linear_error};
 use crate::problem::{Model, PoseSet, Problem};
@@ -87,6 +91,86 @@ pub struct Analysis {
     /// Groups of sources whose effects are parallel at every case (dependent parameters: only
     /// their combination is determined, as for the d of links with parallel axes).
     pub dependent: Vec<Vec<String>>,
+    /// A frame chain's joints, each with its toleranced static sources varied alone, at
+    /// `influence_case` (linear model); empty for a DH chain or a linear model.
+    pub joint_influence: Vec<JointInfluence>,
+    /// Which toleranced sources the pose set can tell apart (chains only).
+    pub identifiability: Option<PoseSetIdentifiability>,
+}
+
+/// The degree of influence of one joint of a frame chain: its origin errors and zero offset.
+#[derive(Clone, Debug)]
+pub struct JointInfluence {
+    /// The joint's URDF name.
+    pub joint: String,
+    /// Position accuracy with only this joint's static sources varied (linear), m.
+    pub accuracy: f64,
+    /// `accuracy / static accuracy`.
+    pub degree: f64,
+}
+
+/// The identifiability of a problem's toleranced sources over (a spread of) its poses: see
+/// [`crate::error_model::identifiability`]. Columns are scaled by the tolerances, rotation rows
+/// by the chain's reach, so the threshold is a tool displacement in metres.
+#[derive(Clone, Debug)]
+pub struct PoseSetIdentifiability {
+    /// The poses stacked (all of them, or every k-th beyond [`IDENTIFIABILITY_POSES`]).
+    pub poses: usize,
+    /// The problem's index of each source examined (the toleranced ones), in source order; the
+    /// indices inside `result` are into this list.
+    pub sources: Vec<usize>,
+    /// Rank, dependent groups, a minimal independent set.
+    pub result: Identifiability,
+}
+
+/// The most poses the identifiability stacks: beyond this, evenly spaced poses.
+pub const IDENTIFIABILITY_POSES: usize = 200;
+
+/// The nominal tool frame (world frame, SI) of pose `i` of a chain problem; `None` for a linear
+/// model.
+pub fn nominal_tool_pose(problem: &Problem, i: usize) -> Option<Frame> {
+    let (robot, poses) = (problem.robot()?, problem.poses()?);
+    Some(robot.fk(poses.q(i)))
+}
+
+/// The identifiability of `problem`'s toleranced sources over its poses (chains only).
+fn pose_set_identifiability(problem: &Problem) -> Option<PoseSetIdentifiability> {
+    let (robot, poses) = (problem.robot()?, problem.poses()?);
+    let sources: Vec<usize> = (0..problem.sources().len())
+        .filter(|&s| problem.sources()[s].tolerance().is_some())
+        .collect();
+    if sources.is_empty() {
+        return None;
+    }
+    let stride = poses.len().div_ceil(IDENTIFIABILITY_POSES).max(1);
+    let mut ws = JacobianWorkspace::new();
+    let mut full = nalgebra::Matrix6xX::zeros(robot.source_count());
+    let jacobians: Vec<nalgebra::Matrix6xX<f64>> = (0..poses.len())
+        .step_by(stride)
+        .map(|i| {
+            robot.parameter_jacobian_into(poses.q(i), &mut ws, &mut full);
+            nalgebra::Matrix6xX::from_fn(sources.len(), |r, c| full[(r, sources[c])])
+        })
+        .collect();
+    let names: Vec<&str> = sources
+        .iter()
+        .map(|&s| problem.sources()[s].name())
+        .collect();
+    let scales: Vec<f64> = sources
+        .iter()
+        .map(|&s| problem.sources()[s].tolerance().unwrap_or(1.0))
+        .collect();
+    let options = IdentifiabilityOptions {
+        length_scale: robot.reach().max(f64::MIN_POSITIVE),
+        relative_tolerance: None,
+    };
+    identifiability(&jacobians, &names, &scales, &options)
+        .ok()
+        .map(|result| PoseSetIdentifiability {
+            poses: jacobians.len(),
+            sources,
+            result,
+        })
 }
 
 /// One row of the degree-of-influence table.
@@ -306,6 +390,31 @@ pub fn analyze(problem: &Problem, settings: &Settings, per_case: PerCase) -> Ana
         .map(|s| s.name().to_string())
         .collect();
     let (no_influence, dependent) = structure(problem, &total.column_max, &all, count);
+    let mut joint_influence = Vec::new();
+    if let Some(frames) = chain.and_then(Robot::frames) {
+        let owners = chain.map(Robot::source_joints).unwrap_or_default();
+        for (j, joint) in frames.joints.iter().enumerate() {
+            let t: Vec<f64> = (0..statics.len())
+                .map(|s| {
+                    if owners[s] == Some(j) {
+                        statics[s]
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            if t.iter().all(|&x| x == 0.0) {
+                continue;
+            }
+            let accuracy = linear_error(settings, &influence.position, &t);
+            joint_influence.push(JointInfluence {
+                joint: joint.name.clone(),
+                accuracy,
+                degree: ratio(accuracy),
+            });
+        }
+    }
+    let identifiability = pose_set_identifiability(problem);
     Analysis {
         settings: *settings,
         case_count: count,
@@ -320,6 +429,8 @@ pub fn analyze(problem: &Problem, settings: &Settings, per_case: PerCase) -> Ana
         exact,
         no_influence,
         dependent,
+        joint_influence,
+        identifiability,
     }
 }
 

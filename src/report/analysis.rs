@@ -22,14 +22,23 @@
 //!   "degree_of_influence": [{"parameters": [group], "accuracy": num,
 //!                            "accuracy_nonlinear": num | null, "degree": num}],
 //!   "ranking": [{"name": str, "group": str, "accuracy": num, "degree": num}],
-//!   "exact": [str], "no_influence": [str], "dependent": [[str]]
+//!   "exact": [str], "no_influence": [str], "dependent": [[str]],
+//!   "degree_of_influence_by_joint": [{"joint": str, "accuracy": num, "degree": num}],
+//!                      // URDF chains only (absent otherwise)
+//!   "identifiability": {"poses": int, "sources": int, "rank": int, "tolerance": num,
+//!                       "independent": [str], "groups": [{"sources": [str], "redundancy": int}]}
+//!                      // chains only (absent otherwise): the toleranced sources, columns
+//!                      // scaled by their tolerances; tolerance a length
 //! }
+//! A pose of `poses` and `worst_poses` of a chain also has
+//! "nominal": {"position": [x, y, z], "rpy": [roll, pitch, yaw]}: the nominal tool pose.
 //! Figure = {"position": num, "position_nonlinear": num | null,
 //!           "orientation": num | null, "orientation_nonlinear": num | null, "worst_pose": str}
 //! Value  = the same without "worst_pose".
 //! ```
 //!
-//! Groups are `d`, `a`, `alpha`, `theta`, `tool` (and `parameter` for linear models).
+//! Groups are `d`, `a`, `alpha`, `theta`, `tool` for DH chains, `translation`, `rotation`,
+//! `offset`, `tool` for URDF chains, and `parameter` for linear models.
 
 use crate::analysis::{Analysis, CaseRow, SetSummary};
 use crate::measures::{CaseFigures, Distribution, Measure};
@@ -107,6 +116,56 @@ pub struct PoseValues {
     pub repeatability: Value,
     /// Accuracy there.
     pub accuracy: Value,
+    /// The nominal tool pose (chains only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub nominal: Option<NominalJson>,
+}
+
+/// A nominal tool pose in display units: position, and roll-pitch-yaw (`Rz(yaw) Ry(pitch)
+/// Rx(roll)`, URDF's convention) of the tool frame in the world frame.
+#[derive(Clone, Debug, Serialize)]
+pub struct NominalJson {
+    /// x, y, z.
+    pub position: [f64; 3],
+    /// Roll, pitch, yaw.
+    pub rpy: [f64; 3],
+}
+
+/// One joint's degree of influence.
+#[derive(Clone, Debug, Serialize)]
+pub struct JointInfluenceJson {
+    /// The URDF joint name.
+    pub joint: String,
+    /// Position accuracy with only this joint's static sources varied.
+    pub accuracy: f64,
+    /// Relative to the static accuracy.
+    pub degree: f64,
+}
+
+/// Sources whose effects are linked.
+#[derive(Clone, Debug, Serialize)]
+pub struct GroupJson {
+    /// Their names.
+    pub sources: Vec<String>,
+    /// How many of them are redundant.
+    pub redundancy: usize,
+}
+
+/// What the pose set can identify.
+#[derive(Clone, Debug, Serialize)]
+pub struct IdentifiabilityJson {
+    /// Poses stacked.
+    pub poses: usize,
+    /// Toleranced sources examined.
+    pub sources: usize,
+    /// Rank of the stacked, scaled Jacobian.
+    pub rank: usize,
+    /// The singular-value threshold, a tool displacement in the display length unit.
+    pub tolerance: f64,
+    /// A minimal independent set.
+    pub independent: Vec<String>,
+    /// Dependent groups (and sources without effect).
+    pub groups: Vec<GroupJson>,
 }
 
 /// Units block.
@@ -157,9 +216,26 @@ pub struct AnalysisJson {
     pub no_influence: Vec<String>,
     /// Dependent groups.
     pub dependent: Vec<Vec<String>>,
+    /// A frame chain's joints, each varied alone (empty for DH chains and linear models).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub degree_of_influence_by_joint: Vec<JointInfluenceJson>,
+    /// What the pose set can identify (chains only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub identifiability: Option<IdentifiabilityJson>,
     /// The accuracy over the `[workspace]` region, when asked for (`analyze --workspace`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub workspace: Option<super::workspace::JsonSurvey>,
+}
+
+/// The nominal tool pose of pose `i` in display units, for a chain problem.
+pub fn nominal(problem: &Problem, i: usize) -> Option<NominalJson> {
+    let u = problem.units();
+    let f = crate::analysis::nominal_tool_pose(problem, i)?;
+    let rpy = crate::kinematics::frames::rpy_from_rotation(&f.r);
+    Some(NominalJson {
+        position: [0, 1, 2].map(|k| u.from_si(Dimension::Length, f.p[k])),
+        rpy: [0, 1, 2].map(|k| u.from_si(Dimension::Angle, rpy[k])),
+    })
 }
 
 fn value(problem: &Problem, c: &CaseFigures) -> Value {
@@ -190,6 +266,7 @@ fn pose_values(problem: &Problem, i: usize, row: &CaseRow) -> PoseValues {
         name: problem.case_name(i),
         repeatability: value(problem, &row.repeatability),
         accuracy: value(problem, &row.accuracy),
+        nominal: nominal(problem, i),
     }
 }
 
@@ -259,6 +336,34 @@ pub fn to_json(problem: &Problem, a: &Analysis) -> AnalysisJson {
         exact: a.exact.clone(),
         no_influence: a.no_influence.clone(),
         dependent: a.dependent.clone(),
+        degree_of_influence_by_joint: a
+            .joint_influence
+            .iter()
+            .map(|r| JointInfluenceJson {
+                joint: r.joint.clone(),
+                accuracy: len(r.accuracy),
+                degree: r.degree,
+            })
+            .collect(),
+        identifiability: a.identifiability.as_ref().map(|id| {
+            let name = |k: usize| problem.sources()[id.sources[k]].name().to_string();
+            IdentifiabilityJson {
+                poses: id.poses,
+                sources: id.sources.len(),
+                rank: id.result.rank,
+                tolerance: len(id.result.tolerance),
+                independent: id.result.independent.iter().map(|&k| name(k)).collect(),
+                groups: id
+                    .result
+                    .groups
+                    .iter()
+                    .map(|g| GroupJson {
+                        sources: g.sources.iter().map(|&k| name(k)).collect(),
+                        redundancy: g.redundancy,
+                    })
+                    .collect(),
+            }
+        }),
         workspace: None,
     }
 }
@@ -406,7 +511,91 @@ pub fn to_text(problem: &Problem, a: &Analysis) -> String {
             g.join(", ")
         ));
     }
+    if !j.degree_of_influence_by_joint.is_empty() {
+        out.push_str(&format!(
+            "\nDegree of influence by joint (its origin errors and zero offset alone, at pose {})\n",
+            j.degree_of_influence_pose
+        ));
+        let mut t = Table::new(["joint", &format!("accuracy ({lu})"), "degree"]);
+        t.right = vec![false, true, true];
+        for r in &j.degree_of_influence_by_joint {
+            t.row([r.joint.clone(), f(r.accuracy), format!("{:.3}", r.degree)]);
+        }
+        out.push_str(&t.render(0));
+    }
+    if problem.robot().is_some() {
+        let shown = a.case_count.min(NOMINAL_LISTED);
+        out.push_str(&format!(
+            "\nNominal tool pose (world frame; roll-pitch-yaw: Rz(yaw) Ry(pitch) Rx(roll)){}\n",
+            if shown < a.case_count {
+                format!(
+                    ", the first {shown} of {} poses (all in --format json)",
+                    a.case_count
+                )
+            } else {
+                String::new()
+            }
+        ));
+        let mut t = Table::new([
+            "pose".to_string(),
+            format!("x ({lu})"),
+            format!("y ({lu})"),
+            format!("z ({lu})"),
+            format!("roll ({au})"),
+            format!("pitch ({au})"),
+            format!("yaw ({au})"),
+        ]);
+        t.right = vec![false, true, true, true, true, true, true];
+        for i in 0..shown {
+            if let Some(n) = nominal(problem, i) {
+                let mut row = vec![problem.case_name(i)];
+                row.extend(n.position.iter().chain(&n.rpy).map(|&x| fixed(x)));
+                t.row(row);
+            }
+        }
+        out.push_str(&t.render(0));
+    }
+    if let Some(id) = &j.identifiability {
+        out.push_str(&format!(
+            "\nIdentifiability over {} poses: rank {} of {} toleranced sources (singular values below {} {lu} of tool displacement at the tolerances count as zero)\n",
+            id.poses,
+            id.rank,
+            id.sources,
+            format_sig(id.tolerance, Sig::ANALYSIS)
+        ));
+        for g in &id.groups {
+            let what = if g.sources.len() == 1 {
+                "no effect at any pose".to_string()
+            } else {
+                format!("dependent, {} redundant", g.redundancy)
+            };
+            out.push_str(&format!("  {what}: {}\n", g.sources.join(", ")));
+        }
+        if id.rank < id.sources {
+            out.push_str(&format!(
+                "  a minimal independent set ({}): {}\n",
+                id.independent.len(),
+                id.independent.join(", ")
+            ));
+        }
+    }
     out
+}
+
+/// Poses whose nominal tool pose the text report lists.
+const NOMINAL_LISTED: usize = 20;
+
+/// A coordinate of a nominal pose: six significant digits, fixed point, no `-0`.
+fn fixed(x: f64) -> String {
+    let s = format_sig(x, Sig::ANALYSIS);
+    if s.trim_start_matches('-')
+        .chars()
+        .all(|c| c == '0' || c == '.')
+    {
+        "0".into()
+    } else {
+        s
+    }
 }
 
 /// One CSV row per pose: repeatability and accuracy, position and orientation, linear and
