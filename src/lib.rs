@@ -16,7 +16,8 @@
 //! ```text
 //!  cli/ · python        thin shells: arguments in, the reports of one library call out
 //!  report/              tables, JSON, CSV and SVG of the typed results
-//!  workflow             allocate → check → optional Monte Carlo: one Outcome, one exit code
+//!  workflow · conversion  allocate → check → optional Monte Carlo: one Outcome, one exit
+//!                       code; a problem's robot in the other model
 //!  check · verify/      the check of an allocation (re-evaluation, certificate, degree of
 //!                       influence); Monte Carlo of the nonlinear kinematics
 //!  allocate/            presolve → rounds of constraint generation (build the conic program,
@@ -49,6 +50,7 @@
 //! | [`check`] | the check of an allocation at every case, linear and nonlinear |
 //! | [`verify`] | Monte Carlo of the nonlinear kinematics against the linear predictions |
 //! | [`workflow`] | allocation, check and Monte Carlo as one call with one typed outcome |
+//! | [`conversion`] | a problem's robot in the other model: DH as URDF, URDF as DH, checked |
 //! | [`report`] | tables, JSON, CSV and SVG for people and scripts |
 //!
 //! With the `python` feature the crate also builds the native module of the Python package
@@ -59,6 +61,7 @@ pub mod allocate;
 pub mod analysis;
 pub mod check;
 pub mod conic;
+pub mod conversion;
 pub mod cost;
 mod error;
 pub mod error_model;

@@ -3,6 +3,7 @@
 
 mod allocate;
 mod analyze;
+mod convert;
 mod output;
 mod verify;
 
@@ -39,6 +40,10 @@ pub enum Command {
     Pareto(allocate::ParetoArgs),
     /// Monte Carlo of as-built robots on the nonlinear kinematics.
     Verify(verify::VerifyArgs),
+    /// A problem's robot in the other model: a DH problem as a URDF file and a problem file
+    /// that refers to it, or a URDF problem as modified or standard DH; checked by forward
+    /// kinematics at many poses
+    Convert(convert::ConvertArgs),
 }
 
 /// `--measure`, where a command takes it.
@@ -119,6 +124,7 @@ pub fn run(cli: Cli) -> Result<u8, Error> {
         Command::Allocate(args) => allocate::run_allocate(&args),
         Command::Pareto(args) => allocate::run_pareto(&args),
         Command::Verify(args) => verify::run(&args),
+        Command::Convert(args) => convert::run(&args),
     }
 }
 
