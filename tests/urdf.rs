@@ -526,3 +526,55 @@ fn allocate_verify_and_pareto_on_urdf_problems() {
         );
     }
 }
+
+/// `analyze` reports the nominal tool pose, here against the closed form of [`ARM`] at q = 0,
+/// and the identifiability of its sources: a joint's resolution does what its offset does, so
+/// the two always share a dependent group.
+#[test]
+fn analyze_reports_the_nominal_pose_and_identifiability() {
+    let p = load_with(
+        ARM,
+        &arm_problem(
+            "joint_offset = \"0.01 deg\"\njoint_offset_linear = \"0.01 mm\"\n[poses]\nlist = [[0, 0], [40, 120], [-70, 250]]\n",
+        ),
+    )
+    .unwrap();
+    let settings = Settings {
+        measure: Measure::WorstCase,
+        distribution: Distribution::Uniform,
+    };
+    let a = analyze(&p, &settings, PerCase::Keep);
+    let json = tolalloc::report::analysis::to_json(&p, &a);
+    let (c, s) = (0.3f64.cos(), 0.3f64.sin());
+    let rz = |v: [f64; 3]| [c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]];
+    let (cr, sr) = (0.2f64.cos(), 0.2f64.sin());
+    let rx = |v: [f64; 3]| [v[0], cr * v[1] - sr * v[2], sr * v[1] + cr * v[2]];
+    let origin = rz([0.1, 0.0, 0.2]);
+    let reach = rz(rx([0.5, 0.0, 0.05]));
+    let expected = [0, 1, 2].map(|k| 1e3 * (origin[k] + reach[k] + if k == 2 { 0.4 } else { 0.0 }));
+    let nominal = json.poses.as_ref().unwrap()[0].nominal.as_ref().unwrap();
+    for k in 0..3 {
+        assert!(
+            (nominal.position[k] - expected[k]).abs() < 1e-9,
+            "{nominal:?} {expected:?}"
+        );
+    }
+    // The tool frame's rotation is Rz(0.3) Rx(0.2): roll 0.2 rad, pitch 0, yaw 0.3 rad, in deg.
+    let rpy = [0.2f64.to_degrees(), 0.0, 0.3f64.to_degrees()];
+    for (got, want) in nominal.rpy.iter().zip(rpy) {
+        assert!((got - want).abs() < 1e-9, "{nominal:?}");
+    }
+    let id = json.identifiability.expect("a chain has identifiability");
+    assert_eq!(id.independent.len(), id.rank);
+    assert!(id.rank < id.sources);
+    for joint in ["turn", "slide"] {
+        let (o, r) = (format!("{joint}.offset"), format!("{joint}.resolution"));
+        assert!(
+            id.groups
+                .iter()
+                .any(|g| g.sources.contains(&o) && g.sources.contains(&r)),
+            "{joint}: {:?}",
+            id.groups
+        );
+    }
+}

@@ -92,7 +92,9 @@ class Problem:
         """Reads and validates a problem from TOML text in the file format.
 
         ``name`` stands for the file name in messages and, without a ``name`` key, names the
-        problem.
+        problem. A URDF chain's ``urdf = "..."`` path is taken relative to ``name``'s folder
+        (the current directory for a bare name), as it is relative to the file for
+        :meth:`from_path`.
         """
         return cls(_native.Problem.from_toml(text, name), toml=text, name=name)
 

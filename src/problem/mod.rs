@@ -59,7 +59,7 @@ impl Problem {
         let mut raw: raw::RawProblem =
             serde_path_to_error::deserialize(de).map_err(|e| serde_error(&ctx, &e))?;
         let workspace = raw.workspace.take();
-        let mut problem = validate::validate(raw, &mut ctx)?;
+        let mut problem = validate::validate(raw, &mut ctx, urdf::urdf_chain)?;
         if let Some(w) = &workspace {
             problem.workspace = Some(region::workspace(&ctx, w, &problem)?);
         }

@@ -2,7 +2,7 @@
 //! `base_link` and `tip_link`, with the file's joint limits overridable by joint name.
 
 use super::raw::{RawChain, num};
-use super::validate::{Ctx, LimitSpans, frame};
+use super::validate::{Ctx, LimitSpans, frame_of};
 use crate::error::Error;
 use crate::error_model::Robot;
 use crate::kinematics::frames::Motion;
@@ -91,10 +91,10 @@ pub(super) fn urdf_chain(
         ctx.at(span, key, what)
     })?;
     if let Some(b) = &c.base {
-        chain.base = frame(ctx, b, "chain.base")?;
+        chain.base = frame_of(ctx, b, "chain.base")?;
     }
     if let Some(t) = &c.tool {
-        chain.tool = frame(ctx, t, "chain.tool")?;
+        chain.tool = frame_of(ctx, t, "chain.tool")?;
     }
     let moving = chain.moving_joints();
     let mut spans: LimitSpans = vec![None; moving.len()];

@@ -365,8 +365,17 @@ impl Ctx<'_> {
     }
 }
 
-/// Everything the file says, validated.
-pub(crate) fn validate(raw: RawProblem, ctx: &mut Ctx<'_>) -> Result<Problem, Error> {
+/// Reads the chain of `[chain] urdf = ...` (the `urdf` key given): the robot and where each
+/// moving joint's limits are overridden.
+pub(crate) type ReadUrdf =
+    fn(&Ctx<'_>, &Spanned<RawChain>, &Spanned<String>) -> Result<(Robot, LimitSpans), Error>;
+
+/// Everything the file says, validated; `read_urdf_chain` reads a URDF chain.
+pub(crate) fn validate(
+    raw: RawProblem,
+    ctx: &mut Ctx<'_>,
+    read_urdf_chain: ReadUrdf,
+) -> Result<Problem, Error> {
     if let Some(u) = &raw.units {
         if let Some(l) = &u.length {
             ctx.units.length = l.get_ref().trim().parse().map_err(|e: QuantityError| {
@@ -425,7 +434,7 @@ pub(crate) fn validate(raw: RawProblem, ctx: &mut Ctx<'_>) -> Result<Problem, Er
         }
         (Some(c), None) => {
             let (chain, limit_spans) = match &c.get_ref().urdf {
-                Some(urdf) => super::urdf::urdf_chain(ctx, c, urdf)?,
+                Some(path) => read_urdf_chain(ctx, c, path)?,
                 None => {
                     let (chain, spans) = chain_of(ctx, c)?;
                     (Robot::Dh(chain), spans)
@@ -586,15 +595,15 @@ fn chain_of(ctx: &Ctx<'_>, raw: &Spanned<RawChain>) -> Result<(Chain, LimitSpans
     }
     let mut chain = Chain::new(convention.0, links);
     if let Some(b) = &c.base {
-        chain.base = frame(ctx, b, "chain.base")?;
+        chain.base = frame_of(ctx, b, "chain.base")?;
     }
     if let Some(t) = &c.tool {
-        chain.tool = frame(ctx, t, "chain.tool")?;
+        chain.tool = frame_of(ctx, t, "chain.tool")?;
     }
     Ok((chain, limit_spans))
 }
 
-pub(super) fn frame(ctx: &Ctx<'_>, raw: &RawFrame, key: &str) -> Result<Frame, Error> {
+pub(super) fn frame_of(ctx: &Ctx<'_>, raw: &RawFrame, key: &str) -> Result<Frame, Error> {
     let read = |v: Option<&[Qty; 3]>, dim, k: &str| -> Result<Vector3<f64>, Error> {
         let mut out = Vector3::zeros();
         if let Some(v) = v {
@@ -694,11 +703,11 @@ fn poses(
     let mut out = PoseSet::new(n);
     let Some(raw) = raw else {
         let zero = vec![0.0; n];
-        for j in 0..n {
+        for (j, given) in limit_spans.iter().enumerate() {
             if let Some((lo, hi)) = chain.joint_limits(j)
                 && !(lo..=hi).contains(&0.0)
             {
-                let (span, key) = limit_spans[j]
+                let (span, key) = given
                     .clone()
                     .unwrap_or((chain_span.clone(), "chain.urdf".into()));
                 return Err(ctx.at(

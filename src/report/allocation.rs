@@ -504,9 +504,17 @@ pub fn table(problem: &Problem, outcome: &Outcome) -> String {
         );
     }
 
+    // Wide enough for a URDF source's name (`shoulder_lift_joint.offset`).
+    let w = a
+        .tolerances
+        .iter()
+        .map(|t| t.name.chars().count())
+        .max()
+        .unwrap_or(0)
+        .max(12);
     let _ = writeln!(
         o,
-        "\n{:<12} {:>12} {:<6} {:>12} {:<10}",
+        "\n{:<w$} {:>12} {:<6} {:>12} {:<10}",
         "source", "tolerance", "unit", "cost", "note"
     );
     for t in &a.tolerances {
@@ -528,7 +536,7 @@ pub fn table(problem: &Problem, outcome: &Outcome) -> String {
         let cost = t.cost.map(num).unwrap_or_else(|| "-".into());
         let _ = writeln!(
             o,
-            "{:<12} {:>12} {:<6} {:>12} {:<10}",
+            "{:<w$} {:>12} {:<6} {:>12} {:<10}",
             t.name,
             if is_exact(t) {
                 "-".to_string()
@@ -541,7 +549,7 @@ pub fn table(problem: &Problem, outcome: &Outcome) -> String {
         );
     }
     if let Some(c) = a.total_cost {
-        let _ = writeln!(o, "{:<12} {:>12} {:<6} {:>12}", "total", "", "", num(c));
+        let _ = writeln!(o, "{:<w$} {:>12} {:<6} {:>12}", "total", "", "", num(c));
     }
     if let Some(ach) = &a.achieved {
         let _ = writeln!(
