@@ -8,7 +8,7 @@
 mod model;
 mod raw;
 mod region;
-mod urdf;
+mod urdf_chain;
 mod validate;
 
 pub use model::{
@@ -59,7 +59,7 @@ impl Problem {
         let mut raw: raw::RawProblem =
             serde_path_to_error::deserialize(de).map_err(|e| serde_error(&ctx, &e))?;
         let workspace = raw.workspace.take();
-        let mut problem = validate::validate(raw, &mut ctx, urdf::urdf_chain)?;
+        let mut problem = validate::validate(raw, &mut ctx, urdf_chain::urdf_chain)?;
         if let Some(w) = &workspace {
             problem.workspace = Some(region::workspace(&ctx, w, &problem)?);
         }

@@ -195,14 +195,14 @@ impl std::error::Error for UrdfError {
 /// A URDF error as the crate's error: an unreadable file is [`crate::Error::Io`], anything else
 /// bad input ([`crate::Error::Input`], with the element as the key), so the command line gives
 /// it exit code 2 like any problem-file mistake.
-impl From<UrdfError> for crate::Error {
-    fn from(e: UrdfError) -> crate::Error {
+impl From<UrdfError> for crate::error::Error {
+    fn from(e: UrdfError) -> crate::error::Error {
         match *e.kind {
-            UrdfErrorKind::Io(source) => crate::Error::Io {
+            UrdfErrorKind::Io(source) => crate::error::Error::Io {
                 path: PathBuf::from(e.file),
                 source,
             },
-            kind => crate::Error::Input(crate::InputError {
+            kind => crate::error::Error::Input(crate::error::InputError {
                 file: e.file,
                 line: e.line.map(|l| l as usize),
                 column: e.column.map(|c| c as usize),
