@@ -8,19 +8,19 @@
 //! enforced, since checking a model outside its pose set is the point.
 
 use crate::error::{Error, InputError};
-use crate::error_model::perturb;
-use crate::kinematics::{Chain, Frame, fk};
+use crate::error_model::{JacobianWorkspace, Robot};
+use crate::kinematics::Frame;
 use crate::measures::{Measure, Settings};
 use crate::problem::Problem;
 use crate::workspace::{
-    ChainModel, IkOptions, IkResult, JointBox, Objective, PoseTarget, SearchOptions, Target,
-    Tolerances, WorkspaceError, WorstPose, solve_ik, worst_pose_seeded,
+    IkOptions, IkResult, JointBox, Objective, PoseTarget, SearchOptions, Target, Tolerances,
+    WorkspaceError, WorstPose, solve_ik, worst_pose_seeded,
 };
 use nalgebra::Matrix6xX;
 
-/// The chain of `problem`, or an input error naming the `[linear]` model.
-fn chain(problem: &Problem) -> Result<&Chain, Error> {
-    problem.chain().ok_or_else(|| {
+/// The robot of `problem` (either model), or an input error naming the `[linear]` model.
+fn chain(problem: &Problem) -> Result<&Robot, Error> {
+    problem.robot().ok_or_else(|| {
         InputError::at_key(
             problem.file(),
             "linear",
@@ -98,29 +98,22 @@ pub fn tool_frames(
         }
         return Ok(poses
             .into_iter()
-            .map(|pose| {
-                let (built, q) = perturb(c, pose, delta);
-                fk(&built, &q)
-            })
+            .map(|pose| c.as_built_fk(pose, delta))
             .collect());
     }
-    let mut buffers = Default::default();
-    Ok(poses
-        .into_iter()
-        .map(|pose| c.fk(pose, &mut buffers))
-        .collect())
+    Ok(poses.into_iter().map(|pose| c.fk(pose)).collect())
 }
 
 /// The 6 × S parameter Jacobian (rows `[v; ω]` in the base frame, columns in the problem's
 /// source order, SI) at each pose of `q`.
 pub fn parameter_jacobians(problem: &Problem, q: &[f64]) -> Result<Vec<Matrix6xX<f64>>, Error> {
     let c = chain(problem)?;
-    let mut buffers = Default::default();
+    let mut ws = JacobianWorkspace::new();
     Ok(poses(problem, q, "q")?
         .into_iter()
         .map(|pose| {
             let mut j = Matrix6xX::zeros(c.source_count());
-            c.parameter_jacobian_into(pose, &mut buffers, &mut j);
+            c.parameter_jacobian_into(pose, &mut ws, &mut j);
             j
         })
         .collect())

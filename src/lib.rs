@@ -16,8 +16,10 @@
 //! ```text
 //!  cli/ · python        thin shells: arguments in, the reports of one library call out
 //!  report/              tables, JSON, CSV and SVG of the typed results
-//!  workflow · inspect   allocate → check → optional Monte Carlo: one Outcome, one exit code;
-//!                       the chain probed at given joint values (frames, Jacobians, IK)
+//!  workflow · inspect · conversion
+//!                       allocate → check → optional Monte Carlo: one Outcome, one exit code;
+//!                       the robot probed at given joint values (frames, Jacobians, IK); a
+//!                       problem's robot in the other model
 //!  check · verify/      the check of an allocation (re-evaluation, certificate, degree of
 //!                       influence); Monte Carlo of the nonlinear kinematics
 //!  allocate/            presolve → rounds of constraint generation (build the conic program,
@@ -50,7 +52,8 @@
 //! | [`check`] | the check of an allocation at every case, linear and nonlinear |
 //! | [`verify`] | Monte Carlo of the nonlinear kinematics against the linear predictions |
 //! | [`workflow`] | allocation, check and Monte Carlo as one call with one typed outcome |
-//! | [`inspect`] | a problem's chain at given joint values: tool frames, parameter Jacobians, error vectors, inverse kinematics |
+//! | [`inspect`] | a problem's robot at given joint values: tool frames, parameter Jacobians, error vectors, inverse kinematics, the worst pose |
+//! | [`conversion`] | a problem's robot in the other model: DH as URDF, URDF as DH, checked |
 //! | [`report`] | tables, JSON, CSV and SVG for people and scripts |
 //!
 //! With the `python` feature the crate also builds the native module of the Python package
@@ -61,6 +64,7 @@ pub mod allocate;
 pub mod analysis;
 pub mod check;
 pub mod conic;
+pub mod conversion;
 pub mod cost;
 mod error;
 pub mod error_model;

@@ -339,7 +339,7 @@ impl PyProblem {
     /// Number of joints of a chain; `None` for a linear model.
     #[getter]
     fn dof(&self) -> Option<usize> {
-        self.inner.chain().map(|c| c.dof())
+        self.inner.robot().map(|r| r.dof())
     }
 
     /// Whether the problem has an `[allocation]` section.
@@ -351,8 +351,8 @@ impl PyProblem {
     fn __repr__(&self) -> String {
         let p = &self.inner;
         let size = match p.model() {
-            Model::Chain { chain, poses } => {
-                format!("{} joints, {} poses", chain.links.len(), poses.len())
+            Model::Chain { robot, poses } => {
+                format!("{} joints, {} poses", robot.dof(), poses.len())
             }
             Model::Linear { cases } => format!("{} cases", cases.len()),
         };
@@ -572,7 +572,7 @@ fn py_verify(
 /// Joint values pose after pose in display units to SI (a count that is not a whole number of
 /// poses is left for the library to refuse).
 fn joints_to_si(problem: &Problem, q: &[f64]) -> Vec<f64> {
-    let n = problem.chain().map_or(1, |c| c.dof()).max(1);
+    let n = problem.robot().map_or(1, |r| r.dof()).max(1);
     let units = problem.units();
     q.iter()
         .enumerate()

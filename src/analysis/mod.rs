@@ -8,9 +8,12 @@
 //! row of figures per case. Memory is independent of the number of cases unless the per-case rows
 //! are kept, and nothing is allocated per case.
 
-use crate::error_model::{Group, JacobianWorkspace};
-use crate::kinematics::Chain;
-use crate::measures::nonlinear::{Nonlinear, PoseInput, PoseStream};
+use crate::error_model::identifiability::{
+    Identifiability, IdentifiabilityOptions, identifiability,
+};
+use crate::error_model::{Group, JacobianWorkspace, Robot};
+use crate::kinematics::Frame;
+use crate::measures::nonlinear::{Plan, PoseInput, PoseStream};
 use crate::measures::{Case, CaseFigures, ErrorValue, RowBuffer, Settings, linear_error};
 use crate::problem::{Model, PoseSet, Problem};
 use nalgebra::DMatrix;
@@ -88,6 +91,86 @@ pub struct Analysis {
     /// Groups of sources whose effects are parallel at every case (dependent parameters: only
     /// their combination is determined, as for the d of links with parallel axes).
     pub dependent: Vec<Vec<String>>,
+    /// A frame chain's joints, each with its toleranced static sources varied alone, at
+    /// `influence_case` (linear model); empty for a DH chain or a linear model.
+    pub joint_influence: Vec<JointInfluence>,
+    /// Which toleranced sources the pose set can tell apart (chains only).
+    pub identifiability: Option<PoseSetIdentifiability>,
+}
+
+/// The degree of influence of one joint of a frame chain: its origin errors and zero offset.
+#[derive(Clone, Debug)]
+pub struct JointInfluence {
+    /// The joint's URDF name.
+    pub joint: String,
+    /// Position accuracy with only this joint's static sources varied (linear), m.
+    pub accuracy: f64,
+    /// `accuracy / static accuracy`.
+    pub degree: f64,
+}
+
+/// The identifiability of a problem's toleranced sources over (a spread of) its poses: see
+/// [`crate::error_model::identifiability`]. Columns are scaled by the tolerances, rotation rows
+/// by the chain's reach, so the threshold is a tool displacement in metres.
+#[derive(Clone, Debug)]
+pub struct PoseSetIdentifiability {
+    /// The poses stacked (all of them, or every k-th beyond [`IDENTIFIABILITY_POSES`]).
+    pub poses: usize,
+    /// The problem's index of each source examined (the toleranced ones), in source order; the
+    /// indices inside `result` are into this list.
+    pub sources: Vec<usize>,
+    /// Rank, dependent groups, a minimal independent set.
+    pub result: Identifiability,
+}
+
+/// The most poses the identifiability stacks: beyond this, evenly spaced poses.
+pub const IDENTIFIABILITY_POSES: usize = 200;
+
+/// The nominal tool frame (world frame, SI) of pose `i` of a chain problem; `None` for a linear
+/// model.
+pub fn nominal_tool_pose(problem: &Problem, i: usize) -> Option<Frame> {
+    let (robot, poses) = (problem.robot()?, problem.poses()?);
+    Some(robot.fk(poses.q(i)))
+}
+
+/// The identifiability of `problem`'s toleranced sources over its poses (chains only).
+fn pose_set_identifiability(problem: &Problem) -> Option<PoseSetIdentifiability> {
+    let (robot, poses) = (problem.robot()?, problem.poses()?);
+    let sources: Vec<usize> = (0..problem.sources().len())
+        .filter(|&s| problem.sources()[s].tolerance().is_some())
+        .collect();
+    if sources.is_empty() {
+        return None;
+    }
+    let stride = poses.len().div_ceil(IDENTIFIABILITY_POSES).max(1);
+    let mut ws = JacobianWorkspace::new();
+    let mut full = nalgebra::Matrix6xX::zeros(robot.source_count());
+    let jacobians: Vec<nalgebra::Matrix6xX<f64>> = (0..poses.len())
+        .step_by(stride)
+        .map(|i| {
+            robot.parameter_jacobian_into(poses.q(i), &mut ws, &mut full);
+            nalgebra::Matrix6xX::from_fn(sources.len(), |r, c| full[(r, sources[c])])
+        })
+        .collect();
+    let names: Vec<&str> = sources
+        .iter()
+        .map(|&s| problem.sources()[s].name())
+        .collect();
+    let scales: Vec<f64> = sources
+        .iter()
+        .map(|&s| problem.sources()[s].tolerance().unwrap_or(1.0))
+        .collect();
+    let options = IdentifiabilityOptions {
+        length_scale: robot.reach().max(f64::MIN_POSITIVE),
+        relative_tolerance: None,
+    };
+    identifiability(&jacobians, &names, &scales, &options)
+        .ok()
+        .map(|result| PoseSetIdentifiability {
+            poses: jacobians.len(),
+            sources,
+            result,
+        })
 }
 
 /// One row of the degree-of-influence table.
@@ -152,7 +235,7 @@ pub fn group_combinations(groups: &[Group]) -> Vec<Vec<Group>> {
 /// assert!((analysis.repeatability.max_linear.position * 1e3 - 0.1034).abs() < 5e-5);
 /// ```
 pub fn analyze(problem: &Problem, settings: &Settings, per_case: PerCase) -> Analysis {
-    let chain = problem.chain();
+    let chain = problem.robot();
     let tol = |keep: &dyn Fn(Group) -> bool| -> Vec<f64> {
         problem
             .sources()
@@ -177,7 +260,7 @@ pub fn analyze(problem: &Problem, settings: &Settings, per_case: PerCase) -> Ana
 
     // One pass over the cases, chunk by chunk on every core, merged in case order.
     let set_refs = sets.each_ref().map(|t| t.as_slice());
-    let plan = chain.map(|c| Nonlinear::new(settings, c, &set_refs));
+    let plan = chain.map(|c| Plan::new(settings, c, &set_refs));
     let sources = problem.sources().len();
     let chunks: Vec<Chunk> = (0..count.div_ceil(CHUNK))
         .into_par_iter()
@@ -185,14 +268,14 @@ pub fn analyze(problem: &Problem, settings: &Settings, per_case: PerCase) -> Ana
             let range = k * CHUNK..((k + 1) * CHUNK).min(count);
             let mut chunk = Chunk::new(sources, per_case);
             match (problem.model(), &plan) {
-                (Model::Chain { chain, poses }, Some(plan)) => plan.run(&mut ChainCases {
+                (Model::Chain { robot, poses }, Some(plan)) => plan.run(&mut ChainCases {
                     settings,
-                    chain,
+                    chain: robot,
                     poses,
                     sets: &sets,
                     all: &all,
                     range,
-                    rows: RowBuffer::new(chain.dof()),
+                    rows: RowBuffer::new(robot),
                     case: 0,
                     linear: [ErrorValue {
                         position: 0.0,
@@ -234,17 +317,30 @@ pub fn analyze(problem: &Problem, settings: &Settings, per_case: PerCase) -> Ana
             .iter()
             .any(|s| s.source().group == g && s.tolerance().is_some())
     };
-    let dh: Vec<Group> = Group::DH_STATIC
-        .into_iter()
-        .filter(|&g| present(g))
-        .collect();
+    // A DH chain's table is the paper's (d, a, α combined; θ and tool alone); a frame chain's
+    // combines its origin translations and rotations, with its offsets and tool alone.
+    let frames = chain.is_some_and(|c| c.frames().is_some());
+    let (table, extras, all_static): (&[Group], [Group; 2], &[Group]) = if frames {
+        (
+            &Group::FRAME_ORIGIN,
+            [Group::Offset, Group::Tool],
+            &Group::FRAME_STATIC,
+        )
+    } else {
+        (
+            &Group::DH_STATIC,
+            [Group::Theta, Group::Tool],
+            &Group::STATIC,
+        )
+    };
+    let dh: Vec<Group> = table.iter().copied().filter(|&g| present(g)).collect();
     let mut rows_groups = group_combinations(&dh);
-    for extra in [Group::Theta, Group::Tool] {
+    for extra in extras {
         if present(extra) {
             rows_groups.push(vec![extra]);
         }
     }
-    let others: Vec<Group> = Group::STATIC.into_iter().filter(|&g| present(g)).collect();
+    let others: Vec<Group> = all_static.iter().copied().filter(|&g| present(g)).collect();
     if others.len() > dh.len() && !rows_groups.contains(&others) {
         rows_groups.push(others);
     }
@@ -294,6 +390,31 @@ pub fn analyze(problem: &Problem, settings: &Settings, per_case: PerCase) -> Ana
         .map(|s| s.name().to_string())
         .collect();
     let (no_influence, dependent) = structure(problem, &total.column_max, &all, count);
+    let mut joint_influence = Vec::new();
+    if let Some(frames) = chain.and_then(Robot::frames) {
+        let owners = chain.map(Robot::source_joints).unwrap_or_default();
+        for (j, joint) in frames.joints.iter().enumerate() {
+            let t: Vec<f64> = (0..statics.len())
+                .map(|s| {
+                    if owners[s] == Some(j) {
+                        statics[s]
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            if t.iter().all(|&x| x == 0.0) {
+                continue;
+            }
+            let accuracy = linear_error(settings, &influence.position, &t);
+            joint_influence.push(JointInfluence {
+                joint: joint.name.clone(),
+                accuracy,
+                degree: ratio(accuracy),
+            });
+        }
+    }
+    let identifiability = pose_set_identifiability(problem);
     Analysis {
         settings: *settings,
         case_count: count,
@@ -308,6 +429,8 @@ pub fn analyze(problem: &Problem, settings: &Settings, per_case: PerCase) -> Ana
         exact,
         no_influence,
         dependent,
+        joint_influence,
+        identifiability,
     }
 }
 
@@ -326,9 +449,9 @@ fn linear_figures(
 
 /// The nonlinear position value of each tolerance vector of `sets` at the chain case `case`,
 /// all in one evaluation.
-fn nonlinear_rows(settings: &Settings, chain: &Chain, case: &Case, sets: &[Vec<f64>]) -> Vec<f64> {
+fn nonlinear_rows(settings: &Settings, chain: &Robot, case: &Case, sets: &[Vec<f64>]) -> Vec<f64> {
     let refs: Vec<&[f64]> = sets.iter().map(|t| t.as_slice()).collect();
-    Nonlinear::new(settings, chain, &refs)
+    Plan::new(settings, chain, &refs)
         .at(PoseInput::of_case(case))
         .iter()
         .map(|v| v.0)
@@ -340,7 +463,7 @@ fn nonlinear_rows(settings: &Settings, chain: &Chain, case: &Case, sets: &[Vec<f
 /// complete when its nonlinear values come back.
 struct ChainCases<'a> {
     settings: &'a Settings,
-    chain: &'a Chain,
+    chain: &'a Robot,
     poses: &'a PoseSet,
     sets: &'a [Vec<f64>; 3],
     all: &'a [f64],

@@ -8,7 +8,7 @@
 
 use crate::cost::CostModel;
 use crate::error::Error;
-use crate::error_model::{JacobianWorkspace, Source, parameter_jacobian_into, source_count};
+use crate::error_model::{JacobianWorkspace, Robot, Source};
 use crate::kinematics::{Chain, JointKind};
 use crate::measures::{Case, Distribution, Measure};
 use crate::units::{Dimension, DisplayUnits};
@@ -147,8 +147,8 @@ impl SourceSpec {
 pub enum Model {
     /// A serial kinematic chain and the poses it is judged at.
     Chain {
-        /// The chain.
-        chain: Chain,
+        /// The chain: DH or URDF frames.
+        robot: Robot,
         /// The pose set (at least one pose), every pose within the joint limits.
         poses: PoseSet,
     },
@@ -341,10 +341,15 @@ impl Problem {
         &self.model
     }
 
-    /// The chain, for a chain problem.
+    /// The DH chain, for a chain problem of the DH model.
     pub fn chain(&self) -> Option<&Chain> {
+        self.robot().and_then(Robot::dh)
+    }
+
+    /// The chain of either model, for a chain problem.
+    pub fn robot(&self) -> Option<&Robot> {
         match &self.model {
-            Model::Chain { chain, .. } => Some(chain),
+            Model::Chain { robot, .. } => Some(robot),
             Model::Linear { .. } => None,
         }
     }
@@ -405,10 +410,10 @@ impl Problem {
     /// If `i` is out of range.
     pub fn case(&self, i: usize, ws: &mut JacobianWorkspace) -> Case {
         match &self.model {
-            Model::Chain { chain, poses } => {
+            Model::Chain { robot, poses } => {
                 let q = poses.q(i);
-                let mut j = Matrix6xX::zeros(source_count(chain.dof()));
-                parameter_jacobian_into(chain, q, ws, &mut j);
+                let mut j = Matrix6xX::zeros(robot.source_count());
+                robot.parameter_jacobian_into(q, ws, &mut j);
                 let rows = |from: usize| DMatrix::from_fn(3, j.ncols(), |r, c| j[(from + r, c)]);
                 Case {
                     q: Some(q.to_vec()),
@@ -427,7 +432,7 @@ impl Problem {
     /// The dimension of the joint variable of joint `j` of the chain (angle for revolute,
     /// length for prismatic joints).
     pub fn joint_dimension(&self, j: usize) -> Dimension {
-        match self.chain().map(|c| c.links[j].joint) {
+        match self.robot().map(|r| r.joint_kind(j)) {
             Some(JointKind::Prismatic) => Dimension::Length,
             _ => Dimension::Angle,
         }
@@ -450,13 +455,13 @@ impl Problem {
     /// finite value per joint, within the joint limits; anything else is an argument error named
     /// `what` that says which pose and joint.
     pub fn with_poses(&self, q: &[f64], what: &str) -> Result<Problem, Error> {
-        let Model::Chain { chain, .. } = &self.model else {
+        let Model::Chain { robot, .. } = &self.model else {
             return Err(Error::argument(
                 what,
                 format!("problem {:?} is a linear model without poses", self.name),
             ));
         };
-        let n = chain.dof();
+        let n = robot.dof();
         if q.is_empty() || !q.len().is_multiple_of(n) {
             return Err(Error::argument(
                 what,
@@ -469,11 +474,12 @@ impl Problem {
         }
         let mut poses = PoseSet::new(n);
         for (i, pose) in q.chunks_exact(n).enumerate() {
-            for (j, (&v, link)) in pose.iter().zip(&chain.links).enumerate() {
+            for (j, &v) in pose.iter().enumerate() {
                 let bad = if !v.is_finite() {
                     Some("is not a finite number".to_string())
                 } else {
-                    link.limits
+                    robot
+                        .joint_limits(j)
                         .filter(|&(lo, hi)| !(lo..=hi).contains(&v))
                         .map(|(lo, hi)| {
                             let unit = self.units.unit(self.joint_dimension(j)).si();
@@ -497,7 +503,7 @@ impl Problem {
         }
         let mut p = self.clone();
         p.model = Model::Chain {
-            chain: chain.clone(),
+            robot: robot.clone(),
             poses,
         };
         Ok(p)
@@ -523,8 +529,8 @@ impl Problem {
     /// The same problem judged at case `i` alone, without its allocation.
     pub(crate) fn single_case(&self, i: usize) -> Problem {
         let model = match &self.model {
-            Model::Chain { chain, poses } => Model::Chain {
-                chain: chain.clone(),
+            Model::Chain { robot, poses } => Model::Chain {
+                robot: robot.clone(),
                 poses: poses.single(i),
             },
             Model::Linear { cases } => Model::Linear {
