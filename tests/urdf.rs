@@ -578,3 +578,121 @@ fn analyze_reports_the_nominal_pose_and_identifiability() {
         );
     }
 }
+
+/// `tolalloc convert` from a clean checkout: a DH problem written as URDF, that problem read and
+/// analysed, and converted back to DH; every step's robot has the same tool frames as the first.
+#[test]
+fn convert_through_the_command_line_and_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = |name: &str| dir.path().join(name);
+    let source = root().join("problems/ur5.toml");
+    let to_urdf = tolalloc(&[
+        "convert",
+        source.to_str().unwrap(),
+        "--to",
+        "urdf",
+        "--out",
+        out("urdf").to_str().unwrap(),
+    ]);
+    assert_eq!(
+        to_urdf.status.code(),
+        Some(0),
+        "{}",
+        crate::binary::stderr(&to_urdf)
+    );
+    let written: Vec<_> = std::fs::read_dir(out("urdf"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    let problem_file = written
+        .iter()
+        .find(|p| p.extension().is_some_and(|e| e == "toml"))
+        .expect("a problem file");
+    assert!(
+        written
+            .iter()
+            .any(|p| p.extension().is_some_and(|e| e == "urdf"))
+    );
+    let analysed = tolalloc(&["analyze", problem_file.to_str().unwrap()]);
+    assert_eq!(
+        analysed.status.code(),
+        Some(0),
+        "{}",
+        crate::binary::stderr(&analysed)
+    );
+    let back = tolalloc(&[
+        "convert",
+        problem_file.to_str().unwrap(),
+        "--to",
+        "standard",
+        "--out",
+        out("dh").to_str().unwrap(),
+    ]);
+    assert_eq!(
+        back.status.code(),
+        Some(0),
+        "{}",
+        crate::binary::stderr(&back)
+    );
+    let dh_file = std::fs::read_dir(out("dh"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.extension().is_some_and(|e| e == "toml"))
+        .expect("a DH problem file");
+    let (a, b, c) = (
+        Problem::from_path(&source).unwrap(),
+        Problem::from_path(problem_file).unwrap(),
+        Problem::from_path(&dh_file).unwrap(),
+    );
+    let reach = a.robot().unwrap().reach();
+    for i in 0..a.case_count() {
+        let q = a.poses().unwrap().q(i);
+        let t = a.robot().unwrap().fk(q);
+        for other in [&b, &c] {
+            let u = other.robot().unwrap().fk(q);
+            assert!((t.p - u.p).norm() < 1e-9 * reach, "pose {i}");
+            assert!(t.rotation_error(&u).norm() < 1e-9, "pose {i}");
+        }
+    }
+}
+
+/// A URDF problem over a workspace region: the region's worst pose is at least the pose set's
+/// worst, and the allocation over the region meets the target there.
+#[test]
+fn a_urdf_problem_over_a_workspace_region() {
+    let text = std::fs::read_to_string(root().join("problems/ur5e_urdf.toml")).unwrap();
+    let text = text.replace("count = 200", "count = 20")
+        + "\n[workspace]\nmax_rounds = 10\n[workspace.search]\nstarts = 200\nlocal_searches = 4\n[workspace.coverage]\nsamples = 2000\n";
+    let dir = folder(&[("region.toml", &text)]);
+    std::fs::create_dir(dir.path().join("urdf")).unwrap();
+    std::fs::copy(
+        root().join("problems/urdf/ur5e.urdf"),
+        dir.path().join("urdf/ur5e.urdf"),
+    )
+    .unwrap();
+    let file = dir.path().join("region.toml");
+    let analysed = tolalloc(&[
+        "analyze",
+        file.to_str().unwrap(),
+        "--workspace",
+        "--format",
+        "json",
+    ]);
+    assert_eq!(
+        analysed.status.code(),
+        Some(0),
+        "{}",
+        crate::binary::stderr(&analysed)
+    );
+    let doc: serde_json::Value = serde_json::from_slice(&analysed.stdout).unwrap();
+    let worst_set = doc["accuracy"]["position"].as_f64().unwrap();
+    let region = doc["workspace"]["targets"][0]["worst"]["value"]
+        .as_f64()
+        .unwrap();
+    assert_eq!(doc["workspace"]["targets"][0]["target"], "position");
+    assert!(region >= worst_set * (1.0 - 1e-9), "{region} < {worst_set}");
+    let allocated = tolalloc(&["allocate", file.to_str().unwrap(), "--format", "json"]);
+    let doc: serde_json::Value = serde_json::from_slice(&allocated.stdout).unwrap();
+    assert_eq!(allocated.status.code(), Some(0), "{doc}");
+    assert_eq!(doc["workspace"]["converged"], true);
+}
