@@ -153,7 +153,7 @@ pub fn run(problem: &Problem, allocation: &Allocation, options: &CheckOptions) -
                 orientation: chain.map(|_| 0.0),
             };
             let mut rep = repeatability.then_some(0.0f64);
-            let mut rows = chain.map(|c| RowBuffer::new(c.dof()));
+            let mut rows = chain.map(|c| RowBuffer::new(c.dof()).with_transform(problem.jacobian_transform()));
             for i in range {
                 let (position, orientation) = case_rows(problem, i, &mut rows);
                 let p = linear_error(&settings, position, &t);
@@ -191,7 +191,9 @@ pub fn run(problem: &Problem, allocation: &Allocation, options: &CheckOptions) -
 
     // Nonlinear: every pose up to the limit, else the worst half of the limit by the linear
     // measure (where a violation would show first) plus evenly spaced poses.
-    let (nonlinear_max, nonlinear_scope) = match chain {
+    // A calibrated robot's nonlinear error needs its identification (the Monte Carlo of
+    // `crate::verify::calibrated`); the nominal chain's nonlinear values do not describe it.
+    let (nonlinear_max, nonlinear_scope) = match chain.filter(|_| problem.calibration().is_none()) {
         None => (None, NonlinearScope::None),
         Some(_) => {
             let limit = options.nonlinear_limit.max(2);

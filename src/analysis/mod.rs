@@ -192,7 +192,7 @@ pub fn analyze(problem: &Problem, settings: &Settings, per_case: PerCase) -> Ana
                     sets: &sets,
                     all: &all,
                     range,
-                    rows: RowBuffer::new(chain.dof()),
+                    rows: RowBuffer::new(chain.dof()).with_transform(problem.jacobian_transform()),
                     case: 0,
                     linear: [ErrorValue {
                         position: 0.0,
@@ -294,7 +294,8 @@ pub fn analyze(problem: &Problem, settings: &Settings, per_case: PerCase) -> Ana
         .map(|s| s.name().to_string())
         .collect();
     let (no_influence, dependent) = structure(problem, &total.column_max, &all, count);
-    Analysis {
+    let calibrated = problem.calibration().is_some();
+    let mut analysis = Analysis {
         settings: *settings,
         case_count: count,
         repeatability,
@@ -308,6 +309,26 @@ pub fn analyze(problem: &Problem, settings: &Settings, per_case: PerCase) -> Ana
         exact,
         no_influence,
         dependent,
+    };
+    if calibrated {
+        strip_nonlinear(&mut analysis);
+    }
+    analysis
+}
+
+/// Drops the nonlinear figures: those of a calibrated problem would be the nominal chain's,
+/// uncompensated, while its linear figures are after calibration.
+fn strip_nonlinear(a: &mut Analysis) {
+    for s in [&mut a.repeatability, &mut a.accuracy, &mut a.static_accuracy] {
+        s.max_nonlinear = None;
+    }
+    let rows = a.worst_cases.iter_mut().map(|(_, r)| r);
+    for r in rows.chain(a.per_case.iter_mut().flatten()) {
+        r.repeatability.nonlinear = None;
+        r.accuracy.nonlinear = None;
+    }
+    for r in &mut a.degree_of_influence {
+        r.accuracy_nonlinear = None;
     }
 }
 

@@ -15,6 +15,13 @@ pub struct Case {
     pub orientation: Option<DMatrix<f64>>,
 }
 
+/// A change of the parameter Jacobian applied to every pose's rows (the residual Jacobian of a
+/// calibration, [`crate::calibration`]). `scratch` is reused from pose to pose.
+pub trait JacobianTransform: Send + Sync + std::fmt::Debug {
+    /// Replaces `j` (6 × S) by its transform.
+    fn apply(&self, j: &mut Matrix6xX<f64>, scratch: &mut Vec<f64>);
+}
+
 /// The rows of one chain pose at a time, in buffers reused from pose to pose, so that a pass over
 /// many poses allocates nothing per pose.
 #[derive(Clone, Debug)]
@@ -23,6 +30,8 @@ pub(crate) struct RowBuffer {
     jacobian: Matrix6xX<f64>,
     position: DMatrix<f64>,
     orientation: DMatrix<f64>,
+    transform: Option<std::sync::Arc<dyn JacobianTransform>>,
+    scratch: Vec<f64>,
 }
 
 impl RowBuffer {
@@ -34,18 +43,33 @@ impl RowBuffer {
             jacobian: Matrix6xX::zeros(s),
             position: DMatrix::zeros(3, s),
             orientation: DMatrix::zeros(3, s),
+            transform: None,
+            scratch: Vec::new(),
+        }
+    }
+
+    /// The same buffers with `transform` applied to every Jacobian.
+    pub fn with_transform(mut self, transform: Option<std::sync::Arc<dyn JacobianTransform>>) -> Self {
+        self.transform = transform;
+        self
+    }
+
+    fn compute(&mut self, chain: &Chain, q: &[f64]) {
+        parameter_jacobian_into(chain, q, &mut self.ws, &mut self.jacobian);
+        if let Some(t) = &self.transform {
+            t.apply(&mut self.jacobian, &mut self.scratch);
         }
     }
 
     /// The parameter Jacobian of `chain` at `q` (6 × S, rows `[v; ω]`).
     pub fn jacobian(&mut self, chain: &Chain, q: &[f64]) -> &Matrix6xX<f64> {
-        parameter_jacobian_into(chain, q, &mut self.ws, &mut self.jacobian);
+        self.compute(chain, q);
         &self.jacobian
     }
 
     /// The position and orientation rows (3 × S each) of `chain` at `q`, as [`Case`] holds them.
     pub fn rows(&mut self, chain: &Chain, q: &[f64]) -> (&DMatrix<f64>, &DMatrix<f64>) {
-        parameter_jacobian_into(chain, q, &mut self.ws, &mut self.jacobian);
+        self.compute(chain, q);
         let j = self.jacobian.as_slice();
         let (p, o) = (
             self.position.as_mut_slice(),

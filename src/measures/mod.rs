@@ -135,7 +135,7 @@ mod case;
 pub(crate) mod nonlinear;
 mod value;
 
-pub use case::Case;
+pub use case::{Case, JacobianTransform};
 pub(crate) use case::RowBuffer;
 pub use value::{CaseFigures, ErrorValue, SetFigures, evaluate, linear_error, nonlinear_error};
 

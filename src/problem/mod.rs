@@ -5,6 +5,7 @@
 //! SI, resolves source names and checks every rule. Each failure is an [`InputError`] with the
 //! file, line, column and key path of the offending value.
 
+mod calibration;
 mod model;
 mod raw;
 mod region;
@@ -14,6 +15,7 @@ pub use model::{
     Allocatable, AllocationSpec, AnalysisSettings, CoverageOptions, LinearCase, Model, PoseSet,
     Problem, Region, SourceSpec, TaskSpec, WorkspaceSpec,
 };
+pub use calibration::CalibrationSpec;
 pub use region::{DEFAULT_MAX_ROUNDS, DEFAULT_TASK_COVERAGE, DEFAULT_TOLERANCE};
 
 use crate::error::{Error, InputError};
@@ -58,6 +60,13 @@ impl Problem {
         let mut raw: raw::RawProblem =
             serde_path_to_error::deserialize(de).map_err(|e| serde_error(&ctx, &e))?;
         let workspace = raw.workspace.take();
+        if let (Some(_), Some(c)) = (&workspace, &raw.calibration) {
+            return Err(ctx.at(
+                c.span(),
+                "calibration",
+                "a [calibration] is judged at the pose set; it cannot be combined with a [workspace] region yet (leave one of them out)",
+            ));
+        }
         let mut problem = validate::validate(raw, &mut ctx)?;
         if let Some(w) = &workspace {
             problem.workspace = Some(region::workspace(&ctx, w, &problem)?);

@@ -31,6 +31,7 @@ pub struct Problem {
     pub(super) analysis: AnalysisSettings,
     pub(super) allocation: Option<AllocationSpec>,
     pub(super) workspace: Option<WorkspaceSpec>,
+    pub(super) calibration: Option<super::CalibrationSpec>,
 }
 
 /// The `[workspace]` section: the region the targets must hold over, and how it is searched.
@@ -398,7 +399,9 @@ impl Problem {
     }
 
     /// The linear error model at case `i`: the position and orientation rows of the parameter
-    /// Jacobian at pose `i` of a chain, or the rows of requirement `i` of a linear model.
+    /// Jacobian at pose `i` of a chain (the residual Jacobian after calibration when the problem
+    /// has a `[calibration]`, [`crate::calibration`]), or the rows of requirement `i` of a linear
+    /// model.
     ///
     /// # Panics
     /// If `i` is out of range.
@@ -408,6 +411,9 @@ impl Problem {
                 let q = poses.q(i);
                 let mut j = Matrix6xX::zeros(source_count(chain.dof()));
                 parameter_jacobian_into(chain, q, ws, &mut j);
+                if let Some(c) = &self.calibration {
+                    c.linear().residual_into(&mut j, &mut Vec::new());
+                }
                 let rows = |from: usize| DMatrix::from_fn(3, j.ncols(), |r, c| j[(from + r, c)]);
                 Case {
                     q: Some(q.to_vec()),
@@ -491,6 +497,30 @@ impl Problem {
             analysis: self.analysis,
             allocation: None,
             workspace: None,
+            calibration: self.calibration.clone(),
+        }
+    }
+
+    /// The `[calibration]` section, if the file has one (chains only).
+    pub fn calibration(&self) -> Option<&super::CalibrationSpec> {
+        self.calibration.as_ref()
+    }
+
+    /// The residual-Jacobian transform of the calibration, for row buffers.
+    pub(crate) fn jacobian_transform(
+        &self,
+    ) -> Option<std::sync::Arc<dyn crate::measures::JacobianTransform>> {
+        self.calibration.as_ref().map(|c| {
+            let arc: std::sync::Arc<dyn crate::measures::JacobianTransform> = c.linear_arc();
+            arc
+        })
+    }
+
+    /// The same problem without its calibration: the robot as built, uncompensated.
+    pub fn uncalibrated(&self) -> Problem {
+        Problem {
+            calibration: None,
+            ..self.clone()
         }
     }
 }

@@ -347,6 +347,8 @@ table!(
     RawCase,
     RawTolerancesJson,
     RawToleranceJson,
+    RawCalibration,
+    RawNoise,
 );
 
 #[derive(Debug, Deserialize)]
@@ -364,6 +366,7 @@ pub(crate) struct RawProblem {
     pub analysis: Option<RawAnalysis>,
     pub allocation: Option<Spanned<RawAllocation>>,
     pub workspace: Option<Spanned<RawWorkspace>>,
+    pub calibration: Option<Spanned<RawCalibration>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -656,4 +659,45 @@ pub(crate) fn num(v: f64) -> String {
     let s = format!("{v:.9}");
     let s = s.trim_end_matches('0').trim_end_matches('.');
     if s == "-0" { "0".into() } else { s.into() }
+}
+
+/// `[calibration]`: what is identified, from which poses and measurements.
+#[derive(Debug, Deserialize)]
+#[serde(remote = "Self", deny_unknown_fields)]
+#[serde(
+    expecting = "a table [calibration] with `sources`, [calibration.poses], and optionally `measure`, `rank_tolerance`, [calibration.noise]"
+)]
+pub(crate) struct RawCalibration {
+    /// `"theta"`, `"static"`, or a list of source and group names; checked in validation.
+    pub sources: Spanned<toml::Value>,
+    pub poses: Spanned<RawPoses>,
+    pub measure: Option<Word<crate::calibration::Measured>>,
+    pub rank_tolerance: Option<Spanned<f64>>,
+    pub noise: Option<Spanned<RawNoise>>,
+}
+
+impl Keyword for crate::calibration::Measured {
+    const WORDS: &'static [(&'static str, Self)] = &[
+        ("position", crate::calibration::Measured::Position),
+        ("pose", crate::calibration::Measured::Pose),
+    ];
+}
+
+impl Keyword for crate::calibration::NoiseKind {
+    const WORDS: &'static [(&'static str, Self)] = &[
+        ("bound", crate::calibration::NoiseKind::Bound),
+        ("sigma", crate::calibration::NoiseKind::Sigma),
+    ];
+}
+
+/// `[calibration.noise]`: per axis, as a bound or a σ.
+#[derive(Debug, Deserialize)]
+#[serde(remote = "Self", deny_unknown_fields)]
+#[serde(
+    expecting = "a table such as { kind = \"bound\", position = \"0.02 mm\", orientation = \"0.001 deg\" }"
+)]
+pub(crate) struct RawNoise {
+    pub kind: Option<Word<crate::calibration::NoiseKind>>,
+    pub position: Option<Qty>,
+    pub orientation: Option<Qty>,
 }

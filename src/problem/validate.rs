@@ -375,6 +375,7 @@ pub(crate) fn validate(raw: RawProblem, ctx: &mut Ctx<'_>) -> Result<Problem, Er
         ),
     };
 
+    let mut calibration = None;
     let (model, sources, tolerances, chain) = match (&raw.chain, &raw.linear) {
         (Some(_), Some(l)) => {
             return Err(ctx.at(
@@ -402,6 +403,15 @@ pub(crate) fn validate(raw: RawProblem, ctx: &mut Ctx<'_>) -> Result<Problem, Er
                 c.get_ref().tool.is_some(),
             )?;
             let poses = poses(ctx, raw.poses.as_ref(), &chain, &limit_spans)?;
+            if let Some(c) = &raw.calibration {
+                calibration = Some(super::calibration::validate(
+                    ctx,
+                    c,
+                    &chain,
+                    &srcs,
+                    &limit_spans,
+                )?);
+            }
             (
                 Model::Chain {
                     chain: chain.clone(),
@@ -424,6 +434,13 @@ pub(crate) fn validate(raw: RawProblem, ctx: &mut Ctx<'_>) -> Result<Problem, Er
                         format!("a [linear] problem has no [{section}] section; each parameter entry carries its tolerance"),
                     ));
                 }
+            }
+            if let Some(c) = &raw.calibration {
+                return Err(ctx.at(
+                    c.span(),
+                    "calibration",
+                    "a [linear] problem has no kinematics to calibrate; [calibration] needs a [chain]",
+                ));
             }
             let (cases, srcs, tol) = linear(ctx, l)?;
             (Model::Linear { cases }, srcs, tol, None)
@@ -461,6 +478,7 @@ pub(crate) fn validate(raw: RawProblem, ctx: &mut Ctx<'_>) -> Result<Problem, Er
         analysis,
         allocation,
         workspace: None,
+        calibration,
     })
 }
 
@@ -472,7 +490,7 @@ fn joint_dimension(kind: JointKind) -> Dimension {
 }
 
 /// Per link, where its `limits` are written, if they are.
-type LimitSpans = Vec<Option<Range<usize>>>;
+pub(super) type LimitSpans = Vec<Option<Range<usize>>>;
 
 /// A linear model's cases, its sources, and their tolerances.
 type LinearParts = (Vec<LinearCase>, Vec<Source>, Vec<Option<f64>>);
@@ -623,6 +641,17 @@ fn poses(
     chain: &Chain,
     limit_spans: &LimitSpans,
 ) -> Result<PoseSet, Error> {
+    poses_at(ctx, raw, chain, limit_spans, "poses")
+}
+
+/// [`poses`] of the section at `prefix` (`poses`, `calibration.poses`).
+pub(super) fn poses_at(
+    ctx: &Ctx<'_>,
+    raw: Option<&Spanned<RawPoses>>,
+    chain: &Chain,
+    limit_spans: &LimitSpans,
+    prefix: &str,
+) -> Result<PoseSet, Error> {
     let n = chain.dof();
     let mut out = PoseSet::new(n);
     let Some(raw) = raw else {
@@ -679,18 +708,18 @@ fn poses(
         Ok(joints)
     };
     for (i, q) in p.list.iter().flatten().enumerate() {
-        out.push_listed(&read(q, &format!("poses.list[{i}]"))?);
+        out.push_listed(&read(q, &format!("{prefix}.list[{i}]"))?);
     }
     for (name, q) in p.named.iter().flat_map(|e| &e.0) {
-        out.push_named(name.clone(), &read(q, &format!("poses.named.{name}"))?);
+        out.push_named(name.clone(), &read(q, &format!("{prefix}.named.{name}"))?);
     }
     if let Some(r) = &p.random {
-        random_poses(ctx, r, chain, &mut out)?;
+        random_poses(ctx, r, chain, &mut out, prefix)?;
     }
     if out.is_empty() {
         return Err(ctx.at(
             raw.span(),
-            "poses",
+            prefix,
             "expected at least one pose: give `list`, `named` or `random`, or leave out [poses] for the zero pose",
         ));
     }
@@ -706,6 +735,7 @@ fn random_poses(
     r: &Spanned<RawRandom>,
     chain: &Chain,
     out: &mut PoseSet,
+    prefix: &str,
 ) -> Result<(), Error> {
     use rand_xoshiro::rand_core::{RngCore, SeedableRng};
     let raw = r.get_ref();
@@ -713,7 +743,7 @@ fn random_poses(
     if !(1..=MAX_RANDOM_POSES).contains(&count) {
         return Err(ctx.at(
             raw.count.span(),
-            "poses.random.count",
+            format!("{prefix}.random.count"),
             format!("expected a count from 1 to {MAX_RANDOM_POSES}, found {count}"),
         ));
     }
@@ -722,7 +752,7 @@ fn random_poses(
     if values > limits::MAX_RANDOM_JOINT_VALUES {
         return Err(ctx.at(
             raw.count.span(),
-            "poses.random.count",
+            format!("{prefix}.random.count"),
             format!(
                 "expected at most {} random joint values (count × joints), found {count} × {} = {values}",
                 limits::MAX_RANDOM_JOINT_VALUES,
@@ -738,7 +768,7 @@ fn random_poses(
             (None, JointKind::Prismatic) => {
                 return Err(ctx.at(
                     r.span(),
-                    "poses.random",
+                    format!("{prefix}.random"),
                     format!(
                         "joint {} is prismatic and has no limits to sample within: give chain.links[{j}].limits",
                         j + 1

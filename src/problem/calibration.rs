@@ -1,0 +1,225 @@
+//! The `[calibration]` section: the sources a calibration identifies, its poses, what it
+//! measures and how noisily, validated into a [`CalibrationSpec`] that holds the linear model
+//! ([`crate::calibration::LinearCalibration`]).
+
+use super::model::PoseSet;
+use super::raw::{RawCalibration, RawQty};
+use super::validate::{Ctx, LimitSpans, poses_at};
+use crate::calibration::{DEFAULT_RANK_TOLERANCE, LinearCalibration, Measured, Noise, NoiseKind};
+use crate::error::Error;
+use crate::error_model::{Group, Source};
+use crate::kinematics::Chain;
+use crate::limits;
+use crate::units::Dimension;
+use std::sync::Arc;
+use toml::Spanned;
+
+/// A validated `[calibration]`: its poses and its linear model.
+#[derive(Clone, Debug)]
+pub struct CalibrationSpec {
+    pub(super) poses: PoseSet,
+    pub(super) linear: Arc<LinearCalibration>,
+    /// What `sources` said, for reports: `theta`, `static`, or the list as written.
+    pub(super) sources_text: String,
+}
+
+impl CalibrationSpec {
+    /// The calibration poses.
+    pub fn poses(&self) -> &PoseSet {
+        &self.poses
+    }
+
+    /// The linear model: calibrated sources, pseudoinverse, residual and noise.
+    pub fn linear(&self) -> &LinearCalibration {
+        &self.linear
+    }
+
+    /// A shared handle on the linear model.
+    pub fn linear_arc(&self) -> Arc<LinearCalibration> {
+        Arc::clone(&self.linear)
+    }
+
+    /// The `sources` key as written: `theta`, `static`, or a list of names.
+    pub fn sources_text(&self) -> &str {
+        &self.sources_text
+    }
+}
+
+/// Validates `[calibration]` of a chain problem with sources `srcs`.
+pub(super) fn validate(
+    ctx: &Ctx<'_>,
+    raw: &Spanned<RawCalibration>,
+    chain: &Chain,
+    srcs: &[Source],
+    limit_spans: &LimitSpans,
+) -> Result<CalibrationSpec, Error> {
+    let r = raw.get_ref();
+    let (calibrated, sources_text) = calibrated_sources(ctx, &r.sources, srcs)?;
+    let poses = poses_at(
+        ctx,
+        Some(&r.poses),
+        chain,
+        limit_spans,
+        "calibration.poses",
+    )?;
+    let measured = r.measure.map_or(Measured::Position, |w| w.0);
+    let rank_tolerance = match &r.rank_tolerance {
+        None => DEFAULT_RANK_TOLERANCE,
+        Some(t) => {
+            let v = *t.get_ref();
+            if !(v.is_finite() && v > 0.0 && v < 1.0) {
+                return Err(ctx.at(
+                    t.span(),
+                    "calibration.rank_tolerance",
+                    format!(
+                        "expected a relative tolerance between 0 and 1 (exclusive), found {}",
+                        super::raw::num(v)
+                    ),
+                ));
+            }
+            v
+        }
+    };
+    let mut noise = Noise::NONE;
+    if let Some(n) = &r.noise {
+        let n = n.get_ref();
+        noise.kind = n.kind.map_or(NoiseKind::Bound, |w| w.0);
+        let read = |q: &Spanned<RawQty>, dim: Dimension, key: &str| -> Result<f64, Error> {
+            let v = ctx.finite(q, dim, key)?;
+            if !(0.0..=limits::geometry(dim)).contains(&v) {
+                return Err(ctx.at(
+                    q.span(),
+                    key,
+                    format!(
+                        "expected a non-negative noise of at most {}, found {}",
+                        limits::geometry_text(dim),
+                        q.get_ref()
+                    ),
+                ));
+            }
+            Ok(v)
+        };
+        if let Some(p) = &n.position {
+            noise.position = read(p, Dimension::Length, "calibration.noise.position")?;
+        }
+        if let Some(o) = &n.orientation {
+            if measured == Measured::Position {
+                return Err(ctx.at(
+                    o.span(),
+                    "calibration.noise.orientation",
+                    "the calibration measures the tool position only (measure = \"position\"); orientation noise needs measure = \"pose\"",
+                ));
+            }
+            noise.orientation = read(o, Dimension::Angle, "calibration.noise.orientation")?;
+        }
+    }
+    let q: Vec<&[f64]> = (0..poses.len()).map(|i| poses.q(i)).collect();
+    let linear = LinearCalibration::new(chain, &q, &calibrated, measured, noise, rank_tolerance);
+    Ok(CalibrationSpec {
+        poses,
+        linear: Arc::new(linear),
+        sources_text,
+    })
+}
+
+/// The calibrated source indices of `sources = "theta" | "static" | [names]`.
+fn calibrated_sources(
+    ctx: &Ctx<'_>,
+    raw: &Spanned<toml::Value>,
+    srcs: &[Source],
+) -> Result<(Vec<usize>, String), Error> {
+    const KEY: &str = "calibration.sources";
+    let expected = "expected \"theta\" (the joint zero offsets), \"static\" (every static source) or a list of source and group names such as [\"theta\", \"a2\", \"tool\"]";
+    let group_of = |name: &str| Group::STATIC.into_iter().find(|g| g.name() == name);
+    let mut out: Vec<usize> = Vec::new();
+    let mut add_name = |name: &str, span: std::ops::Range<usize>, key: String| -> Result<(), Error> {
+        if name == "static" {
+            out.extend(
+                srcs.iter()
+                    .enumerate()
+                    .filter(|(_, s)| !s.is_joint_resolution())
+                    .map(|(i, _)| i),
+            );
+            return Ok(());
+        }
+        if let Some(g) = group_of(name) {
+            out.extend(
+                srcs.iter()
+                    .enumerate()
+                    .filter(|(_, s)| s.group == g)
+                    .map(|(i, _)| i),
+            );
+            return Ok(());
+        }
+        match srcs.iter().position(|s| s.name == name) {
+            Some(i) if srcs[i].is_joint_resolution() => Err(ctx.at(
+                span,
+                key,
+                format!(
+                    "{name} is a joint resolution: it changes from move to move, so a calibration cannot identify it (count it in [calibration.noise] instead)"
+                ),
+            )),
+            Some(i) => {
+                out.push(i);
+                Ok(())
+            }
+            None => {
+                let names: Vec<&str> = srcs
+                    .iter()
+                    .filter(|s| !s.is_joint_resolution())
+                    .map(|s| s.name.as_str())
+                    .collect();
+                Err(ctx.at(
+                    span,
+                    key,
+                    format!(
+                        "unknown source or group {name:?}; expected static, a group ({}) or a source ({})",
+                        Group::STATIC.map(|g| g.name()).join(", "),
+                        names.join(", ")
+                    ),
+                ))
+            }
+        }
+    };
+    let text = match raw.get_ref() {
+        toml::Value::String(s) if s == "theta" || s == "static" => {
+            add_name(s, raw.span(), KEY.into())?;
+            s.clone()
+        }
+        toml::Value::Array(items) if !items.is_empty() => {
+            let mut words = Vec::new();
+            for (i, item) in items.iter().enumerate() {
+                let toml::Value::String(name) = item else {
+                    return Err(ctx.at(
+                        raw.span(),
+                        format!("{KEY}[{i}]"),
+                        format!("expected a source or group name, found {}", item.type_str()),
+                    ));
+                };
+                add_name(name, raw.span(), format!("{KEY}[{i}]"))?;
+                words.push(name.clone());
+            }
+            words.join(", ")
+        }
+        toml::Value::Array(_) => {
+            return Err(ctx.at(raw.span(), KEY, format!("{expected}, found an empty list")));
+        }
+        other => {
+            let found = match other {
+                toml::Value::String(s) => format!("{s:?}"),
+                v => v.type_str().to_string(),
+            };
+            return Err(ctx.at(raw.span(), KEY, format!("{expected}, found {found}")));
+        }
+    };
+    out.sort_unstable();
+    out.dedup();
+    if out.is_empty() {
+        return Err(ctx.at(
+            raw.span(),
+            KEY,
+            "no source to calibrate: every source named is missing from this chain",
+        ));
+    }
+    Ok((out, text))
+}
