@@ -72,11 +72,15 @@ impl<'a> Presolved<'a> {
                 format!("expected a position target from {lo:e} m to {hi:e} m, found {target:e} m"),
             ));
         }
-        let targets = Targets {
-            position: target,
-            orientation: spec.target_orientation,
-            repeatability: spec.target_repeatability,
-        };
+        let targets = calibrated_targets(
+            problem,
+            settings.measure,
+            Targets {
+                position: target,
+                orientation: spec.target_orientation,
+                repeatability: spec.target_repeatability,
+            },
+        )?;
         let eval = Evaluator::new(problem, settings, targets);
         let sources = problem.sources();
         let s = sources.len();
@@ -225,4 +229,40 @@ impl<'a> Presolved<'a> {
             from_solver,
         }
     }
+}
+
+/// The targets the residual error must meet when the problem is calibrated: each accuracy
+/// target less the largest noise figure over the pose set ([`crate::calibration::allowance`]),
+/// so that the residual and the noise together meet the target at every pose (repeatability is
+/// not changed by calibration). Without a calibration, `targets`.
+fn calibrated_targets(
+    problem: &Problem,
+    measure: Measure,
+    targets: Targets,
+) -> Result<Targets, Error> {
+    if problem.calibration().is_none() {
+        return Ok(targets);
+    }
+    let noise = problem.calibration_noise_max(measure);
+    let left = |target: f64, noise: f64, what: &str, unit: &str| -> Result<f64, Error> {
+        crate::calibration::allowance(measure, target, noise).ok_or_else(|| {
+            InputError::at_key(
+                problem.file(),
+                "calibration.noise",
+                format!(
+                    "the calibration's measurement noise alone gives a {what} error of {noise:e} {unit} at some pose under the {} measure, which is not below the {what} target of {target:e} {unit}",
+                    measure.name()
+                ),
+            )
+            .into()
+        })
+    };
+    Ok(Targets {
+        position: left(targets.position, noise.position, "position", "m")?,
+        orientation: match targets.orientation {
+            Some(t) => Some(left(t, noise.orientation, "orientation", "rad")?),
+            None => None,
+        },
+        repeatability: targets.repeatability,
+    })
 }

@@ -5,7 +5,9 @@
 use super::model::PoseSet;
 use super::raw::{RawCalibration, RawQty};
 use super::validate::{Ctx, LimitSpans, poses_at};
-use crate::calibration::{DEFAULT_RANK_TOLERANCE, LinearCalibration, Measured, Noise, NoiseKind};
+use crate::calibration::{
+    DEFAULT_RANK_TOLERANCE, LinearCalibration, Measured, Noise, NoiseFigure, NoiseKind,
+};
 use crate::error::Error;
 use crate::error_model::{Group, Source};
 use crate::kinematics::Chain;
@@ -222,4 +224,38 @@ fn calibrated_sources(
         ));
     }
     Ok((out, text))
+}
+
+impl super::Problem {
+    /// The largest noise figure of the calibration over the pose set under `measure` (zero
+    /// without a calibration or without noise), computed from each pose's parameter Jacobian.
+    pub fn calibration_noise_max(&self, measure: crate::measures::Measure) -> NoiseFigure {
+        use rayon::prelude::*;
+        let (Some(spec), Some(chain), Some(poses)) = (self.calibration(), self.chain(), self.poses())
+        else {
+            return NoiseFigure::default();
+        };
+        let linear = spec.linear();
+        if linear.noise.is_zero() {
+            return NoiseFigure::default();
+        }
+        (0..poses.len())
+            .into_par_iter()
+            .map_init(
+                || {
+                    (
+                        crate::error_model::JacobianWorkspace::new(),
+                        nalgebra::Matrix6xX::zeros(crate::error_model::source_count(chain.dof())),
+                    )
+                },
+                |(ws, j), i| {
+                    crate::error_model::parameter_jacobian_into(chain, poses.q(i), ws, j);
+                    linear.noise_figure(&linear.noise_axes(j), measure)
+                },
+            )
+            .reduce(NoiseFigure::default, |a, b| NoiseFigure {
+                position: a.position.max(b.position),
+                orientation: a.orientation.max(b.orientation),
+            })
+    }
 }

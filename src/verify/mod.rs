@@ -34,6 +34,7 @@
 //! percentiles come from fixed fine histograms (see [`ErrorStats`] for the resolution), which
 //! exist for one block of poses at a time, with a bounded batch of pieces alive at once.
 
+pub mod calibrated;
 mod robot;
 mod stream;
 #[cfg(test)]
