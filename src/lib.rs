@@ -57,6 +57,7 @@
 
 pub mod allocate;
 pub mod analysis;
+pub mod calibrated;
 pub mod calibration;
 pub mod check;
 pub mod conic;

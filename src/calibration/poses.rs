@@ -79,6 +79,8 @@ pub struct Candidates {
     blocks: Vec<DMatrix<f64>>,
     rank: usize,
     columns: usize,
+    /// The column norms over the candidates (the scaling).
+    norms: Vec<f64>,
 }
 
 impl Candidates {
@@ -117,6 +119,7 @@ impl Candidates {
             blocks,
             rank,
             columns: c,
+            norms: norms.iter().map(|n| n.sqrt()).collect(),
         }
     }
 
@@ -133,6 +136,30 @@ impl Candidates {
     /// The rank the criteria count.
     pub fn rank(&self) -> usize {
         self.rank
+    }
+
+    /// The observability of other poses' blocks (unscaled, as given to [`Self::new`]) under
+    /// the candidates' scaling, so that it compares with theirs.
+    pub fn observability_of(&self, blocks: &[DMatrix<f64>]) -> Observability {
+        let scaled: Vec<DMatrix<f64>> = blocks
+            .iter()
+            .map(|b| {
+                let mut b = b.clone();
+                for (k, &n) in self.norms.iter().enumerate() {
+                    if n > 0.0 {
+                        b.column_mut(k).scale_mut(1.0 / n);
+                    }
+                }
+                b
+            })
+            .collect();
+        let other = Candidates {
+            blocks: scaled,
+            rank: self.rank,
+            columns: self.columns,
+            norms: self.norms.clone(),
+        };
+        other.observability(&(0..blocks.len()).collect::<Vec<_>>())
     }
 
     fn information(&self, chosen: &[usize]) -> DMatrix<f64> {

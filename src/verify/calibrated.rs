@@ -26,7 +26,6 @@ use crate::error::{Error, InputError};
 use crate::kinematics::Chain;
 use crate::measures::Distribution;
 use crate::problem::Problem;
-use crate::workspace::ChainModel;
 use nalgebra::{DMatrix, Matrix6xX};
 use rand::{Rng, SeedableRng};
 use rand_distr::StandardNormal;
