@@ -83,6 +83,9 @@ pub fn run_allocate(args: &AllocateArgs) -> Result<u8, Error> {
         pose_set_only: args.pose_set_only,
         ..Request::default()
     };
+    if problem.calibration().is_some() {
+        return run_calibrated(args, &problem, &request, out);
+    }
     let bar = args.verify.and_then(super::verify::progress_bar);
     let progress = super::verify::progress(&bar);
     let outcome = workflow::allocate(&problem, &request, bar.as_ref().map(|_| &progress as _))?;
@@ -100,6 +103,39 @@ pub fn run_allocate(args: &AllocateArgs) -> Result<u8, Error> {
     } else {
         // An earlier good result in the file is worth more than this one.
         let status = outcome.allocation.status.name();
+        out.withhold(&text, &format!("the allocation is {status}"))?;
+    }
+    Ok(code)
+}
+
+/// `allocate` of a problem with a `[calibration]`: the calibrated allocation, the uncalibrated
+/// one beside it and, with `--verify`, the loop of the simulated check.
+fn run_calibrated(
+    args: &AllocateArgs,
+    problem: &tolalloc::Problem,
+    request: &Request,
+    out: Destination,
+) -> Result<u8, Error> {
+    use tolalloc::report::calibration as cal;
+    let o = tolalloc::calibrated::allocate(problem, request)?;
+    let text = match args.format.format {
+        Format::Table => {
+            let mut text = report::table(problem, &o.outcome);
+            cal::allocation_text(problem, &o, &mut text);
+            text
+        }
+        Format::Json => cal::with_key(
+            &report::json(problem, &o.outcome),
+            "calibration",
+            cal::allocation_json(problem, &o),
+        ),
+        Format::Csv => report::csv(problem, &o.outcome.allocation),
+    };
+    let code = o.exit_code();
+    if code == 0 {
+        out.commit(&text)?;
+    } else {
+        let status = o.outcome.allocation.status.name();
         out.withhold(&text, &format!("the allocation is {status}"))?;
     }
     Ok(code)

@@ -8,6 +8,7 @@ use tolalloc::analysis::{PerCase, analyze};
 use tolalloc::exchange;
 use tolalloc::measures::Settings;
 use tolalloc::report::analysis::{to_csv, to_json, to_text};
+use tolalloc::report::calibration;
 use tolalloc::report::workspace::{survey_json, survey_text};
 
 /// The most poses `--format json` lists one by one without `--all-poses`.
@@ -62,10 +63,20 @@ pub fn run(args: &AnalyzeArgs) -> Result<u8, Error> {
     } else {
         None
     };
-    let analysis = analyze(&problem, &settings, per_case);
+    let calibrated = match problem.calibration() {
+        Some(_) => Some(tolalloc::calibrated::analyze(&problem, &settings, per_case)?),
+        None => None,
+    };
+    let analysis = match &calibrated {
+        Some(c) => c.calibrated.clone(),
+        None => analyze(&problem, &settings, per_case),
+    };
     let text = match format {
         Format::Table => {
             let mut text = to_text(&problem, &analysis);
+            if let Some(c) = &calibrated {
+                calibration::analysis_text(&problem, c, &mut text);
+            }
             if let Some(s) = &survey {
                 text.push('\n');
                 survey_text(&problem, s, &mut text);
@@ -75,7 +86,15 @@ pub fn run(args: &AnalyzeArgs) -> Result<u8, Error> {
         Format::Json => {
             let mut doc = to_json(&problem, &analysis);
             doc.workspace = survey.as_ref().map(|s| survey_json(&problem, s));
-            serde_json::to_string_pretty(&doc).expect("the analysis serialises") + "\n"
+            let text = serde_json::to_string_pretty(&doc).expect("the analysis serialises") + "\n";
+            match &calibrated {
+                Some(c) => calibration::with_key(
+                    &text,
+                    "calibration",
+                    calibration::analysis_json(&problem, c),
+                ),
+                None => text,
+            }
         }
         Format::Csv => to_csv(&problem, &analysis),
     };

@@ -3,6 +3,7 @@
 
 mod allocate;
 mod analyze;
+mod calibration;
 mod output;
 mod verify;
 
@@ -39,6 +40,8 @@ pub enum Command {
     Pareto(allocate::ParetoArgs),
     /// Monte Carlo of as-built robots on the nonlinear kinematics.
     Verify(verify::VerifyArgs),
+    /// Choose calibration poses that identify the calibrated sources best.
+    CalibrationPoses(calibration::CalibrationPosesArgs),
 }
 
 /// `--measure`, where a command takes it.
@@ -119,6 +122,7 @@ pub fn run(cli: Cli) -> Result<u8, Error> {
         Command::Allocate(args) => allocate::run_allocate(&args),
         Command::Pareto(args) => allocate::run_pareto(&args),
         Command::Verify(args) => verify::run(&args),
+        Command::CalibrationPoses(args) => calibration::run(&args),
     }
 }
 

@@ -30,6 +30,9 @@ pub struct VerifyArgs {
     /// Write an SVG histogram of the position error to this path.
     #[arg(long, value_name = "PATH.svg")]
     pub histogram: Option<PathBuf>,
+    /// Gauss-Newton steps of each simulated calibration (problems with a [calibration]).
+    #[arg(long, default_value_t = tolalloc::verify::calibrated::DEFAULT_ITERATIONS as u64, value_parser = count(50))]
+    pub iterations: u64,
 }
 
 /// A progress bar only for a person watching: stderr a terminal and not under CI.
@@ -61,6 +64,9 @@ pub fn run(args: &VerifyArgs) -> Result<u8, Error> {
     let histogram = Destination::prepare(args.histogram.as_deref(), "--histogram", &[&args.file])?;
     let problem = load(&args.file, Some(&args.tolerances))?;
     let distribution = args.distribution.resolve(problem.analysis().distribution)?;
+    if problem.calibration().is_some() {
+        return run_calibrated(args, &problem, distribution);
+    }
     let bar = progress_bar(args.samples);
     let progress = progress(&bar);
     let options = MonteCarloOptions {
@@ -81,5 +87,43 @@ pub fn run(args: &VerifyArgs) -> Result<u8, Error> {
     emit(&text)?;
     let target = problem.allocation().map(|s| s.target_position);
     histogram.commit_file(|| histogram_svg(&mc, target, units.length))?;
+    Ok(0)
+}
+
+/// `verify` of a problem with a `[calibration]`: the Monte Carlo of calibrated robots.
+fn run_calibrated(
+    args: &VerifyArgs,
+    problem: &tolalloc::Problem,
+    distribution: tolalloc::measures::Distribution,
+) -> Result<u8, Error> {
+    use tolalloc::report::calibration as cal;
+    if args.histogram.is_some() {
+        return Err(Error::argument(
+            "--histogram",
+            "the Monte Carlo with simulated calibration has no histogram yet: leave out --histogram",
+        ));
+    }
+    let r = tolalloc::calibrated::verify(
+        problem,
+        args.samples,
+        args.seed,
+        distribution,
+        args.iterations as usize,
+    )?;
+    let text = match args.format.format {
+        Format::Table => {
+            let mut text = String::new();
+            cal::monte_carlo_text(problem, &r, &mut text);
+            text
+        }
+        Format::Json => tolalloc::report::json_text(&cal::monte_carlo_json(problem, &r)),
+        Format::Csv => {
+            return Err(Error::argument(
+                "--format",
+                "the Monte Carlo with simulated calibration is reported as table or json",
+            ));
+        }
+    };
+    emit(&text)?;
     Ok(0)
 }

@@ -3,6 +3,7 @@
 
 pub mod allocation;
 pub mod analysis;
+pub mod calibration;
 pub mod histogram_svg;
 pub mod monte_carlo;
 pub mod pareto_svg;
