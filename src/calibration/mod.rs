@@ -47,7 +47,8 @@
 //!
 //! # Rank deficiency
 //! The columns of `A_c` are scaled to unit norm (`D` = diag(1/‖A_c,k‖)) so that lengths and
-//! angles compare, and `A_c D = U Σ Vᵀ`. Singular values below `rank_tolerance · σ_max`
+//! angles compare (a column of norm at most `rank_tolerance` times the largest counts as zero,
+//! `D_kk = 0`: the measurements do not see that source), and `A_c D = U Σ Vᵀ`. Singular values below `rank_tolerance · σ_max`
 //! ([`DEFAULT_RANK_TOLERANCE`] unless the file says otherwise) count as zero, and
 //! `A_c⁺ = D V Σ⁺ Uᵀ`. Each dropped direction `D v` is a combination of calibrated sources the
 //! poses cannot tell apart ([`Identification::unidentifiable`]); the identification still
@@ -405,11 +406,19 @@ fn pseudoinverse(
     rank_tolerance: f64,
 ) -> (DMatrix<f64>, Identification) {
     let (m, c) = (a.nrows(), calibrated.len());
-    let scale: Vec<f64> = calibrated
+    // A column that is zero to rounding (a source the measurements cannot see, such as a
+    // rotation about an axis through the measured point) is left out (scale 0), not scaled up
+    // to unit norm from rounding noise.
+    let norms: Vec<f64> = calibrated.iter().map(|&k| a.column(k).norm()).collect();
+    let largest = norms.iter().copied().fold(0.0, f64::max);
+    let scale: Vec<f64> = norms
         .iter()
-        .map(|&k| {
-            let n = a.column(k).norm();
-            if n > 0.0 { 1.0 / n } else { 1.0 }
+        .map(|&n| {
+            if n > rank_tolerance * largest && n > 0.0 {
+                1.0 / n
+            } else {
+                0.0
+            }
         })
         .collect();
     // Padded with zero rows to at least c rows, so that the thin SVD has c singular values and

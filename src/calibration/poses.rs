@@ -97,10 +97,19 @@ impl Candidates {
                 *n += b.column(k).norm_squared();
             }
         }
+        // Columns zero to rounding stay zero (see `LinearCalibration::new`).
+        let largest = norms.iter().copied().fold(0.0, f64::max);
+        for n in &mut norms {
+            if *n <= rank_tolerance * rank_tolerance * largest {
+                *n = 0.0;
+            }
+        }
         for b in &mut blocks {
             for (k, n) in norms.iter().enumerate() {
                 if *n > 0.0 {
                     b.column_mut(k).scale_mut(1.0 / n.sqrt());
+                } else {
+                    b.column_mut(k).fill(0.0);
                 }
             }
         }
@@ -148,6 +157,8 @@ impl Candidates {
                 for (k, &n) in self.norms.iter().enumerate() {
                     if n > 0.0 {
                         b.column_mut(k).scale_mut(1.0 / n);
+                    } else {
+                        b.column_mut(k).fill(0.0);
                     }
                 }
                 b

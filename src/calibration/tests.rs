@@ -314,3 +314,28 @@ fn nonlinear_identification_matches_the_linear_model_for_small_errors() {
         }
     }
 }
+
+/// A tool on the last joint's axis: its zero offset does not move the measured point, so from
+/// positions it is unidentifiable (its column is zero to rounding) and the pseudoinverse stays
+/// bounded instead of amplifying the rounding noise.
+#[test]
+fn a_source_the_measurements_cannot_see_is_unidentifiable() {
+    let mut chain = puma560();
+    chain.tool.p = Vector3::new(0.0, 0.0, 0.1);
+    let theta = group(&chain, Group::Theta);
+    let cal = LinearCalibration::new(
+        &chain,
+        &refs(&random_poses(20, 15)),
+        &theta,
+        Measured::Position,
+        Noise::NONE,
+        DEFAULT_RANK_TOLERANCE,
+    );
+    let id = &cal.identification;
+    assert_eq!(id.rank, 5);
+    assert_eq!(id.unidentifiable.len(), 1);
+    assert_eq!(id.unidentifiable[0].terms, vec![(theta[5], 1.0)]);
+    // ‖A_c⁺‖ is at most 1/(σ_min ‖column‖_min) of the kept columns: far from 1/rounding.
+    assert!(cal.pseudoinverse().amax() < 1e3);
+    assert!(cal.gain().row(5).amax() == 0.0);
+}
