@@ -10,9 +10,10 @@
 //! is asked for, [`allocate`] runs the Monte Carlo of calibrated robots
 //! ([`crate::verify::calibrated`]) on each allocation and compares it with the target in the
 //! measure's own terms: the largest simulated error for the paper and worst-case measures (which
-//! promise a bound), the RMS error for rss. If it misses, the position target the allocation
-//! works to is tightened by the ratio it missed by (at least 5 %) and the allocation is redone,
-//! up to [`MAX_ROUNDS`] allocations; a design whose simulation still misses is
+//! promise a bound), the RMS error for rss. If it misses, the upper bounds of the tolerances the
+//! calibration relaxed (against the uncalibrated allocation) are lowered below their allocated
+//! values by `√(target / simulated)` (at most 0.9: the second-order error grows with the square
+//! of the tolerances) and the allocation is redone, up to [`MAX_ROUNDS`] allocations; a design whose simulation still misses is
 //! [`Status::Unverified`] (exit 1). Every round is reported.
 
 use crate::allocate::{Allocation, Status};
@@ -133,7 +134,7 @@ fn combined_figures(problem: &Problem, settings: &Settings) -> (NoiseFigure, Err
 /// One allocation of the loop of the simulated check.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Round {
-    /// The position target the allocation worked to (m): the file's, then tightened.
+    /// The position target (m).
     pub target_position: f64,
     /// Its total cost, when it has a solution.
     pub cost: Option<f64>,
@@ -142,6 +143,8 @@ pub struct Round {
     pub simulated: Option<f64>,
     /// The simulation met the target.
     pub passed: Option<bool>,
+    /// Relaxed tolerances whose upper bounds were lowered for the next round (0 after the last).
+    pub capped: usize,
 }
 
 /// A tolerance the calibration relaxed against the uncalibrated allocation.
@@ -228,23 +231,22 @@ pub fn allocate(problem: &Problem, request: &Request) -> Result<CalibratedOutcom
     let measure = request.options.measure.unwrap_or(spec.measure);
     let noise = problem.calibration_noise_max(measure);
     let mut rounds = Vec::new();
-    let mut working = target;
+    let mut working = problem.clone();
     let mut monte_carlo = None;
     let outcome = loop {
-        let mut r = plain.clone();
-        r.options.target_position = Some(working);
-        let mut outcome = workflow::allocate(problem, &r, None)?;
+        let mut outcome = workflow::allocate(&working, &plain, None)?;
         let mut round = Round {
-            target_position: working,
+            target_position: target,
             cost: outcome.allocation.total_cost,
             simulated: None,
             passed: None,
+            capped: 0,
         };
         let Some(sim) = simulation.filter(|_| outcome.allocation.status.has_solution()) else {
             rounds.push(round);
             break outcome;
         };
-        let allocated = problem.with_tolerance_values(&outcome.allocation.tolerance_vector());
+        let allocated = working.with_tolerance_values(&outcome.allocation.tolerance_vector());
         let distribution = sim.distribution.unwrap_or(problem.analysis().distribution);
         let mut options = options_for(&allocated, sim.samples, sim.seed, distribution);
         options.target_position = Some(target);
@@ -261,16 +263,32 @@ pub fn allocate(problem: &Problem, request: &Request) -> Result<CalibratedOutcom
         let passed = figure <= target && orientation_ok;
         round.simulated = Some(figure);
         round.passed = Some(passed);
-        rounds.push(round);
         monte_carlo = Some(mc);
         if passed {
+            rounds.push(round);
             break outcome;
         }
-        if rounds.len() >= MAX_ROUNDS || !figure.is_finite() || figure <= 0.0 {
+        // The tolerances calibration relaxed, capped below their allocated values: the
+        // second-order error grows with their square, so by √(target / simulated), at most 0.9.
+        let factor = (target / figure).sqrt().min(0.9);
+        let caps: Vec<(usize, f64)> = outcome
+            .allocation
+            .tolerances
+            .iter()
+            .zip(&uncalibrated.tolerances)
+            .enumerate()
+            .filter(|(_, (c, u))| {
+                c.free && (!uncalibrated.status.has_solution() || c.value > u.value * (1.0 + 1e-6))
+            })
+            .map(|(s, (c, _))| (s, c.value * factor))
+            .collect();
+        round.capped = caps.len();
+        rounds.push(round);
+        if rounds.len() >= MAX_ROUNDS || !figure.is_finite() || caps.is_empty() {
             outcome.allocation.status = Status::Unverified;
             break outcome;
         }
-        working *= (target / figure).min(0.95);
+        working = working.with_upper_bounds(&caps);
     };
     Ok(CalibratedOutcome {
         outcome,

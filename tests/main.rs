@@ -3,6 +3,7 @@
 
 mod allocate_reports;
 mod binary;
+mod calibration;
 mod cli;
 mod cli_output;
 mod finite;

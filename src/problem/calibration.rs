@@ -259,3 +259,17 @@ impl super::Problem {
             })
     }
 }
+
+impl super::Problem {
+    /// The same problem with the upper allocation bound of each source in `caps` lowered to
+    /// the given value (SI), never below its lower bound; other sources unchanged.
+    pub(crate) fn with_upper_bounds(&self, caps: &[(usize, f64)]) -> super::Problem {
+        let mut p = self.clone();
+        for &(s, cap) in caps {
+            if let Some(a) = p.sources[s].allocation.as_mut() {
+                a.bounds.1 = cap.clamp(a.bounds.0, a.bounds.1);
+            }
+        }
+        p
+    }
+}

@@ -314,7 +314,7 @@ pub fn allocation_text(problem: &Problem, o: &CalibratedOutcome, out: &mut Strin
         out.push_str("  rounds of the simulated check:\n");
         for (k, r) in o.rounds.iter().enumerate() {
             out.push_str(&format!(
-                "    {}: target {} {}, cost {}, simulated {} {} → {}\n",
+                "    {}: target {} {}, cost {}, simulated {} {} → {}{}\n",
                 k + 1,
                 num(length(problem, r.target_position)),
                 u.symbol(Dimension::Length),
@@ -325,6 +325,11 @@ pub fn allocation_text(problem: &Problem, o: &CalibratedOutcome, out: &mut Strin
                     Some(true) => "within target",
                     Some(false) => "misses the target",
                     None => "not simulated",
+                },
+                if r.capped > 0 {
+                    format!("; {} relaxed tolerances capped for the next round", r.capped)
+                } else {
+                    String::new()
                 }
             ));
         }
@@ -358,6 +363,7 @@ pub fn allocation_json(problem: &Problem, o: &CalibratedOutcome) -> Value {
             "cost": r.cost,
             "simulated": r.simulated.map(|s| length(problem, s)),
             "passed": r.passed,
+            "capped": r.capped,
         })).collect::<Vec<_>>(),
         "monte_carlo": o.monte_carlo.as_ref().map(|m| monte_carlo_json(problem, m)),
     })

@@ -1,0 +1,396 @@
+//! `[calibration]`: every bad key an input error at its line, the calibrated workflows through
+//! the library and the binary, and the nonlinear simulation against the linear model.
+
+use crate::binary::{Folder, stderr, tolalloc};
+use tolalloc::calibrated::{self, CandidateSource};
+use tolalloc::calibration::poses::Criterion;
+use tolalloc::measures::{Distribution, Measure, Settings};
+use tolalloc::verify::calibrated::{CalibratedOptions, calibrated_monte_carlo};
+use tolalloc::{Error, Problem};
+
+const THETA: &str = "problems/puma560_calibrated_theta.toml";
+const FULL: &str = "problems/puma560_calibrated.toml";
+const NONE: &str = "problems/puma560_uncalibrated.toml";
+
+/// A 3R arm with a tool offset, every source toleranced.
+const ARM: &str = r#"
+[units]
+length = "mm"
+angle = "deg"
+[chain]
+convention = "modified"
+tool = { xyz = [0, 0, 50] }
+[[chain.links]]
+alpha = 0
+a = 0
+d = 0
+theta = 0
+limits = ["-170 deg", "170 deg"]
+[[chain.links]]
+alpha = -90
+a = 0
+d = 0
+theta = 0
+limits = ["-170 deg", "170 deg"]
+[[chain.links]]
+alpha = 0
+a = 400
+d = 0
+theta = 0
+limits = ["-170 deg", "170 deg"]
+[tolerances]
+length = "0.05 mm"
+angle = "0.01 deg"
+joint_offset = "0.01 deg"
+joint_resolution = "exact"
+[poses.random]
+count = 20
+seed = 3
+"#;
+
+const CALIBRATION: &str = r#"
+[calibration]
+sources = "theta"
+measure = "position"
+rank_tolerance = 1e-9
+[calibration.poses.random]
+count = 10
+seed = 5
+[calibration.noise]
+kind = "bound"
+position = "0.01 mm"
+"#;
+
+fn problem(text: &str) -> Result<Problem, Error> {
+    Problem::from_toml_str(text, "test.toml")
+}
+
+fn line_of(text: &str, needle: &str) -> usize {
+    1 + text
+        .lines()
+        .position(|l| l.contains(needle))
+        .unwrap_or_else(|| panic!("{needle:?} not in the text"))
+}
+
+/// `ARM` + `CALIBRATION` with `from` replaced by `to` must fail at the line of `needle`, under
+/// `key`, with every one of `words`, exit code 2.
+fn assert_error(from: &str, to: &str, needle: &str, key: &str, words: &[&str]) {
+    assert!(CALIBRATION.contains(from), "{from:?}");
+    let text = format!("{ARM}{}", CALIBRATION.replacen(from, to, 1));
+    let e = match problem(&text) {
+        Err(Error::Input(e)) => e,
+        Err(e) => panic!("not an input error: {e}"),
+        Ok(_) => panic!("accepted:\n{text}"),
+    };
+    let line = line_of(&text, needle);
+    assert_eq!(e.line, Some(line), "{key}: {e}");
+    assert_eq!(e.key.as_deref(), Some(key), "{e}");
+    assert!(e.to_string().starts_with(&format!("test.toml:{line}:")), "{e}");
+    for w in words {
+        assert!(e.message.contains(w), "{w:?} not in {e}");
+    }
+    assert_eq!(Error::Input(e).exit_code(), 2);
+}
+
+#[test]
+fn the_calibrated_arm_is_valid() {
+    let p = problem(&format!("{ARM}{CALIBRATION}")).unwrap();
+    let c = p.calibration().unwrap();
+    assert_eq!(c.poses().len(), 10);
+    let names: Vec<&str> = c.linear().calibrated.iter().map(|&i| p.sources()[i].name()).collect();
+    assert_eq!(names, ["theta1", "theta2", "theta3"]);
+    assert_eq!(c.linear().noise.position, 1e-5);
+    assert!(p.uncalibrated().calibration().is_none());
+}
+
+#[test]
+fn bad_calibration_keys_are_input_errors_at_their_line() {
+    assert_error("sources = \"theta\"", "sources = \"thetas\"", "sources =", "calibration.sources", &["\"thetas\"", "static"]);
+    assert_error("sources = \"theta\"", "sources = 3", "sources =", "calibration.sources", &["integer"]);
+    assert_error("sources = \"theta\"", "sources = []", "sources =", "calibration.sources", &["empty list"]);
+    assert_error("sources = \"theta\"", "sources = [\"a9\"]", "sources =", "calibration.sources[0]", &["unknown source", "\"a9\""]);
+    assert_error("sources = \"theta\"", "sources = [\"q1\"]", "sources =", "calibration.sources[0]", &["joint resolution"]);
+    assert_error("sources = \"theta\"", "sources = [\"theta\", 2]", "sources =", "calibration.sources[1]", &["source or group name"]);
+    assert_error("measure = \"position\"", "measure = \"orientation\"", "measure =", "calibration.measure", &["`position` or `pose`"]);
+    assert_error("rank_tolerance = 1e-9", "rank_tolerance = 0", "rank_tolerance", "calibration.rank_tolerance", &["between 0 and 1"]);
+    assert_error("rank_tolerance = 1e-9", "rank_tolerance = 1.5", "rank_tolerance", "calibration.rank_tolerance", &["between 0 and 1"]);
+    assert_error("count = 10", "count = 0", "count = 0", "calibration.poses.random.count", &["count from 1"]);
+    assert_error("kind = \"bound\"", "kind = \"range\"", "kind =", "calibration.noise.kind", &["`bound` or `sigma`"]);
+    assert_error("position = \"0.01 mm\"", "position = \"-0.01 mm\"", "position = \"-", "calibration.noise.position", &["non-negative"]);
+    assert_error("position = \"0.01 mm\"", "position = \"0.01 deg\"", "position = \"0.01 deg", "calibration.noise.position", &["length"]);
+    assert_error("position = \"0.01 mm\"", "orientation = \"0.01 deg\"", "orientation =", "calibration.noise.orientation", &["measure = \"pose\""]);
+    assert_error("measure = \"position\"", "measure = \"position\"\nspeed = 1", "speed", "calibration.speed", &["unknown key"]);
+}
+
+#[test]
+fn calibration_with_list_poses_out_of_limits_and_other_conflicts() {
+    let listed = CALIBRATION.replace(
+        "[calibration.poses.random]\ncount = 10\nseed = 5",
+        "[calibration.poses]\nlist = [[0, 0, 0], [10, 20, 200]]",
+    );
+    let text = format!("{ARM}{listed}");
+    let e = problem(&text).unwrap_err();
+    let Error::Input(e) = e else { panic!() };
+    assert_eq!(e.key.as_deref(), Some("calibration.poses.list[1][2]"), "{e}");
+    assert_eq!(e.line, Some(line_of(&text, "list = [[0")));
+    // A missing poses table.
+    let text = format!("{ARM}[calibration]\nsources = \"static\"\n");
+    let Err(Error::Input(e)) = problem(&text) else { panic!() };
+    assert_eq!(e.key.as_deref(), Some("calibration.poses"), "{e}");
+    // With a workspace region.
+    let text = format!("{ARM}{CALIBRATION}[workspace]\njoints = {{ q1 = [\"-10 deg\", \"10 deg\"] }}\n");
+    let Err(Error::Input(e)) = problem(&text) else { panic!() };
+    assert_eq!(e.key.as_deref(), Some("calibration"), "{e}");
+    assert_eq!(e.line, Some(line_of(&text, "[calibration]")));
+}
+
+/// The linear model through the problem: theta calibration from enough poses leaves the offsets
+/// without effect at every pose, and the calibrated accuracy is at most the uncalibrated one
+/// (the residual is a projection at the calibration poses, not at the work poses, so this is
+/// checked as the offsets' own figure).
+#[test]
+fn calibrated_analysis_removes_the_calibrated_sources() {
+    let p = problem(&format!("{ARM}{CALIBRATION}")).unwrap();
+    let settings = Settings {
+        measure: Measure::WorstCase,
+        distribution: Distribution::Uniform,
+    };
+    let a = calibrated::analyze(&p, &settings, tolalloc::analysis::PerCase::Drop).unwrap();
+    let theta_row = |an: &tolalloc::analysis::Analysis| {
+        an.degree_of_influence
+            .iter()
+            .find(|r| r.groups == [tolalloc::error_model::Group::Theta])
+            .map(|r| r.accuracy)
+            .unwrap()
+    };
+    assert!(theta_row(&a.uncalibrated) > 1e-5);
+    assert!(theta_row(&a.calibrated) < 1e-15);
+    // The noise figure of a bound, worst-case, is positive and below the bound times the
+    // number of measurements times the largest gain; residual ⊕ noise is their sum at some pose.
+    assert!(a.noise.position > 0.0);
+    assert!(a.combined.position <= a.calibrated.accuracy.max_linear.position + a.noise.position + 1e-15);
+    assert!(a.combined.position >= a.calibrated.accuracy.max_linear.position);
+}
+
+/// Small tolerances: the simulated calibration's errors agree with the linear prediction for the
+/// same robots (second order is 10⁻⁵ of first order), and the report is the same on 1 and 2
+/// threads.
+#[test]
+fn simulated_calibration_agrees_with_the_linear_model_at_small_tolerances() {
+    let text = format!("{ARM}{}", CALIBRATION.replace("sources = \"theta\"", "sources = \"static\""));
+    let p = problem(&text).unwrap();
+    let options = CalibratedOptions {
+        samples: 600,
+        seed: 9,
+        distribution: Distribution::Uniform,
+        iterations: 3,
+        target_position: Some(1e-4),
+        target_orientation: None,
+    };
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| calibrated_monte_carlo(&p, &options).unwrap())
+    };
+    let one = run(1);
+    let two = run(2);
+    assert_eq!(one.position, two.position);
+    assert_eq!(one.orientation, two.orientation);
+    assert_eq!(one.within_target, two.within_target);
+    let (n, l) = (one.position, one.linear_position);
+    for (a, b) in [(n.p50, l.p50), (n.p95, l.p95), (n.max, l.max), (n.rms, l.rms)] {
+        assert!((a - b).abs() <= 1e-3 * b + 1e-12, "{a} vs {b}");
+    }
+    // With the noise bound of 0.01 mm the error is not zero; without noise and every static
+    // source calibrated, the position error left is the second-order part alone.
+    let quiet = problem(&text.replace("position = \"0.01 mm\"", "position = 0")).unwrap();
+    let r = calibrated_monte_carlo(&quiet, &options).unwrap();
+    assert!(r.linear_position.max < 1e-2 * one.linear_position.max, "{}", r.linear_position.max);
+    // What is left is second order: for a chain of small rotations Σθ (rad) and translations
+    // Σl (m) over a reach R, the first-order model is off by at most ½(Σθ)² R + (Σθ)(Σl), for
+    // the true robot and for the identified model alike (whose errors are as large).
+    let (sum_theta, sum_l, reach) = (6.0 * 0.01f64.to_radians(), 9.0 * 0.05e-3, 0.45);
+    let second_order = 2.0 * (0.5 * sum_theta * sum_theta * reach + sum_theta * sum_l);
+    assert!(r.position.max <= second_order, "{} vs {second_order}", r.position.max);
+    assert!(r.position.max < 1e-2 * one.position.max);
+}
+
+/// The bundled files: the same target, cheaper with each calibration, each confirmed by the
+/// simulated calibration within its target.
+#[test]
+fn bundled_calibrations_save_cost_and_pass_their_simulation() {
+    let request = tolalloc::workflow::Request {
+        simulation: Some(tolalloc::workflow::Simulation {
+            samples: 300,
+            seed: 1,
+            distribution: None,
+        }),
+        ..Default::default()
+    };
+    let none = Problem::from_path(NONE).unwrap();
+    let reference = tolalloc::workflow::allocate(&none, &Default::default(), None).unwrap();
+    let mut last = reference.allocation.total_cost.unwrap();
+    for file in [THETA, FULL] {
+        let p = Problem::from_path(file).unwrap();
+        let o = calibrated::allocate(&p, &request).unwrap();
+        assert_eq!(o.exit_code(), 0, "{file}");
+        // The uncalibrated allocation of a calibrated file is the uncalibrated file's.
+        let un = o.uncalibrated.total_cost.unwrap();
+        assert!((un - reference.allocation.total_cost.unwrap()).abs() < 1e-6 * un);
+        let cost = o.outcome.allocation.total_cost.unwrap();
+        assert!(cost < last, "{file}: {cost} not below {last}");
+        assert!((o.saving().unwrap() - (un - cost)).abs() < 1e-9);
+        last = cost;
+        let mc = o.monte_carlo.as_ref().unwrap();
+        assert_eq!(mc.within_target, Some(1.0), "{file}");
+        assert!(o.rounds.last().unwrap().passed == Some(true));
+        assert!(!o.relaxed().is_empty());
+        for r in o.relaxed() {
+            assert!(r.calibrated > r.uncalibrated);
+        }
+    }
+}
+
+/// A tolerance large enough for second-order effects: the loop tightens the target until the
+/// simulation passes, or the status is unverified; either way no round that missed is the
+/// answer.
+#[test]
+fn the_simulated_check_never_passes_a_design_that_misses() {
+    // Wide bounds let calibration relax the geometry far; a tight target makes the second-order
+    // part count.
+    let text = std::fs::read_to_string(FULL)
+        .unwrap()
+        .replace("length = [\"0.005 mm\", \"1 mm\"]", "length = [\"0.005 mm\", \"20 mm\"]")
+        .replace("angle = [\"0.0005 deg\", \"0.1 deg\"]", "angle = [\"0.0005 deg\", \"3 deg\"]")
+        .replace("target = \"0.5 mm\"", "target = \"0.35 mm\"");
+    let wide = Problem::from_toml_str(&text, "wide.toml").unwrap();
+    let request = tolalloc::workflow::Request {
+        simulation: Some(tolalloc::workflow::Simulation {
+            samples: 200,
+            seed: 2,
+            distribution: None,
+        }),
+        ..Default::default()
+    };
+    let o = calibrated::allocate(&wide, &request).unwrap();
+    let last = o.rounds.last().unwrap();
+    match o.exit_code() {
+        0 => assert_eq!(last.passed, Some(true)),
+        1 => assert_eq!(last.passed, Some(false)),
+        c => panic!("exit {c}"),
+    }
+    assert!(o.rounds.len() > 1, "the first design misses: {:?}", o.rounds);
+    for pair in o.rounds.windows(2) {
+        assert_eq!(pair[0].passed, Some(false));
+        assert!(pair[0].capped > 0);
+    }
+    // What the last round says is what its simulation says.
+    let mc = o.monte_carlo.as_ref().unwrap();
+    assert_eq!(last.simulated, Some(mc.position.max));
+    assert_eq!(last.passed, Some(mc.position.max <= 0.35e-3));
+}
+
+/// The chosen poses observe the calibrated sources at least as well as the median of random
+/// choices of the same size (the greedy start is itself a good choice, and exchanges only
+/// improve it).
+#[test]
+fn chosen_calibration_poses_beat_random_ones() {
+    let p = Problem::from_path(THETA).unwrap();
+    for criterion in [Criterion::DOptimal, Criterion::MinSingular] {
+        let c = calibrated::select_poses(
+            &p,
+            8,
+            CandidateSource::Random { count: 120, seed: 3 },
+            criterion,
+            4,
+        )
+        .unwrap();
+        assert_eq!(c.selection.chosen.len(), 8);
+        let mut random: Vec<f64> = c
+            .random
+            .iter()
+            .map(|o| match criterion {
+                Criterion::DOptimal => o.log_det,
+                Criterion::MinSingular => o.smallest_singular_value,
+            })
+            .collect();
+        random.sort_by(f64::total_cmp);
+        let chosen = match criterion {
+            Criterion::DOptimal => c.selection.observability.log_det,
+            Criterion::MinSingular => c.selection.observability.smallest_singular_value,
+        };
+        assert!(chosen >= *random.last().unwrap(), "{criterion:?}: {chosen} vs {random:?}");
+    }
+    assert!(calibrated::select_poses(&p, 0, CandidateSource::PoseSet, Criterion::DOptimal, 1).is_err());
+    assert!(calibrated::select_poses(&p, 201, CandidateSource::PoseSet, Criterion::DOptimal, 1).is_err());
+}
+
+#[test]
+fn binary_exit_codes_and_outputs() {
+    let out = tolalloc(&["analyze", THETA]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("uncalibrated") && text.contains("rank 5 of 6"), "{text}");
+    let out = tolalloc(&["analyze", THETA, "--format", "json"]);
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(doc["calibration"]["identification"]["rank"], 5);
+    assert!(doc["calibration"]["uncalibrated"]["accuracy"]["position"].as_f64().unwrap() > 0.0);
+
+    let out = tolalloc(&["allocate", THETA, "--format", "json"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let cal = &doc["calibration"];
+    let saving = cal["saving"].as_f64().unwrap();
+    let un = cal["uncalibrated_cost"].as_f64().unwrap();
+    let cost = doc["total_cost"].as_f64().unwrap_or_else(|| panic!("{doc}"));
+    assert!((un - cost - saving).abs() < 1e-9 * un);
+    assert!(!cal["relaxed"].as_array().unwrap().is_empty());
+
+    let out = tolalloc(&["verify", THETA, "--samples", "200", "--format", "json"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(doc["calibration_poses"], 50);
+
+    // A calibrated verify has no CSV: a usage error.
+    let out = tolalloc(&["verify", THETA, "--samples", "10", "--format", "csv"]);
+    assert_eq!(out.status.code(), Some(64), "{}", stderr(&out));
+
+    let dir = Folder::new("calibration-poses");
+    let snippet = dir.file("poses.toml");
+    let out = tolalloc(&[
+        "calibration-poses",
+        THETA,
+        "--count",
+        "6",
+        "--candidates",
+        "60",
+        "--toml",
+        snippet.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let toml_text = std::fs::read_to_string(&snippet).unwrap();
+    // The snippet is a valid [calibration.poses] of the file.
+    let original = std::fs::read_to_string(THETA).unwrap();
+    let start = original.find("[calibration.poses.random]").unwrap();
+    let end = original[start..].find("[calibration.noise]").unwrap() + start;
+    let replaced = format!("{}{}\n{}", &original[..start], toml_text, &original[end..]);
+    let p = Problem::from_toml_str(&replaced, "snippet.toml").unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(p.calibration().unwrap().poses().len(), 6);
+
+    // Too many poses asked: usage error; no [calibration]: input error.
+    let out = tolalloc(&["calibration-poses", THETA, "--count", "500"]);
+    assert_eq!(out.status.code(), Some(64), "{}", stderr(&out));
+    let out = tolalloc(&["calibration-poses", NONE, "--count", "5"]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("calibration"));
+
+    // Noise that alone exceeds the target: an input error naming calibration.noise.
+    let loud = original.replace("position = \"0.01 mm\"", "position = \"1 mm\"");
+    let file = dir.file("loud.toml");
+    std::fs::write(&file, loud).unwrap();
+    let out = tolalloc(&["allocate", file.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("calibration.noise"), "{}", stderr(&out));
+}
