@@ -81,7 +81,13 @@ fn combined_figures(problem: &Problem, settings: &Settings) -> (NoiseFigure, Err
     let (Some(spec), Some(chain), Some(poses)) =
         (problem.calibration(), problem.chain(), problem.poses())
     else {
-        return (NoiseFigure::default(), ErrorValue { position: 0.0, orientation: None });
+        return (
+            NoiseFigure::default(),
+            ErrorValue {
+                position: 0.0,
+                orientation: None,
+            },
+        );
     };
     let linear = spec.linear();
     let t: Vec<f64> = problem
@@ -181,7 +187,8 @@ impl CalibratedOutcome {
 
     /// The tolerances the calibration relaxed (larger by more than 10⁻⁶ relative).
     pub fn relaxed(&self) -> Vec<Relaxed> {
-        if !(self.uncalibrated.status.has_solution() && self.outcome.allocation.status.has_solution())
+        if !(self.uncalibrated.status.has_solution()
+            && self.outcome.allocation.status.has_solution())
         {
             return Vec::new();
         }
@@ -227,7 +234,10 @@ pub fn allocate(problem: &Problem, request: &Request) -> Result<CalibratedOutcom
         ..request.clone()
     };
     let uncalibrated = workflow::allocate(&problem.uncalibrated(), &plain, None)?.allocation;
-    let target = request.options.target_position.unwrap_or(spec.target_position);
+    let target = request
+        .options
+        .target_position
+        .unwrap_or(spec.target_position);
     let measure = request.options.measure.unwrap_or(spec.measure);
     let noise = problem.calibration_noise_max(measure);
     let mut rounds = Vec::new();
@@ -377,13 +387,21 @@ pub fn select_poses(
                     (None, crate::kinematics::JointKind::Prismatic) => {
                         return Err(Error::argument(
                             "--candidates",
-                            format!("joint {} is prismatic without limits to sample within", j + 1),
+                            format!(
+                                "joint {} is prismatic without limits to sample within",
+                                j + 1
+                            ),
                         ));
                     }
                 });
             }
             for _ in 0..count {
-                out.push(ranges.iter().map(|&(lo, hi)| rng.random_range(lo..=hi)).collect());
+                out.push(
+                    ranges
+                        .iter()
+                        .map(|&(lo, hi)| rng.random_range(lo..=hi))
+                        .collect(),
+                );
             }
             out
         }
@@ -391,7 +409,10 @@ pub fn select_poses(
     if count == 0 || count > list.len() {
         return Err(Error::argument(
             "--count",
-            format!("expected 1 to {} poses (the candidates), found {count}", list.len()),
+            format!(
+                "expected 1 to {} poses (the candidates), found {count}",
+                list.len()
+            ),
         ));
     }
     let linear = spec.linear();
@@ -400,7 +421,9 @@ pub fn select_poses(
     let block = |q: &[f64], ws: &mut JacobianWorkspace| {
         let mut j = Matrix6xX::zeros(s);
         parameter_jacobian_into(chain, q, ws, &mut j);
-        DMatrix::from_fn(rows, linear.calibrated.len(), |r, k| j[(r, linear.calibrated[k])])
+        DMatrix::from_fn(rows, linear.calibrated.len(), |r, k| {
+            j[(r, linear.calibrated[k])]
+        })
     };
     let mut ws = JacobianWorkspace::new();
     let blocks: Vec<DMatrix<f64>> = list.iter().map(|q| block(q, &mut ws)).collect();

@@ -153,7 +153,8 @@ pub fn run(problem: &Problem, allocation: &Allocation, options: &CheckOptions) -
                 orientation: chain.map(|_| 0.0),
             };
             let mut rep = repeatability.then_some(0.0f64);
-            let mut rows = chain.map(|c| RowBuffer::new(c.dof()).with_transform(problem.jacobian_transform()));
+            let mut rows =
+                chain.map(|c| RowBuffer::new(c.dof()).with_transform(problem.jacobian_transform()));
             for i in range {
                 let (position, orientation) = case_rows(problem, i, &mut rows);
                 let p = linear_error(&settings, position, &t);

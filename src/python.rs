@@ -312,7 +312,12 @@ fn py_analyze(
         json.workspace = survey
             .as_ref()
             .map(|s| report::workspace::survey_json(p, s));
-        Ok(serde_json::to_string(&json).expect("the analysis serialises"))
+        let mut value = serde_json::to_value(&json).expect("the analysis serialises");
+        if p.calibration().is_some() {
+            let c = crate::calibrated::analyze(p, &settings, PerCase::Drop)?;
+            value["calibration"] = report::calibration::analysis_json(p, &c);
+        }
+        Ok(value.to_string())
     })
 }
 
@@ -396,6 +401,13 @@ fn py_allocate(
         ..Request::default()
     };
     run(py, || {
+        if p.calibration().is_some() {
+            let o = crate::calibrated::allocate(p, &request)?;
+            let mut value = serde_json::to_value(report::allocation::document(p, &o.outcome))
+                .expect("plain data serialises");
+            value["calibration"] = report::calibration::allocation_json(p, &o);
+            return Ok(value.to_string());
+        }
         let outcome = workflow::allocate(p, &request, None)?;
         Ok(compact(&report::allocation::document(p, &outcome)))
     })
@@ -445,9 +457,48 @@ fn py_verify(
     let p = &problem.inner;
     let distribution = resolve_distribution(dist, k, p.analysis().distribution)?;
     run(py, || {
+        if p.calibration().is_some() {
+            let r = crate::calibrated::verify(
+                p,
+                samples,
+                seed,
+                distribution,
+                crate::verify::calibrated::DEFAULT_ITERATIONS,
+            )?;
+            return Ok(report::calibration::monte_carlo_json(p, &r).to_string());
+        }
         let options = MonteCarloOptions::for_problem(p, samples, seed, distribution);
         let mc = verify::monte_carlo(p, &options)?;
         Ok(compact(&report::monte_carlo::document(&mc, p.units())))
+    })
+}
+
+/// Chooses calibration poses: the JSON document of `tolalloc calibration-poses --format json`
+/// with the `[calibration.poses]` TOML snippet under `toml`, as text.
+#[pyfunction]
+#[pyo3(name = "calibration_poses", signature = (problem, count, candidates = None, seed = 1, criterion = "d-optimal"))]
+fn py_calibration_poses(
+    py: Python<'_>,
+    problem: &PyProblem,
+    count: usize,
+    candidates: Option<usize>,
+    seed: u64,
+    criterion: &str,
+) -> PyResult<String> {
+    let p = &problem.inner;
+    let criterion: crate::calibration::poses::Criterion =
+        criterion.parse().map_err(PyValueError::new_err)?;
+    let source = match candidates {
+        Some(count) => crate::calibrated::CandidateSource::Random { count, seed },
+        None => crate::calibrated::CandidateSource::PoseSet,
+    };
+    run(py, || {
+        let c = crate::calibrated::select_poses(p, count, source, criterion, seed)?;
+        let mut value: serde_json::Value =
+            serde_json::from_str(&report::calibration::poses_json(p, &c))
+                .expect("a document this crate wrote");
+        value["toml"] = serde_json::Value::String(report::calibration::poses_toml(p, &c));
+        Ok(value.to_string())
     })
 }
 
@@ -548,6 +599,7 @@ fn native_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(py_allocate, m)?)?;
     m.add_function(wrap_pyfunction!(py_pareto, m)?)?;
     m.add_function(wrap_pyfunction!(py_verify, m)?)?;
+    m.add_function(wrap_pyfunction!(py_calibration_poses, m)?)?;
     m.add_function(wrap_pyfunction!(to_toml, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -85,7 +85,10 @@ fn assert_error(from: &str, to: &str, needle: &str, key: &str, words: &[&str]) {
     let line = line_of(&text, needle);
     assert_eq!(e.line, Some(line), "{key}: {e}");
     assert_eq!(e.key.as_deref(), Some(key), "{e}");
-    assert!(e.to_string().starts_with(&format!("test.toml:{line}:")), "{e}");
+    assert!(
+        e.to_string().starts_with(&format!("test.toml:{line}:")),
+        "{e}"
+    );
     for w in words {
         assert!(e.message.contains(w), "{w:?} not in {e}");
     }
@@ -97,7 +100,12 @@ fn the_calibrated_arm_is_valid() {
     let p = problem(&format!("{ARM}{CALIBRATION}")).unwrap();
     let c = p.calibration().unwrap();
     assert_eq!(c.poses().len(), 10);
-    let names: Vec<&str> = c.linear().calibrated.iter().map(|&i| p.sources()[i].name()).collect();
+    let names: Vec<&str> = c
+        .linear()
+        .calibrated
+        .iter()
+        .map(|&i| p.sources()[i].name())
+        .collect();
     assert_eq!(names, ["theta1", "theta2", "theta3"]);
     assert_eq!(c.linear().noise.position, 1e-5);
     assert!(p.uncalibrated().calibration().is_none());
@@ -105,21 +113,111 @@ fn the_calibrated_arm_is_valid() {
 
 #[test]
 fn bad_calibration_keys_are_input_errors_at_their_line() {
-    assert_error("sources = \"theta\"", "sources = \"thetas\"", "sources =", "calibration.sources", &["\"thetas\"", "static"]);
-    assert_error("sources = \"theta\"", "sources = 3", "sources =", "calibration.sources", &["integer"]);
-    assert_error("sources = \"theta\"", "sources = []", "sources =", "calibration.sources", &["empty list"]);
-    assert_error("sources = \"theta\"", "sources = [\"a9\"]", "sources =", "calibration.sources[0]", &["unknown source", "\"a9\""]);
-    assert_error("sources = \"theta\"", "sources = [\"q1\"]", "sources =", "calibration.sources[0]", &["joint resolution"]);
-    assert_error("sources = \"theta\"", "sources = [\"theta\", 2]", "sources =", "calibration.sources[1]", &["source or group name"]);
-    assert_error("measure = \"position\"", "measure = \"orientation\"", "measure =", "calibration.measure", &["`position` or `pose`"]);
-    assert_error("rank_tolerance = 1e-9", "rank_tolerance = 0", "rank_tolerance", "calibration.rank_tolerance", &["between 0 and 1"]);
-    assert_error("rank_tolerance = 1e-9", "rank_tolerance = 1.5", "rank_tolerance", "calibration.rank_tolerance", &["between 0 and 1"]);
-    assert_error("count = 10", "count = 0", "count = 0", "calibration.poses.random.count", &["count from 1"]);
-    assert_error("kind = \"bound\"", "kind = \"range\"", "kind =", "calibration.noise.kind", &["`bound` or `sigma`"]);
-    assert_error("position = \"0.01 mm\"", "position = \"-0.01 mm\"", "position = \"-", "calibration.noise.position", &["non-negative"]);
-    assert_error("position = \"0.01 mm\"", "position = \"0.01 deg\"", "position = \"0.01 deg", "calibration.noise.position", &["length"]);
-    assert_error("position = \"0.01 mm\"", "orientation = \"0.01 deg\"", "orientation =", "calibration.noise.orientation", &["measure = \"pose\""]);
-    assert_error("measure = \"position\"", "measure = \"position\"\nspeed = 1", "speed", "calibration.speed", &["unknown key"]);
+    assert_error(
+        "sources = \"theta\"",
+        "sources = \"thetas\"",
+        "sources =",
+        "calibration.sources",
+        &["\"thetas\"", "static"],
+    );
+    assert_error(
+        "sources = \"theta\"",
+        "sources = 3",
+        "sources =",
+        "calibration.sources",
+        &["integer"],
+    );
+    assert_error(
+        "sources = \"theta\"",
+        "sources = []",
+        "sources =",
+        "calibration.sources",
+        &["empty list"],
+    );
+    assert_error(
+        "sources = \"theta\"",
+        "sources = [\"a9\"]",
+        "sources =",
+        "calibration.sources[0]",
+        &["unknown source", "\"a9\""],
+    );
+    assert_error(
+        "sources = \"theta\"",
+        "sources = [\"q1\"]",
+        "sources =",
+        "calibration.sources[0]",
+        &["joint resolution"],
+    );
+    assert_error(
+        "sources = \"theta\"",
+        "sources = [\"theta\", 2]",
+        "sources =",
+        "calibration.sources[1]",
+        &["source or group name"],
+    );
+    assert_error(
+        "measure = \"position\"",
+        "measure = \"orientation\"",
+        "measure =",
+        "calibration.measure",
+        &["`position` or `pose`"],
+    );
+    assert_error(
+        "rank_tolerance = 1e-9",
+        "rank_tolerance = 0",
+        "rank_tolerance",
+        "calibration.rank_tolerance",
+        &["between 0 and 1"],
+    );
+    assert_error(
+        "rank_tolerance = 1e-9",
+        "rank_tolerance = 1.5",
+        "rank_tolerance",
+        "calibration.rank_tolerance",
+        &["between 0 and 1"],
+    );
+    assert_error(
+        "count = 10",
+        "count = 0",
+        "count = 0",
+        "calibration.poses.random.count",
+        &["count from 1"],
+    );
+    assert_error(
+        "kind = \"bound\"",
+        "kind = \"range\"",
+        "kind =",
+        "calibration.noise.kind",
+        &["`bound` or `sigma`"],
+    );
+    assert_error(
+        "position = \"0.01 mm\"",
+        "position = \"-0.01 mm\"",
+        "position = \"-",
+        "calibration.noise.position",
+        &["non-negative"],
+    );
+    assert_error(
+        "position = \"0.01 mm\"",
+        "position = \"0.01 deg\"",
+        "position = \"0.01 deg",
+        "calibration.noise.position",
+        &["length"],
+    );
+    assert_error(
+        "position = \"0.01 mm\"",
+        "orientation = \"0.01 deg\"",
+        "orientation =",
+        "calibration.noise.orientation",
+        &["measure = \"pose\""],
+    );
+    assert_error(
+        "measure = \"position\"",
+        "measure = \"position\"\nspeed = 1",
+        "speed",
+        "calibration.speed",
+        &["unknown key"],
+    );
 }
 
 #[test]
@@ -131,15 +229,24 @@ fn calibration_with_list_poses_out_of_limits_and_other_conflicts() {
     let text = format!("{ARM}{listed}");
     let e = problem(&text).unwrap_err();
     let Error::Input(e) = e else { panic!() };
-    assert_eq!(e.key.as_deref(), Some("calibration.poses.list[1][2]"), "{e}");
+    assert_eq!(
+        e.key.as_deref(),
+        Some("calibration.poses.list[1][2]"),
+        "{e}"
+    );
     assert_eq!(e.line, Some(line_of(&text, "list = [[0")));
     // A missing poses table.
     let text = format!("{ARM}[calibration]\nsources = \"static\"\n");
-    let Err(Error::Input(e)) = problem(&text) else { panic!() };
+    let Err(Error::Input(e)) = problem(&text) else {
+        panic!()
+    };
     assert_eq!(e.key.as_deref(), Some("calibration.poses"), "{e}");
     // With a workspace region.
-    let text = format!("{ARM}{CALIBRATION}[workspace]\njoints = {{ q1 = [\"-10 deg\", \"10 deg\"] }}\n");
-    let Err(Error::Input(e)) = problem(&text) else { panic!() };
+    let text =
+        format!("{ARM}{CALIBRATION}[workspace]\njoints = {{ q1 = [\"-10 deg\", \"10 deg\"] }}\n");
+    let Err(Error::Input(e)) = problem(&text) else {
+        panic!()
+    };
     assert_eq!(e.key.as_deref(), Some("calibration"), "{e}");
     assert_eq!(e.line, Some(line_of(&text, "[calibration]")));
 }
@@ -168,7 +275,9 @@ fn calibrated_analysis_removes_the_calibrated_sources() {
     // The noise figure of a bound, worst-case, is positive and below the bound times the
     // number of measurements times the largest gain; residual ⊕ noise is their sum at some pose.
     assert!(a.noise.position > 0.0);
-    assert!(a.combined.position <= a.calibrated.accuracy.max_linear.position + a.noise.position + 1e-15);
+    assert!(
+        a.combined.position <= a.calibrated.accuracy.max_linear.position + a.noise.position + 1e-15
+    );
     assert!(a.combined.position >= a.calibrated.accuracy.max_linear.position);
 }
 
@@ -177,7 +286,10 @@ fn calibrated_analysis_removes_the_calibrated_sources() {
 /// threads.
 #[test]
 fn simulated_calibration_agrees_with_the_linear_model_at_small_tolerances() {
-    let text = format!("{ARM}{}", CALIBRATION.replace("sources = \"theta\"", "sources = \"static\""));
+    let text = format!(
+        "{ARM}{}",
+        CALIBRATION.replace("sources = \"theta\"", "sources = \"static\"")
+    );
     let p = problem(&text).unwrap();
     let options = CalibratedOptions {
         samples: 600,
@@ -200,20 +312,33 @@ fn simulated_calibration_agrees_with_the_linear_model_at_small_tolerances() {
     assert_eq!(one.orientation, two.orientation);
     assert_eq!(one.within_target, two.within_target);
     let (n, l) = (one.position, one.linear_position);
-    for (a, b) in [(n.p50, l.p50), (n.p95, l.p95), (n.max, l.max), (n.rms, l.rms)] {
+    for (a, b) in [
+        (n.p50, l.p50),
+        (n.p95, l.p95),
+        (n.max, l.max),
+        (n.rms, l.rms),
+    ] {
         assert!((a - b).abs() <= 1e-3 * b + 1e-12, "{a} vs {b}");
     }
     // With the noise bound of 0.01 mm the error is not zero; without noise and every static
     // source calibrated, the position error left is the second-order part alone.
     let quiet = problem(&text.replace("position = \"0.01 mm\"", "position = 0")).unwrap();
     let r = calibrated_monte_carlo(&quiet, &options).unwrap();
-    assert!(r.linear_position.max < 1e-2 * one.linear_position.max, "{}", r.linear_position.max);
+    assert!(
+        r.linear_position.max < 1e-2 * one.linear_position.max,
+        "{}",
+        r.linear_position.max
+    );
     // What is left is second order: for a chain of small rotations Σθ (rad) and translations
     // Σl (m) over a reach R, the first-order model is off by at most ½(Σθ)² R + (Σθ)(Σl), for
     // the true robot and for the identified model alike (whose errors are as large).
     let (sum_theta, sum_l, reach) = (6.0 * 0.01f64.to_radians(), 9.0 * 0.05e-3, 0.45);
     let second_order = 2.0 * (0.5 * sum_theta * sum_theta * reach + sum_theta * sum_l);
-    assert!(r.position.max <= second_order, "{} vs {second_order}", r.position.max);
+    assert!(
+        r.position.max <= second_order,
+        "{} vs {second_order}",
+        r.position.max
+    );
     assert!(r.position.max < 1e-2 * one.position.max);
 }
 
@@ -262,8 +387,14 @@ fn the_simulated_check_never_passes_a_design_that_misses() {
     // part count.
     let text = std::fs::read_to_string(FULL)
         .unwrap()
-        .replace("length = [\"0.005 mm\", \"1 mm\"]", "length = [\"0.005 mm\", \"20 mm\"]")
-        .replace("angle = [\"0.0005 deg\", \"0.1 deg\"]", "angle = [\"0.0005 deg\", \"3 deg\"]")
+        .replace(
+            "length = [\"0.005 mm\", \"1 mm\"]",
+            "length = [\"0.005 mm\", \"20 mm\"]",
+        )
+        .replace(
+            "angle = [\"0.0005 deg\", \"0.1 deg\"]",
+            "angle = [\"0.0005 deg\", \"3 deg\"]",
+        )
         .replace("target = \"0.5 mm\"", "target = \"0.35 mm\"");
     let wide = Problem::from_toml_str(&text, "wide.toml").unwrap();
     let request = tolalloc::workflow::Request {
@@ -281,7 +412,11 @@ fn the_simulated_check_never_passes_a_design_that_misses() {
         1 => assert_eq!(last.passed, Some(false)),
         c => panic!("exit {c}"),
     }
-    assert!(o.rounds.len() > 1, "the first design misses: {:?}", o.rounds);
+    assert!(
+        o.rounds.len() > 1,
+        "the first design misses: {:?}",
+        o.rounds
+    );
     for pair in o.rounds.windows(2) {
         assert_eq!(pair[0].passed, Some(false));
         assert!(pair[0].capped > 0);
@@ -302,7 +437,10 @@ fn chosen_calibration_poses_beat_random_ones() {
         let c = calibrated::select_poses(
             &p,
             8,
-            CandidateSource::Random { count: 120, seed: 3 },
+            CandidateSource::Random {
+                count: 120,
+                seed: 3,
+            },
             criterion,
             4,
         )
@@ -321,10 +459,18 @@ fn chosen_calibration_poses_beat_random_ones() {
             Criterion::DOptimal => c.selection.observability.log_det,
             Criterion::MinSingular => c.selection.observability.smallest_singular_value,
         };
-        assert!(chosen >= *random.last().unwrap(), "{criterion:?}: {chosen} vs {random:?}");
+        assert!(
+            chosen >= *random.last().unwrap(),
+            "{criterion:?}: {chosen} vs {random:?}"
+        );
     }
-    assert!(calibrated::select_poses(&p, 0, CandidateSource::PoseSet, Criterion::DOptimal, 1).is_err());
-    assert!(calibrated::select_poses(&p, 201, CandidateSource::PoseSet, Criterion::DOptimal, 1).is_err());
+    assert!(
+        calibrated::select_poses(&p, 0, CandidateSource::PoseSet, Criterion::DOptimal, 1).is_err()
+    );
+    assert!(
+        calibrated::select_poses(&p, 201, CandidateSource::PoseSet, Criterion::DOptimal, 1)
+            .is_err()
+    );
 }
 
 #[test]
@@ -332,11 +478,19 @@ fn binary_exit_codes_and_outputs() {
     let out = tolalloc(&["analyze", THETA]);
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(text.contains("uncalibrated") && text.contains("rank 5 of 6"), "{text}");
+    assert!(
+        text.contains("uncalibrated") && text.contains("rank 5 of 6"),
+        "{text}"
+    );
     let out = tolalloc(&["analyze", THETA, "--format", "json"]);
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(doc["calibration"]["identification"]["rank"], 5);
-    assert!(doc["calibration"]["uncalibrated"]["accuracy"]["position"].as_f64().unwrap() > 0.0);
+    assert!(
+        doc["calibration"]["uncalibrated"]["accuracy"]["position"]
+            .as_f64()
+            .unwrap()
+            > 0.0
+    );
 
     let out = tolalloc(&["allocate", THETA, "--format", "json"]);
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
@@ -344,7 +498,9 @@ fn binary_exit_codes_and_outputs() {
     let cal = &doc["calibration"];
     let saving = cal["saving"].as_f64().unwrap();
     let un = cal["uncalibrated_cost"].as_f64().unwrap();
-    let cost = doc["total_cost"].as_f64().unwrap_or_else(|| panic!("{doc}"));
+    let cost = doc["total_cost"]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{doc}"));
     assert!((un - cost - saving).abs() < 1e-9 * un);
     assert!(!cal["relaxed"].as_array().unwrap().is_empty());
 
@@ -392,5 +548,9 @@ fn binary_exit_codes_and_outputs() {
     std::fs::write(&file, loud).unwrap();
     let out = tolalloc(&["allocate", file.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
-    assert!(stderr(&out).contains("calibration.noise"), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("calibration.noise"),
+        "{}",
+        stderr(&out)
+    );
 }

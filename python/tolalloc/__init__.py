@@ -46,6 +46,7 @@ __all__ = [
     "allocate",
     "pareto",
     "verify",
+    "calibration_poses",
     "exit_code",
     "raise_for_status",
     "numpy_available",
@@ -288,3 +289,35 @@ def verify(
     p = _prepare(problem, tolerances, force)
     document: Dict[str, Any] = json.loads(_native.verify(p._native, samples, seed, dist, k))
     return with_columns(document, "poses", "per_pose")
+
+
+def calibration_poses(
+    problem: Union[Problem, PathLike],
+    count: int,
+    candidates: Optional[int] = None,
+    seed: int = 1,
+    criterion: Literal["d-optimal", "min-singular"] = "d-optimal",
+) -> Dict[str, Any]:
+    """Chooses ``count`` calibration poses that identify the problem's calibrated sources best
+    (``tolalloc calibration-poses``): greedy exchange over the candidates (``candidates`` random
+    poses within the joint limits, seeded by ``seed``, or the problem's pose set), maximising
+    D-optimality or the smallest singular value (``criterion``).
+
+    Returns the JSON document of ``tolalloc calibration-poses --format json``: ``chosen`` (joint
+    values in the display units of ``units``), ``observability`` (``log_det``,
+    ``smallest_singular_value``, ``condition_number``), the same for ``random`` subsets of the
+    same size and for the file's ``current`` calibration poses, and ``toml``, the chosen poses
+    as a ``[calibration.poses]`` snippet.
+
+    Raises :class:`InputError` for a problem without ``[calibration]`` or a ``count`` of zero or
+    more than the candidates.
+    """
+    count = _whole("count", count, 1)
+    seed = _whole("seed", seed, 0)
+    if candidates is not None:
+        candidates = _whole("candidates", candidates, 1)
+    p = as_problem(problem)
+    result: Dict[str, Any] = json.loads(
+        _native.calibration_poses(p._native, count, candidates, seed, criterion)
+    )
+    return result

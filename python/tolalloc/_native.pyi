@@ -79,3 +79,11 @@ def verify(
 
 def to_toml(data: Any) -> str:
     """Python data written as a TOML document (``None`` values of dict keys left out)."""
+
+def calibration_poses(
+    problem: Problem,
+    count: int,
+    candidates: Optional[int] = None,
+    seed: int = 1,
+    criterion: str = "d-optimal",
+) -> str: ...

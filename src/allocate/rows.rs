@@ -74,7 +74,11 @@ impl<'a> Evaluator<'a> {
     }
 
     pub fn buffer(&self) -> Buffer {
-        Buffer(self.problem.chain().map(|c| RowBuffer::new(c.dof()).with_transform(self.problem.jacobian_transform())))
+        Buffer(
+            self.problem
+                .chain()
+                .map(|c| RowBuffer::new(c.dof()).with_transform(self.problem.jacobian_transform())),
+        )
     }
 
     /// Call `f` with the position rows (m × S) and orientation rows (3 × S, chains only) of case `i`.

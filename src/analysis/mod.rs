@@ -319,7 +319,11 @@ pub fn analyze(problem: &Problem, settings: &Settings, per_case: PerCase) -> Ana
 /// Drops the nonlinear figures: those of a calibrated problem would be the nominal chain's,
 /// uncompensated, while its linear figures are after calibration.
 fn strip_nonlinear(a: &mut Analysis) {
-    for s in [&mut a.repeatability, &mut a.accuracy, &mut a.static_accuracy] {
+    for s in [
+        &mut a.repeatability,
+        &mut a.accuracy,
+        &mut a.static_accuracy,
+    ] {
         s.max_nonlinear = None;
     }
     let rows = a.worst_cases.iter_mut().map(|(_, r)| r);

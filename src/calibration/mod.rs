@@ -237,7 +237,10 @@ impl LinearCalibration {
         let mut calibrated = calibrated.to_vec();
         calibrated.sort_unstable();
         calibrated.dedup();
-        assert!(calibrated.iter().all(|&c| c < s), "a calibrated source is out of range");
+        assert!(
+            calibrated.iter().all(|&c| c < s),
+            "a calibrated source is out of range"
+        );
         let joint_columns: Vec<usize> = model.motions().joints.iter().map(|j| j.column).collect();
         let mut a = DMatrix::zeros(m, s);
         let mut buffers = M::Buffers::default();
@@ -458,10 +461,19 @@ fn pseudoinverse(
                 }
             }
         } else {
-            unidentifiable.push(combination(&v, i, calibrated, sigma / max.max(f64::MIN_POSITIVE)));
+            unidentifiable.push(combination(
+                &v,
+                i,
+                calibrated,
+                sigma / max.max(f64::MIN_POSITIVE),
+            ));
         }
     }
-    let condition = if smallest > 0.0 { max / smallest } else { f64::INFINITY };
+    let condition = if smallest > 0.0 {
+        max / smallest
+    } else {
+        f64::INFINITY
+    };
     (
         pinv,
         Identification {

@@ -17,8 +17,8 @@
 //! necessarily the global one; the report compares it with random subsets of the same size.
 
 use nalgebra::{DMatrix, SymmetricEigen};
-use rand::seq::index::sample;
 use rand::SeedableRng;
+use rand::seq::index::sample;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::Serialize;
 
@@ -283,7 +283,12 @@ impl Candidates {
 
     /// The observability of `trials` random subsets of `count` candidates (seeded): what choosing
     /// poses at random gives.
-    pub fn random_observability(&self, count: usize, trials: usize, seed: u64) -> Vec<Observability> {
+    pub fn random_observability(
+        &self,
+        count: usize,
+        trials: usize,
+        seed: u64,
+    ) -> Vec<Observability> {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
         (0..trials)
             .map(|_| {

@@ -59,7 +59,10 @@ fn calibrating_everything_leaves_no_linear_error() {
             Noise::NONE,
             DEFAULT_RANK_TOLERANCE,
         );
-        assert!(cal.identification.rank < cal.calibrated.len(), "DH has dependent parameters");
+        assert!(
+            cal.identification.rank < cal.calibrated.len(),
+            "DH has dependent parameters"
+        );
         for q in random_poses(20, 2) {
             let j = parameter_jacobian(&chain, &q);
             let r = cal.residual(&j);
@@ -67,7 +70,11 @@ fn calibrating_everything_leaves_no_linear_error() {
             for &s in &statics(&chain) {
                 for a in 0..rows {
                     let scale = j.column(s).norm().max(1.0);
-                    assert!(r[(a, s)].abs() < 1e-9 * scale, "{measured:?} row {a} source {s}: {}", r[(a, s)]);
+                    assert!(
+                        r[(a, s)].abs() < 1e-9 * scale,
+                        "{measured:?} row {a} source {s}: {}",
+                        r[(a, s)]
+                    );
                 }
             }
             // Joint resolutions are not calibrated: their columns are untouched.
@@ -199,8 +206,14 @@ fn noise_of_one_offset_has_its_closed_form() {
                     jp.norm() * s_noise / norm2.sqrt(),
                 ),
             };
-            assert!((worst - worst_expected).abs() <= 1e-12 * worst_expected, "{kind:?}");
-            assert!((rss - rss_expected).abs() <= 1e-12 * rss_expected, "{kind:?}");
+            assert!(
+                (worst - worst_expected).abs() <= 1e-12 * worst_expected,
+                "{kind:?}"
+            );
+            assert!(
+                (rss - rss_expected).abs() <= 1e-12 * rss_expected,
+                "{kind:?}"
+            );
         }
     }
 }
@@ -290,7 +303,10 @@ fn nonlinear_identification_matches_the_linear_model_for_small_errors() {
             }
             let mut robot = chain.nominal_robot();
             chain.robot_into(&delta, &mut robot);
-            let measured: Vec<_> = cal_poses.iter().map(|q| chain.fk_robot(&robot, q)).collect();
+            let measured: Vec<_> = cal_poses
+                .iter()
+                .map(|q| chain.fk_robot(&robot, q))
+                .collect();
             let mut buffers = id.buffers();
             let mut hat = vec![0.0; s];
             id.identify(&measured, &[], 3, &mut buffers, &mut hat);
@@ -298,7 +314,8 @@ fn nonlinear_identification_matches_the_linear_model_for_small_errors() {
             chain.robot_into(&hat, &mut model);
             for q in random_poses(5, 14) {
                 let e = frame_difference(&chain.fk_robot(&robot, &q), &chain.fk_robot(&model, &q));
-                let lin = c.residual(&parameter_jacobian(&chain, &q)) * DVector::from_vec(delta.clone());
+                let lin =
+                    c.residual(&parameter_jacobian(&chain, &q)) * DVector::from_vec(delta.clone());
                 let full = parameter_jacobian(&chain, &q) * DVector::from_vec(delta.clone());
                 for r in 0..3 {
                     // Second order: |δ|² × reach-scale terms, far below the first-order error.

@@ -64,7 +64,9 @@ pub fn run(args: &AnalyzeArgs) -> Result<u8, Error> {
         None
     };
     let calibrated = match problem.calibration() {
-        Some(_) => Some(tolalloc::calibrated::analyze(&problem, &settings, per_case)?),
+        Some(_) => Some(tolalloc::calibrated::analyze(
+            &problem, &settings, per_case,
+        )?),
         None => None,
     };
     let analysis = match &calibrated {

@@ -49,7 +49,10 @@ impl RowBuffer {
     }
 
     /// The same buffers with `transform` applied to every Jacobian.
-    pub fn with_transform(mut self, transform: Option<std::sync::Arc<dyn JacobianTransform>>) -> Self {
+    pub fn with_transform(
+        mut self,
+        transform: Option<std::sync::Arc<dyn JacobianTransform>>,
+    ) -> Self {
         self.transform = transform;
         self
     }

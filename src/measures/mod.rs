@@ -135,8 +135,8 @@ mod case;
 pub(crate) mod nonlinear;
 mod value;
 
-pub use case::{Case, JacobianTransform};
 pub(crate) use case::RowBuffer;
+pub use case::{Case, JacobianTransform};
 pub use value::{CaseFigures, ErrorValue, SetFigures, evaluate, linear_error, nonlinear_error};
 
 /// The measure and the distribution it assumes: everything that turns a tolerance box into one

@@ -57,13 +57,7 @@ pub(super) fn validate(
 ) -> Result<CalibrationSpec, Error> {
     let r = raw.get_ref();
     let (calibrated, sources_text) = calibrated_sources(ctx, &r.sources, srcs)?;
-    let poses = poses_at(
-        ctx,
-        Some(&r.poses),
-        chain,
-        limit_spans,
-        "calibration.poses",
-    )?;
+    let poses = poses_at(ctx, Some(&r.poses), chain, limit_spans, "calibration.poses")?;
     let measured = r.measure.map_or(Measured::Position, |w| w.0);
     let rank_tolerance = match &r.rank_tolerance {
         None => DEFAULT_RANK_TOLERANCE,
@@ -134,7 +128,10 @@ fn calibrated_sources(
     let expected = "expected \"theta\" (the joint zero offsets), \"static\" (every static source) or a list of source and group names such as [\"theta\", \"a2\", \"tool\"]";
     let group_of = |name: &str| Group::STATIC.into_iter().find(|g| g.name() == name);
     let mut out: Vec<usize> = Vec::new();
-    let mut add_name = |name: &str, span: std::ops::Range<usize>, key: String| -> Result<(), Error> {
+    let mut add_name = |name: &str,
+                        span: std::ops::Range<usize>,
+                        key: String|
+     -> Result<(), Error> {
         if name == "static" {
             out.extend(
                 srcs.iter()
@@ -231,7 +228,8 @@ impl super::Problem {
     /// without a calibration or without noise), computed from each pose's parameter Jacobian.
     pub fn calibration_noise_max(&self, measure: crate::measures::Measure) -> NoiseFigure {
         use rayon::prelude::*;
-        let (Some(spec), Some(chain), Some(poses)) = (self.calibration(), self.chain(), self.poses())
+        let (Some(spec), Some(chain), Some(poses)) =
+            (self.calibration(), self.chain(), self.poses())
         else {
             return NoiseFigure::default();
         };

@@ -11,11 +11,11 @@ mod raw;
 mod region;
 mod validate;
 
+pub use calibration::CalibrationSpec;
 pub use model::{
     Allocatable, AllocationSpec, AnalysisSettings, CoverageOptions, LinearCase, Model, PoseSet,
     Problem, Region, SourceSpec, TaskSpec, WorkspaceSpec,
 };
-pub use calibration::CalibrationSpec;
 pub use region::{DEFAULT_MAX_ROUNDS, DEFAULT_TASK_COVERAGE, DEFAULT_TOLERANCE};
 
 use crate::error::{Error, InputError};

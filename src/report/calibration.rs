@@ -143,31 +143,79 @@ pub fn analysis_text(problem: &Problem, a: &CalibratedAnalysis, out: &mut String
         "  {:<34} {:>14} {:>14}\n",
         "", "uncalibrated", "calibrated"
     ));
-    let row = |out: &mut String, name: &str, x: f64, y: f64, unit: &str, si: fn(&Problem, f64) -> f64| {
-        out.push_str(&format!(
-            "  {:<34} {:>14} {:>14}  {unit}\n",
-            name,
-            num(si(problem, x)),
-            num(si(problem, y))
-        ));
-    };
+    let row =
+        |out: &mut String, name: &str, x: f64, y: f64, unit: &str, si: fn(&Problem, f64) -> f64| {
+            out.push_str(&format!(
+                "  {:<34} {:>14} {:>14}  {unit}\n",
+                name,
+                num(si(problem, x)),
+                num(si(problem, y))
+            ));
+        };
     let (un, ca) = (&a.uncalibrated, &a.calibrated);
-    row(out, "accuracy, position (residual)", un.accuracy.max_linear.position, ca.accuracy.max_linear.position, lu, length);
-    if let (Some(x), Some(y)) = (un.accuracy.max_linear.orientation, ca.accuracy.max_linear.orientation) {
+    row(
+        out,
+        "accuracy, position (residual)",
+        un.accuracy.max_linear.position,
+        ca.accuracy.max_linear.position,
+        lu,
+        length,
+    );
+    if let (Some(x), Some(y)) = (
+        un.accuracy.max_linear.orientation,
+        ca.accuracy.max_linear.orientation,
+    ) {
         row(out, "accuracy, orientation (residual)", x, y, au, angle);
     }
-    row(out, "static accuracy, position", un.static_accuracy.max_linear.position, ca.static_accuracy.max_linear.position, lu, length);
-    row(out, "repeatability, position", un.repeatability.max_linear.position, ca.repeatability.max_linear.position, lu, length);
-    row(out, "measurement noise, position", 0.0, a.noise.position, lu, length);
-    row(out, "accuracy with noise, position", un.accuracy.max_linear.position, a.combined.position, lu, length);
+    row(
+        out,
+        "static accuracy, position",
+        un.static_accuracy.max_linear.position,
+        ca.static_accuracy.max_linear.position,
+        lu,
+        length,
+    );
+    row(
+        out,
+        "repeatability, position",
+        un.repeatability.max_linear.position,
+        ca.repeatability.max_linear.position,
+        lu,
+        length,
+    );
+    row(
+        out,
+        "measurement noise, position",
+        0.0,
+        a.noise.position,
+        lu,
+        length,
+    );
+    row(
+        out,
+        "accuracy with noise, position",
+        un.accuracy.max_linear.position,
+        a.combined.position,
+        lu,
+        length,
+    );
     if let (Some(x), Some(y)) = (un.accuracy.max_linear.orientation, a.combined.orientation) {
-        row(out, "measurement noise, orientation", 0.0, a.noise.orientation, au, angle);
+        row(
+            out,
+            "measurement noise, orientation",
+            0.0,
+            a.noise.orientation,
+            au,
+            angle,
+        );
         row(out, "accuracy with noise, orientation", x, y, au, angle);
     }
     out.push_str(&format!(
         "  (noise and residual combined as the measure combines independent parts: summed for paper and worst-case, root-sum-square for rss; σ noise counts {NOISE_COVERAGE}σ in paper and worst-case)\n"
     ));
-    out.push_str("  nonlinear figures of a calibrated robot: tolalloc verify (simulated calibration)\n");
+    out.push_str(
+        "  nonlinear figures of a calibrated robot: tolalloc verify (simulated calibration)\n",
+    );
 }
 
 /// The calibration object of `analyze --format json`.
@@ -250,7 +298,11 @@ pub fn monte_carlo_text(problem: &Problem, r: &CalibratedReport, out: &mut Strin
     line("position, nonlinear", &r.position, Dimension::Length);
     line("position, linear", &r.linear_position, Dimension::Length);
     line("orientation, nonlinear", &r.orientation, Dimension::Angle);
-    line("orientation, linear", &r.linear_orientation, Dimension::Angle);
+    line(
+        "orientation, linear",
+        &r.linear_orientation,
+        Dimension::Angle,
+    );
     if let (Some(w), Some(l)) = (r.within_target, r.linear_within_target) {
         out.push_str(&format!(
             "  within target: {:.4} % of (robot, pose) pairs (linear prediction {:.4} %)\n",
@@ -283,7 +335,11 @@ pub fn allocation_text(problem: &Problem, o: &CalibratedOutcome, out: &mut Strin
             o.uncalibrated.status.name(),
             num(ca),
             num(un - ca),
-            if un > 0.0 { 100.0 * (un - ca) / un } else { 0.0 }
+            if un > 0.0 {
+                100.0 * (un - ca) / un
+            } else {
+                0.0
+            }
         )),
         (None, Some(ca)) => out.push_str(&format!(
             "  cost with calibration {}; without calibration the allocation is {}\n",
@@ -327,7 +383,10 @@ pub fn allocation_text(problem: &Problem, o: &CalibratedOutcome, out: &mut Strin
                     None => "not simulated",
                 },
                 if r.capped > 0 {
-                    format!("; {} relaxed tolerances capped for the next round", r.capped)
+                    format!(
+                        "; {} relaxed tolerances capped for the next round",
+                        r.capped
+                    )
                 } else {
                     String::new()
                 }
@@ -397,7 +456,14 @@ pub fn poses_toml(problem: &Problem, c: &PoseChoice) -> String {
                 let dim = problem.joint_dimension(j);
                 format!(
                     "\"{} {}\"",
-                    format_sig(problem.units().from_si(dim, x), Sig { digits: 8, min_fixed: -9, max_fixed: 9 }),
+                    format_sig(
+                        problem.units().from_si(dim, x),
+                        Sig {
+                            digits: 8,
+                            min_fixed: -9,
+                            max_fixed: 9
+                        }
+                    ),
                     problem.units().symbol(dim)
                 )
             })
@@ -429,7 +495,11 @@ pub fn poses_text(problem: &Problem, c: &PoseChoice) -> String {
             name,
             num(o.log_det),
             num(o.smallest_singular_value),
-            if o.condition_number.is_finite() { num(o.condition_number) } else { "unbounded".into() }
+            if o.condition_number.is_finite() {
+                num(o.condition_number)
+            } else {
+                "unbounded".into()
+            }
         )
     };
     out.push_str(&line("chosen", &s.observability));

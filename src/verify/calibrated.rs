@@ -197,7 +197,10 @@ pub fn calibrated_monte_carlo(
     if !(1..=50).contains(&options.iterations) {
         return Err(Error::argument(
             "iterations",
-            format!("expected 1 to 50 Gauss-Newton steps, found {}", options.iterations),
+            format!(
+                "expected 1 to 50 Gauss-Newton steps, found {}",
+                options.iterations
+            ),
         ));
     }
     let t: Vec<f64> = problem
@@ -332,7 +335,11 @@ fn simulate<M: PerturbedModel>(
             let mut hat_lin = vec![0.0; linear.calibrated.len()];
             for _ in 0..robots {
                 for i in 0..s {
-                    delta[i] = if is_joint[i] { 0.0 } else { draw(&mut rng, t[i]) };
+                    delta[i] = if is_joint[i] {
+                        0.0
+                    } else {
+                        draw(&mut rng, t[i])
+                    };
                 }
                 model.robot_into(&delta, &mut robot);
                 measured.clear();
@@ -367,7 +374,11 @@ fn simulate<M: PerturbedModel>(
                         y[i] = v;
                     }
                 }
-                let on = if rows == 6 { &orientation_noise[..] } else { &[][..] };
+                let on = if rows == 6 {
+                    &orientation_noise[..]
+                } else {
+                    &[][..]
+                };
                 ident.identify(&measured, on, options.iterations, &mut ib, &mut hat);
                 model.robot_into(&hat, &mut identified);
                 // δ̂_lin = A_c⁺ y.
@@ -382,8 +393,10 @@ fn simulate<M: PerturbedModel>(
                     let truth = model.fk_robot(&robot, &q);
                     let commanded = model.fk_robot(&identified, qw);
                     let e = frame_difference(&truth, &commanded);
-                    out.position.push((e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt());
-                    out.orientation.push((e[3] * e[3] + e[4] * e[4] + e[5] * e[5]).sqrt());
+                    out.position
+                        .push((e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt());
+                    out.orientation
+                        .push((e[3] * e[3] + e[4] * e[4] + e[5] * e[5]).sqrt());
                     let mut lin = [0.0; 6];
                     for (a, l) in lin.iter_mut().enumerate() {
                         let mut v = 0.0;
