@@ -843,8 +843,8 @@ fn corpus_is_up_to_date() {
             "tests/hostile/{name} is not what the generator makes; see tests/hostile.rs to rewrite it"
         );
     }
-    // Eleven bundled files, five of them with an [allocation].
-    assert_eq!(files.len(), 11 * PER_FILE + 5 * EXTRA_PER_ALLOCATION);
+    // Fourteen bundled files, eight of them with an [allocation].
+    assert_eq!(files.len(), 14 * PER_FILE + 8 * EXTRA_PER_ALLOCATION);
 }
 
 /// Known failures in code past the parser, by file and what goes wrong. Each must still fail
@@ -1120,6 +1120,6 @@ fn the_binary_on_hostile_files() {
             runs += 1;
         }
     }
-    // 11 files × 2 variants, 5 extra; analyze each, allocate the 5 × 3 with an [allocation].
-    assert_eq!(runs, 11 * 2 + 5 + 5 * 3, "{runs} runs");
+    // 14 files × 2 variants, 8 extra; analyze each, allocate the 8 × 3 with an [allocation].
+    assert_eq!(runs, 14 * 2 + 8 + 8 * 3, "{runs} runs");
 }

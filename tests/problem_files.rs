@@ -18,7 +18,7 @@ fn every_bundled_problem_loads() {
             n += 1;
         }
     }
-    assert!(n >= 9, "expected the nine bundled problems, found {n}");
+    assert!(n >= 12, "expected the twelve bundled problems, found {n}");
 }
 
 fn load(name: &str) -> Problem {

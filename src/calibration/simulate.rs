@@ -219,9 +219,14 @@ impl<'a, M: PerturbedModel> Identifier<'a, M> {
                 } else {
                     self.model.fk_robot(&buffers.robot, self.pose(k))
                 };
-                let d = frame_difference(f, &model_frame);
                 let r = &mut buffers.residual[rows * k..rows * (k + 1)];
-                r.copy_from_slice(&d[..rows]);
+                if rows == 3 {
+                    // Positions only: no rotation vector to compute.
+                    let dp = f.p - model_frame.p;
+                    r.copy_from_slice(dp.as_slice());
+                } else {
+                    r.copy_from_slice(&frame_difference(f, &model_frame));
+                }
                 if rows == 6 && !orientation_noise.is_empty() {
                     for a in 0..3 {
                         r[3 + a] += orientation_noise[3 * k + a];

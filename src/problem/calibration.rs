@@ -16,6 +16,9 @@ use crate::units::Dimension;
 use std::sync::Arc;
 use toml::Spanned;
 
+/// Calibration poses at most: the stacked Jacobian is dense, 6 rows a pose.
+pub const MAX_CALIBRATION_POSES: usize = 10_000;
+
 /// A validated `[calibration]`: its poses and its linear model.
 #[derive(Clone, Debug)]
 pub struct CalibrationSpec {
@@ -58,6 +61,16 @@ pub(super) fn validate(
     let r = raw.get_ref();
     let (calibrated, sources_text) = calibrated_sources(ctx, &r.sources, srcs)?;
     let poses = poses_at(ctx, Some(&r.poses), chain, limit_spans, "calibration.poses")?;
+    if poses.len() > MAX_CALIBRATION_POSES {
+        return Err(ctx.at(
+            r.poses.span(),
+            "calibration.poses",
+            format!(
+                "expected at most {MAX_CALIBRATION_POSES} calibration poses, found {}",
+                poses.len()
+            ),
+        ));
+    }
     let measured = r.measure.map_or(Measured::Position, |w| w.0);
     let rank_tolerance = match &r.rank_tolerance {
         None => DEFAULT_RANK_TOLERANCE,
@@ -116,6 +129,19 @@ pub(super) fn validate(
         linear: Arc::new(linear),
         sources_text,
     })
+}
+
+/// A TOML value's kind in the words of the other messages.
+fn kind_of(v: &toml::Value) -> &'static str {
+    match v {
+        toml::Value::String(_) => "a string",
+        toml::Value::Integer(_) => "an integer",
+        toml::Value::Float(_) => "a number",
+        toml::Value::Boolean(_) => "a boolean",
+        toml::Value::Datetime(_) => "a date-time",
+        toml::Value::Array(_) => "a list",
+        toml::Value::Table(_) => "a table",
+    }
 }
 
 /// The calibrated source indices of `sources = "theta" | "static" | [names]`.
@@ -192,7 +218,7 @@ fn calibrated_sources(
                     return Err(ctx.at(
                         raw.span(),
                         format!("{KEY}[{i}]"),
-                        format!("expected a source or group name, found {}", item.type_str()),
+                        format!("expected a source or group name, found {}", kind_of(item)),
                     ));
                 };
                 add_name(name, raw.span(), format!("{KEY}[{i}]"))?;
@@ -206,7 +232,7 @@ fn calibrated_sources(
         other => {
             let found = match other {
                 toml::Value::String(s) => format!("{s:?}"),
-                v => v.type_str().to_string(),
+                v => kind_of(v).to_string(),
             };
             return Err(ctx.at(raw.span(), KEY, format!("{expected}, found {found}")));
         }
