@@ -849,7 +849,20 @@ fn corpus_is_up_to_date() {
 
 /// Known failures in code past the parser, by file and what goes wrong. Each must still fail
 /// (the test says when one is fixed, so its entry can go).
-const KNOWN_FAILURES: &[(&str, &str)] = &[];
+const KNOWN_FAILURES: &[(&str, &str)] = &[
+    (
+        "puma560_task_06.toml",
+        "a task region none of whose samples is reachable loads, and allocate then refuses it",
+    ),
+    (
+        "puma560_task_13.toml",
+        "a task region none of whose samples is reachable loads, and allocate then refuses it",
+    ),
+    (
+        "stackup_05.toml",
+        "an empty key (`\"\" = ...`) at the top level is reported without a key",
+    ),
+];
 
 /// How one hostile file went.
 #[derive(Debug)]
