@@ -350,9 +350,9 @@ fn simulate<M: PerturbedModel>(
                     }
                     let mut f = model.fk_robot(&robot, &q);
                     let mut nu = [0.0; 6];
-                    for a in 0..3 {
-                        nu[a] = draw_noise(&mut rng, noise.position);
-                        f.p[a] += nu[a];
+                    for (a, n) in nu.iter_mut().take(3).enumerate() {
+                        *n = draw_noise(&mut rng, noise.position);
+                        f.p[a] += *n;
                     }
                     if rows == 6 {
                         for a in 0..3 {
@@ -362,9 +362,9 @@ fn simulate<M: PerturbedModel>(
                     }
                     measured.push(f);
                     // The linear measurement: A δ + the joint errors' columns + ν.
-                    for r in 0..rows {
+                    for (r, &n) in nu.iter().take(rows).enumerate() {
                         let i = rows * k + r;
-                        let mut v = nu[r];
+                        let mut v = n;
                         for (col, &d) in delta.iter().enumerate() {
                             v += a[(i, col)] * d;
                         }
