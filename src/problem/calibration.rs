@@ -10,7 +10,6 @@ use crate::calibration::{
 };
 use crate::error::Error;
 use crate::error_model::{Group, Source};
-use crate::kinematics::Chain;
 use crate::limits;
 use crate::units::Dimension;
 use std::sync::Arc;
@@ -50,14 +49,29 @@ impl CalibrationSpec {
     }
 }
 
-/// Validates `[calibration]` of a chain problem with sources `srcs`.
+/// Validates `[calibration]` of `problem` (validated but for it).
 pub(super) fn validate(
     ctx: &Ctx<'_>,
     raw: &Spanned<RawCalibration>,
-    chain: &Chain,
-    srcs: &[Source],
-    limit_spans: &LimitSpans,
+    problem: &super::Problem,
 ) -> Result<CalibrationSpec, Error> {
+    let Some(chain) = problem.chain() else {
+        return Err(ctx.at(
+            raw.span(),
+            "calibration",
+            "a [linear] problem has no kinematics to calibrate; [calibration] needs a [chain]",
+        ));
+    };
+    let srcs: Vec<Source> = problem
+        .sources()
+        .iter()
+        .map(|s| s.source().clone())
+        .collect();
+    let srcs = &srcs[..];
+    // The spans of the limits only serve the message about the default pose of a missing
+    // [poses], and the calibration poses are never missing.
+    let limit_spans: LimitSpans = vec![None; chain.dof()];
+    let limit_spans = &limit_spans;
     let r = raw.get_ref();
     let (calibrated, sources_text) = calibrated_sources(ctx, &r.sources, srcs)?;
     let poses = poses_at(ctx, Some(&r.poses), chain, limit_spans, "calibration.poses")?;

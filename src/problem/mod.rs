@@ -67,7 +67,11 @@ impl Problem {
                 "a [calibration] is judged at the pose set; it cannot be combined with a [workspace] region yet (leave one of them out)",
             ));
         }
+        let calibration = raw.calibration.take();
         let mut problem = validate::validate(raw, &mut ctx)?;
+        if let Some(c) = &calibration {
+            problem.calibration = Some(calibration::validate(&ctx, c, &problem)?);
+        }
         if let Some(w) = &workspace {
             problem.workspace = Some(region::workspace(&ctx, w, &problem)?);
         }

@@ -375,7 +375,6 @@ pub(crate) fn validate(raw: RawProblem, ctx: &mut Ctx<'_>) -> Result<Problem, Er
         ),
     };
 
-    let mut calibration = None;
     let (model, sources, tolerances, chain) = match (&raw.chain, &raw.linear) {
         (Some(_), Some(l)) => {
             return Err(ctx.at(
@@ -403,15 +402,6 @@ pub(crate) fn validate(raw: RawProblem, ctx: &mut Ctx<'_>) -> Result<Problem, Er
                 c.get_ref().tool.is_some(),
             )?;
             let poses = poses(ctx, raw.poses.as_ref(), &chain, &limit_spans)?;
-            if let Some(c) = &raw.calibration {
-                calibration = Some(super::calibration::validate(
-                    ctx,
-                    c,
-                    &chain,
-                    &srcs,
-                    &limit_spans,
-                )?);
-            }
             (
                 Model::Chain {
                     chain: chain.clone(),
@@ -434,13 +424,6 @@ pub(crate) fn validate(raw: RawProblem, ctx: &mut Ctx<'_>) -> Result<Problem, Er
                         format!("a [linear] problem has no [{section}] section; each parameter entry carries its tolerance"),
                     ));
                 }
-            }
-            if let Some(c) = &raw.calibration {
-                return Err(ctx.at(
-                    c.span(),
-                    "calibration",
-                    "a [linear] problem has no kinematics to calibrate; [calibration] needs a [chain]",
-                ));
             }
             let (cases, srcs, tol) = linear(ctx, l)?;
             (Model::Linear { cases }, srcs, tol, None)
@@ -478,7 +461,7 @@ pub(crate) fn validate(raw: RawProblem, ctx: &mut Ctx<'_>) -> Result<Problem, Er
         analysis,
         allocation,
         workspace: None,
-        calibration,
+        calibration: None,
     })
 }
 
