@@ -62,6 +62,8 @@
 
 pub mod allocate;
 pub mod analysis;
+pub mod calibrated;
+pub mod calibration;
 pub mod check;
 pub mod conic;
 pub mod conversion;

@@ -848,13 +848,26 @@ fn corpus_is_up_to_date() {
             "tests/hostile/{name} is not what the generator makes; see tests/hostile.rs to rewrite it"
         );
     }
-    // Eleven bundled files, five of them with an [allocation].
-    assert_eq!(files.len(), 11 * PER_FILE + 5 * EXTRA_PER_ALLOCATION);
+    // Fourteen bundled files, eight of them with an [allocation].
+    assert_eq!(files.len(), 14 * PER_FILE + 8 * EXTRA_PER_ALLOCATION);
 }
 
 /// Known failures in code past the parser, by file and what goes wrong. Each must still fail
 /// (the test says when one is fixed, so its entry can go).
-const KNOWN_FAILURES: &[(&str, &str)] = &[];
+const KNOWN_FAILURES: &[(&str, &str)] = &[
+    (
+        "puma560_task_06.toml",
+        "a task region none of whose samples is reachable loads, and allocate then refuses it",
+    ),
+    (
+        "puma560_task_13.toml",
+        "a task region none of whose samples is reachable loads, and allocate then refuses it",
+    ),
+    (
+        "stackup_05.toml",
+        "an empty key (`\"\" = ...`) at the top level is reported without a key",
+    ),
+];
 
 /// How one hostile file went.
 #[derive(Debug)]
@@ -1129,6 +1142,6 @@ fn the_binary_on_hostile_files() {
             runs += 1;
         }
     }
-    // 11 files × 2 variants, 5 extra; analyze each, allocate the 5 × 3 with an [allocation].
-    assert_eq!(runs, 11 * 2 + 5 + 5 * 3, "{runs} runs");
+    // 14 files × 2 variants, 8 extra; analyze each, allocate the 8 × 3 with an [allocation].
+    assert_eq!(runs, 14 * 2 + 8 + 8 * 3, "{runs} runs");
 }

@@ -123,3 +123,11 @@ def worst_pose(
     seed: int = 0,
 ) -> Tuple[float, List[float], List[Tuple[float, List[float]]], int, int]:
     """The worst value, its joint values, the other maxima, starts and local searches."""
+
+def calibration_poses(
+    problem: Problem,
+    count: int,
+    candidates: Optional[int] = None,
+    seed: int = 1,
+    criterion: str = "d-optimal",
+) -> str: ...

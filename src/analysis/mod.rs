@@ -275,7 +275,7 @@ pub fn analyze(problem: &Problem, settings: &Settings, per_case: PerCase) -> Ana
                     sets: &sets,
                     all: &all,
                     range,
-                    rows: RowBuffer::new(robot),
+                    rows: RowBuffer::new(robot).with_transform(problem.jacobian_transform()),
                     case: 0,
                     linear: [ErrorValue {
                         position: 0.0,
@@ -415,7 +415,8 @@ pub fn analyze(problem: &Problem, settings: &Settings, per_case: PerCase) -> Ana
         }
     }
     let identifiability = pose_set_identifiability(problem);
-    Analysis {
+    let calibrated = problem.calibration().is_some();
+    let mut analysis = Analysis {
         settings: *settings,
         case_count: count,
         repeatability,
@@ -431,6 +432,30 @@ pub fn analyze(problem: &Problem, settings: &Settings, per_case: PerCase) -> Ana
         dependent,
         joint_influence,
         identifiability,
+    };
+    if calibrated {
+        strip_nonlinear(&mut analysis);
+    }
+    analysis
+}
+
+/// Drops the nonlinear figures: those of a calibrated problem would be the nominal chain's,
+/// uncompensated, while its linear figures are after calibration.
+fn strip_nonlinear(a: &mut Analysis) {
+    for s in [
+        &mut a.repeatability,
+        &mut a.accuracy,
+        &mut a.static_accuracy,
+    ] {
+        s.max_nonlinear = None;
+    }
+    let rows = a.worst_cases.iter_mut().map(|(_, r)| r);
+    for r in rows.chain(a.per_case.iter_mut().flatten()) {
+        r.repeatability.nonlinear = None;
+        r.accuracy.nonlinear = None;
+    }
+    for r in &mut a.degree_of_influence {
+        r.accuracy_nonlinear = None;
     }
 }
 

@@ -3,6 +3,7 @@
 
 mod allocate;
 mod analyze;
+mod calibration;
 mod convert;
 mod output;
 mod verify;
@@ -44,6 +45,8 @@ pub enum Command {
     /// that refers to it, or a URDF problem as modified or standard DH; checked by forward
     /// kinematics at many poses
     Convert(convert::ConvertArgs),
+    /// Choose calibration poses that identify the calibrated sources best.
+    CalibrationPoses(calibration::CalibrationPosesArgs),
 }
 
 /// `--measure`, where a command takes it.
@@ -125,6 +128,7 @@ pub fn run(cli: Cli) -> Result<u8, Error> {
         Command::Pareto(args) => allocate::run_pareto(&args),
         Command::Verify(args) => verify::run(&args),
         Command::Convert(args) => convert::run(&args),
+        Command::CalibrationPoses(args) => calibration::run(&args),
     }
 }
 

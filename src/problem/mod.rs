@@ -5,12 +5,14 @@
 //! SI, resolves source names and checks every rule. Each failure is an [`InputError`] with the
 //! file, line, column and key path of the offending value.
 
+mod calibration;
 mod model;
 mod raw;
 mod region;
 mod urdf_chain;
 mod validate;
 
+pub use calibration::CalibrationSpec;
 pub use model::{
     Allocatable, AllocationSpec, AnalysisSettings, CoverageOptions, LinearCase, Model, PoseSet,
     Problem, Region, SourceSpec, TaskSpec, WorkspaceSpec,
@@ -59,7 +61,18 @@ impl Problem {
         let mut raw: raw::RawProblem =
             serde_path_to_error::deserialize(de).map_err(|e| serde_error(&ctx, &e))?;
         let workspace = raw.workspace.take();
+        if let (Some(_), Some(c)) = (&workspace, &raw.calibration) {
+            return Err(ctx.at(
+                c.span(),
+                "calibration",
+                "a [calibration] is judged at the pose set; it cannot be combined with a [workspace] region yet (leave one of them out)",
+            ));
+        }
+        let calibration = raw.calibration.take();
         let mut problem = validate::validate(raw, &mut ctx, urdf_chain::urdf_chain)?;
+        if let Some(c) = &calibration {
+            problem.calibration = Some(calibration::validate(&ctx, c, &problem)?);
+        }
         if let Some(w) = &workspace {
             problem.workspace = Some(region::workspace(&ctx, w, &problem)?);
         }

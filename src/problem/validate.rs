@@ -509,6 +509,7 @@ pub(crate) fn validate(
         analysis,
         allocation,
         workspace: None,
+        calibration: None,
     })
 }
 
@@ -699,6 +700,18 @@ fn poses(
     limit_spans: &LimitSpans,
     chain_span: Range<usize>,
 ) -> Result<PoseSet, Error> {
+    poses_at(ctx, raw, chain, limit_spans, chain_span, "poses")
+}
+
+/// [`poses`] of the section at `prefix` (`poses`, `calibration.poses`).
+pub(super) fn poses_at(
+    ctx: &Ctx<'_>,
+    raw: Option<&Spanned<RawPoses>>,
+    chain: &Robot,
+    limit_spans: &LimitSpans,
+    chain_span: Range<usize>,
+    prefix: &str,
+) -> Result<PoseSet, Error> {
     let n = chain.dof();
     let mut out = PoseSet::new(n);
     let Some(raw) = raw else {
@@ -798,18 +811,18 @@ fn poses(
         }
     };
     for (i, q) in p.list.iter().flatten().enumerate() {
-        out.push_listed(&read(q, &format!("poses.list[{i}]"))?);
+        out.push_listed(&read(q, &format!("{prefix}.list[{i}]"))?);
     }
     for (name, q) in p.named.iter().flat_map(|e| &e.0) {
-        out.push_named(name.clone(), &read(q, &format!("poses.named.{name}"))?);
+        out.push_named(name.clone(), &read(q, &format!("{prefix}.named.{name}"))?);
     }
     if let Some(r) = &p.random {
-        random_poses(ctx, r, chain, &mut out)?;
+        random_poses(ctx, r, chain, &mut out, prefix)?;
     }
     if out.is_empty() {
         return Err(ctx.at(
             raw.span(),
-            "poses",
+            prefix,
             "expected at least one pose: give `list`, `named` or `random`, or leave out [poses] for the zero pose",
         ));
     }
@@ -833,6 +846,7 @@ fn random_poses(
     r: &Spanned<RawRandom>,
     chain: &Robot,
     out: &mut PoseSet,
+    prefix: &str,
 ) -> Result<(), Error> {
     use rand_xoshiro::rand_core::{RngCore, SeedableRng};
     let raw = r.get_ref();
@@ -840,7 +854,7 @@ fn random_poses(
     if !(1..=MAX_RANDOM_POSES).contains(&count) {
         return Err(ctx.at(
             raw.count.span(),
-            "poses.random.count",
+            format!("{prefix}.random.count"),
             format!("expected a count from 1 to {MAX_RANDOM_POSES}, found {count}"),
         ));
     }
@@ -849,7 +863,7 @@ fn random_poses(
     if values > limits::MAX_RANDOM_JOINT_VALUES {
         return Err(ctx.at(
             raw.count.span(),
-            "poses.random.count",
+            format!("{prefix}.random.count"),
             format!(
                 "expected at most {} random joint values (count × joints), found {count} × {} = {values}",
                 limits::MAX_RANDOM_JOINT_VALUES,
@@ -869,7 +883,7 @@ fn random_poses(
                 };
                 return Err(ctx.at(
                     r.span(),
-                    "poses.random",
+                    format!("{prefix}.random"),
                     format!(
                         "joint {} is prismatic and has no limits to sample within: give {give}",
                         joint_label(chain, j)

@@ -1,0 +1,329 @@
+//! The `[calibration]` section: the sources a calibration identifies, its poses, what it
+//! measures and how noisily, validated into a [`CalibrationSpec`] that holds the linear model
+//! ([`crate::calibration::LinearCalibration`]).
+
+use super::model::PoseSet;
+use super::raw::{RawCalibration, RawQty};
+use super::validate::{Ctx, LimitSpans, poses_at};
+use crate::calibration::{
+    DEFAULT_RANK_TOLERANCE, LinearCalibration, Measured, Noise, NoiseFigure, NoiseKind,
+};
+use crate::error::Error;
+use crate::error_model::{Group, Source};
+use crate::limits;
+use crate::units::Dimension;
+use std::sync::Arc;
+use toml::Spanned;
+
+/// Calibration poses at most: the stacked Jacobian is dense, 6 rows a pose.
+pub const MAX_CALIBRATION_POSES: usize = 10_000;
+
+/// A validated `[calibration]`: its poses and its linear model.
+#[derive(Clone, Debug)]
+pub struct CalibrationSpec {
+    pub(super) poses: PoseSet,
+    pub(super) linear: Arc<LinearCalibration>,
+    /// What `sources` said, for reports: `theta`, `static`, or the list as written.
+    pub(super) sources_text: String,
+}
+
+impl CalibrationSpec {
+    /// The calibration poses.
+    pub fn poses(&self) -> &PoseSet {
+        &self.poses
+    }
+
+    /// The linear model: calibrated sources, pseudoinverse, residual and noise.
+    pub fn linear(&self) -> &LinearCalibration {
+        &self.linear
+    }
+
+    /// A shared handle on the linear model.
+    pub fn linear_arc(&self) -> Arc<LinearCalibration> {
+        Arc::clone(&self.linear)
+    }
+
+    /// The `sources` key as written: `theta`, `static`, or a list of names.
+    pub fn sources_text(&self) -> &str {
+        &self.sources_text
+    }
+}
+
+/// Validates `[calibration]` of `problem` (validated but for it).
+pub(super) fn validate(
+    ctx: &Ctx<'_>,
+    raw: &Spanned<RawCalibration>,
+    problem: &super::Problem,
+) -> Result<CalibrationSpec, Error> {
+    let Some(robot) = problem.robot() else {
+        return Err(ctx.at(
+            raw.span(),
+            "calibration",
+            "a [linear] problem has no kinematics to calibrate; [calibration] needs a [chain]",
+        ));
+    };
+    if robot.dh().is_none() {
+        return Err(ctx.at(
+            raw.span(),
+            "calibration",
+            "calibration is modelled for DH chains; this chain is read from a URDF file \
+             (convert it with `tolalloc convert FILE --to modified` to calibrate it)",
+        ));
+    }
+    let chain = robot;
+    let srcs: Vec<Source> = problem
+        .sources()
+        .iter()
+        .map(|s| s.source().clone())
+        .collect();
+    let srcs = &srcs[..];
+    // The spans of the limits only serve the message about the default pose of a missing
+    // [poses], and the calibration poses are never missing.
+    let limit_spans: LimitSpans = vec![None; chain.dof()];
+    let limit_spans = &limit_spans;
+    let r = raw.get_ref();
+    let (calibrated, sources_text) = calibrated_sources(ctx, &r.sources, srcs)?;
+    let poses = poses_at(
+        ctx,
+        Some(&r.poses),
+        chain,
+        limit_spans,
+        raw.span(),
+        "calibration.poses",
+    )?;
+    if poses.len() > MAX_CALIBRATION_POSES {
+        return Err(ctx.at(
+            r.poses.span(),
+            "calibration.poses",
+            format!(
+                "expected at most {MAX_CALIBRATION_POSES} calibration poses, found {}",
+                poses.len()
+            ),
+        ));
+    }
+    let measured = r.measure.map_or(Measured::Position, |w| w.0);
+    let rank_tolerance = match &r.rank_tolerance {
+        None => DEFAULT_RANK_TOLERANCE,
+        Some(t) => {
+            let v = *t.get_ref();
+            if !(v.is_finite() && v > 0.0 && v < 1.0) {
+                return Err(ctx.at(
+                    t.span(),
+                    "calibration.rank_tolerance",
+                    format!(
+                        "expected a relative tolerance between 0 and 1 (exclusive), found {}",
+                        super::raw::num(v)
+                    ),
+                ));
+            }
+            v
+        }
+    };
+    let mut noise = Noise::NONE;
+    if let Some(n) = &r.noise {
+        let n = n.get_ref();
+        noise.kind = n.kind.map_or(NoiseKind::Bound, |w| w.0);
+        let read = |q: &Spanned<RawQty>, dim: Dimension, key: &str| -> Result<f64, Error> {
+            let v = ctx.finite(q, dim, key)?;
+            if !(0.0..=limits::geometry(dim)).contains(&v) {
+                return Err(ctx.at(
+                    q.span(),
+                    key,
+                    format!(
+                        "expected a non-negative noise of at most {}, found {}",
+                        limits::geometry_text(dim),
+                        q.get_ref()
+                    ),
+                ));
+            }
+            Ok(v)
+        };
+        if let Some(p) = &n.position {
+            noise.position = read(p, Dimension::Length, "calibration.noise.position")?;
+        }
+        if let Some(o) = &n.orientation {
+            if measured == Measured::Position {
+                return Err(ctx.at(
+                    o.span(),
+                    "calibration.noise.orientation",
+                    "the calibration measures the tool position only (measure = \"position\"); orientation noise needs measure = \"pose\"",
+                ));
+            }
+            noise.orientation = read(o, Dimension::Angle, "calibration.noise.orientation")?;
+        }
+    }
+    let q: Vec<&[f64]> = (0..poses.len()).map(|i| poses.q(i)).collect();
+    let linear = LinearCalibration::new(chain, &q, &calibrated, measured, noise, rank_tolerance);
+    Ok(CalibrationSpec {
+        poses,
+        linear: Arc::new(linear),
+        sources_text,
+    })
+}
+
+/// A TOML value's kind in the words of the other messages.
+fn kind_of(v: &toml::Value) -> &'static str {
+    match v {
+        toml::Value::String(_) => "a string",
+        toml::Value::Integer(_) => "an integer",
+        toml::Value::Float(_) => "a number",
+        toml::Value::Boolean(_) => "a boolean",
+        toml::Value::Datetime(_) => "a date-time",
+        toml::Value::Array(_) => "a list",
+        toml::Value::Table(_) => "a table",
+    }
+}
+
+/// The calibrated source indices of `sources = "theta" | "static" | [names]`.
+fn calibrated_sources(
+    ctx: &Ctx<'_>,
+    raw: &Spanned<toml::Value>,
+    srcs: &[Source],
+) -> Result<(Vec<usize>, String), Error> {
+    const KEY: &str = "calibration.sources";
+    let expected = "expected \"theta\" (the joint zero offsets), \"static\" (every static source) or a list of source and group names such as [\"theta\", \"a2\", \"tool\"]";
+    let group_of = |name: &str| Group::STATIC.into_iter().find(|g| g.name() == name);
+    let mut out: Vec<usize> = Vec::new();
+    let mut add_name = |name: &str,
+                        span: std::ops::Range<usize>,
+                        key: String|
+     -> Result<(), Error> {
+        if name == "static" {
+            out.extend(
+                srcs.iter()
+                    .enumerate()
+                    .filter(|(_, s)| !s.is_joint_resolution())
+                    .map(|(i, _)| i),
+            );
+            return Ok(());
+        }
+        if let Some(g) = group_of(name) {
+            out.extend(
+                srcs.iter()
+                    .enumerate()
+                    .filter(|(_, s)| s.group == g)
+                    .map(|(i, _)| i),
+            );
+            return Ok(());
+        }
+        match srcs.iter().position(|s| s.name == name) {
+            Some(i) if srcs[i].is_joint_resolution() => Err(ctx.at(
+                span,
+                key,
+                format!(
+                    "{name} is a joint resolution: it changes from move to move, so a calibration cannot identify it (count it in [calibration.noise] instead)"
+                ),
+            )),
+            Some(i) => {
+                out.push(i);
+                Ok(())
+            }
+            None => {
+                let names: Vec<&str> = srcs
+                    .iter()
+                    .filter(|s| !s.is_joint_resolution())
+                    .map(|s| s.name.as_str())
+                    .collect();
+                Err(ctx.at(
+                    span,
+                    key,
+                    format!(
+                        "unknown source or group {name:?}; expected static, a group ({}) or a source ({})",
+                        Group::STATIC.map(|g| g.name()).join(", "),
+                        names.join(", ")
+                    ),
+                ))
+            }
+        }
+    };
+    let text = match raw.get_ref() {
+        toml::Value::String(s) if s == "theta" || s == "static" => {
+            add_name(s, raw.span(), KEY.into())?;
+            s.clone()
+        }
+        toml::Value::Array(items) if !items.is_empty() => {
+            let mut words = Vec::new();
+            for (i, item) in items.iter().enumerate() {
+                let toml::Value::String(name) = item else {
+                    return Err(ctx.at(
+                        raw.span(),
+                        format!("{KEY}[{i}]"),
+                        format!("expected a source or group name, found {}", kind_of(item)),
+                    ));
+                };
+                add_name(name, raw.span(), format!("{KEY}[{i}]"))?;
+                words.push(name.clone());
+            }
+            words.join(", ")
+        }
+        toml::Value::Array(_) => {
+            return Err(ctx.at(raw.span(), KEY, format!("{expected}, found an empty list")));
+        }
+        other => {
+            let found = match other {
+                toml::Value::String(s) => format!("{s:?}"),
+                v => kind_of(v).to_string(),
+            };
+            return Err(ctx.at(raw.span(), KEY, format!("{expected}, found {found}")));
+        }
+    };
+    out.sort_unstable();
+    out.dedup();
+    if out.is_empty() {
+        return Err(ctx.at(
+            raw.span(),
+            KEY,
+            "no source to calibrate: every source named is missing from this chain",
+        ));
+    }
+    Ok((out, text))
+}
+
+impl super::Problem {
+    /// The largest noise figure of the calibration over the pose set under `measure` (zero
+    /// without a calibration or without noise), computed from each pose's parameter Jacobian.
+    pub fn calibration_noise_max(&self, measure: crate::measures::Measure) -> NoiseFigure {
+        use rayon::prelude::*;
+        let (Some(spec), Some(chain), Some(poses)) =
+            (self.calibration(), self.chain(), self.poses())
+        else {
+            return NoiseFigure::default();
+        };
+        let linear = spec.linear();
+        if linear.noise.is_zero() {
+            return NoiseFigure::default();
+        }
+        (0..poses.len())
+            .into_par_iter()
+            .map_init(
+                || {
+                    (
+                        crate::error_model::JacobianWorkspace::new(),
+                        nalgebra::Matrix6xX::zeros(crate::error_model::source_count(chain.dof())),
+                    )
+                },
+                |(ws, j), i| {
+                    crate::error_model::parameter_jacobian_into(chain, poses.q(i), ws, j);
+                    linear.noise_figure(&linear.noise_axes(j), measure)
+                },
+            )
+            .reduce(NoiseFigure::default, |a, b| NoiseFigure {
+                position: a.position.max(b.position),
+                orientation: a.orientation.max(b.orientation),
+            })
+    }
+}
+
+impl super::Problem {
+    /// The same problem with the upper allocation bound of each source in `caps` lowered to
+    /// the given value (SI), never below its lower bound; other sources unchanged.
+    pub(crate) fn with_upper_bounds(&self, caps: &[(usize, f64)]) -> super::Problem {
+        let mut p = self.clone();
+        for &(s, cap) in caps {
+            if let Some(a) = p.sources[s].allocation.as_mut() {
+                a.bounds.1 = cap.clamp(a.bounds.0, a.bounds.1);
+            }
+        }
+        p
+    }
+}
