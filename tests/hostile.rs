@@ -863,10 +863,6 @@ const KNOWN_FAILURES: &[(&str, &str)] = &[
         "puma560_task_13.toml",
         "a task region none of whose samples is reachable loads, and allocate then refuses it",
     ),
-    (
-        "stackup_05.toml",
-        "an empty key (`\"\" = ...`) at the top level is reported without a key",
-    ),
 ];
 
 /// How one hostile file went.

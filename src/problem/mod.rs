@@ -363,6 +363,17 @@ fn serde_error(ctx: &Ctx<'_>, e: &serde_path_to_error::Error<toml::de::Error>) -
         }
         path.push_str(&field);
     }
+    // An unknown key of the top level has no table to name: the key is its own path (an empty
+    // key written as `""`, as in TOML).
+    if path.is_empty()
+        && let Some(name) = between(&message, "unknown key `", "`")
+    {
+        path = if name.is_empty() {
+            "\"\"".to_string()
+        } else {
+            name.to_string()
+        };
+    }
     // A date-time where a table is expected: the table's keys are the "unknown key" message's.
     let unknown_datetime = format!("unknown key `{}`, expected ", raw::DATETIME);
     if let Some(keys) = message.strip_prefix(&unknown_datetime) {
