@@ -16,6 +16,8 @@
 //! ```text
 //!  cli/ · python        thin shells: arguments in, the reports of one library call out
 //!  report/              tables, JSON, CSV and SVG of the typed results
+//!  calibrated           a calibrated problem's workflows: analysis side by side, allocation
+//!                       with the simulated check's rounds, calibration poses
 //!  workflow · inspect · conversion
 //!                       allocate → check → optional Monte Carlo: one Outcome, one exit code;
 //!                       the robot probed at given joint values (frames, Jacobians, IK); a
@@ -27,6 +29,8 @@
 //!  analysis/            the measures over a pose set, degree of influence
 //!  problem/ · workspace/  the TOML file → raw structs → validation → Problem (SI, validated
 //!                       once); workspace regions, inverse kinematics, worst-pose search, bounds
+//!  calibration/         the linear model after calibration, identification, pose selection,
+//!                       simulated calibration
 //!  measures/ · cost/    paper, worst-case and RSS measures at one case; cost models and
 //!                       their cone encodings
 //!  conic/               the conic program as plain data, and its Clarabel adapter
@@ -51,6 +55,8 @@
 //! | [`allocate`] | the cheapest tolerances: presolve, constraint generation, certificate |
 //! | [`check`] | the check of an allocation at every case, linear and nonlinear |
 //! | [`verify`] | Monte Carlo of the nonlinear kinematics against the linear predictions |
+//! | [`calibration`] | the error left after calibration: residual Jacobian, noise term, identification, pose selection, simulated identification |
+//! | [`calibrated`] | the workflows of a problem with a `[calibration]` |
 //! | [`workflow`] | allocation, check and Monte Carlo as one call with one typed outcome |
 //! | [`inspect`] | a problem's robot at given joint values: tool frames, parameter Jacobians, error vectors, inverse kinematics, the worst pose |
 //! | [`conversion`] | a problem's robot in the other model: DH as URDF, URDF as DH, checked |
