@@ -696,3 +696,30 @@ fn a_urdf_problem_over_a_workspace_region() {
     assert_eq!(allocated.status.code(), Some(0), "{doc}");
     assert_eq!(doc["workspace"]["converged"], true);
 }
+
+/// A missing bound of a URDF chain's class says what the class holds in the frame model and
+/// names the joint table that would give the one source its bound (which it then does).
+#[test]
+fn a_missing_bound_speaks_of_the_frame_model() {
+    let allocation = r#"
+[allocation]
+target = "1 mm"
+[allocation.bounds]
+length = ["0.001 mm", "1 mm"]
+{rx}
+[allocation.cost]
+length = { model = "reciprocal", b = 1, unit = "mm" }
+angle = { model = "reciprocal", b = 1, unit = "deg" }
+"#;
+    let e = input_error(ARM, &arm_problem(&allocation.replace("{rx}", "")));
+    assert_eq!(e.key.as_deref(), Some("allocation.bounds.angle"));
+    assert!(
+        e.message
+            .contains("the origin rotations rx, ry, rz of the joints (free source mount.rx)")
+            && e.message.contains("`joints.mount.rx`"),
+        "{e}"
+    );
+    let given = allocation.replace("{rx}", r#"joints.mount.rx = ["0.001 deg", "0.1 deg"]"#);
+    let e = input_error(ARM, &arm_problem(&given));
+    assert!(e.message.contains("(free source mount.ry)"), "{e}");
+}

@@ -1255,19 +1255,27 @@ fn per_source<T, R>(
             Some((v, k)) => out.push(Some(read(v, s.dimension, &format!("{section}.{k}"))?)),
             None if free[i] => {
                 let class = classes[i];
+                // A URDF joint's sources are named `joint.component`: its table is the override.
+                let frame_source = matches!(s.kind, SourceKind::Frame { .. });
                 return Err(ctx.at(
                     raw.span(),
                     format!("{section}.{}", class.key()),
                     format!(
-                        "missing key `{}`: {what} for {} (free source {}), or `parameters.{}`",
+                        "missing key `{}`: {what} for {} (free source {}), or `{}`",
                         class.key(),
-                        if is_chain {
+                        if frame_source {
+                            class.what_frames()
+                        } else if is_chain {
                             class.what()
                         } else {
                             units::dimension_name(class.dimension())
                         },
                         s.name,
-                        s.name
+                        if frame_source {
+                            format!("joints.{}", s.name)
+                        } else {
+                            format!("parameters.{}", s.name)
+                        }
                     ),
                 ));
             }
