@@ -584,35 +584,40 @@ fn analyze_reports_the_nominal_pose_and_identifiability() {
 #[test]
 fn convert_through_the_command_line_and_back() {
     let dir = tempfile::tempdir().unwrap();
-    let out = |name: &str| dir.path().join(name);
-    let source = root().join("problems/ur5.toml");
-    let to_urdf = tolalloc(&[
-        "convert",
-        source.to_str().unwrap(),
-        "--to",
-        "urdf",
-        "--out",
-        out("urdf").to_str().unwrap(),
-    ]);
-    assert_eq!(
-        to_urdf.status.code(),
-        Some(0),
-        "{}",
-        crate::binary::stderr(&to_urdf)
-    );
-    let written: Vec<_> = std::fs::read_dir(out("urdf"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    let problem_file = written
-        .iter()
-        .find(|p| p.extension().is_some_and(|e| e == "toml"))
-        .expect("a problem file");
-    assert!(
-        written
+    // Runs `tolalloc convert file --to model --out dir/folder`, expects exit 0, and lists the
+    // files written.
+    let convert = |file: &std::path::Path, model: &str, folder: &str| -> Vec<std::path::PathBuf> {
+        let out = dir.path().join(folder);
+        let run = tolalloc(&[
+            "convert",
+            file.to_str().unwrap(),
+            "--to",
+            model,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(
+            run.status.code(),
+            Some(0),
+            "{}",
+            crate::binary::stderr(&run)
+        );
+        std::fs::read_dir(out)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect()
+    };
+    let with_extension = |files: &[std::path::PathBuf], ext: &str| {
+        files
             .iter()
-            .any(|p| p.extension().is_some_and(|e| e == "urdf"))
-    );
+            .find(|p| p.extension().is_some_and(|e| e == ext))
+            .cloned()
+            .unwrap_or_else(|| panic!("a .{ext} file among {files:?}"))
+    };
+    let source = root().join("problems/ur5.toml");
+    let written = convert(&source, "urdf", "urdf");
+    let problem_file = with_extension(&written, "toml");
+    with_extension(&written, "urdf");
     let analysed = tolalloc(&["analyze", problem_file.to_str().unwrap()]);
     assert_eq!(
         analysed.status.code(),
@@ -620,28 +625,10 @@ fn convert_through_the_command_line_and_back() {
         "{}",
         crate::binary::stderr(&analysed)
     );
-    let back = tolalloc(&[
-        "convert",
-        problem_file.to_str().unwrap(),
-        "--to",
-        "standard",
-        "--out",
-        out("dh").to_str().unwrap(),
-    ]);
-    assert_eq!(
-        back.status.code(),
-        Some(0),
-        "{}",
-        crate::binary::stderr(&back)
-    );
-    let dh_file = std::fs::read_dir(out("dh"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .find(|p| p.extension().is_some_and(|e| e == "toml"))
-        .expect("a DH problem file");
+    let dh_file = with_extension(&convert(&problem_file, "standard", "dh"), "toml");
     let (a, b, c) = (
         Problem::from_path(&source).unwrap(),
-        Problem::from_path(problem_file).unwrap(),
+        Problem::from_path(&problem_file).unwrap(),
         Problem::from_path(&dh_file).unwrap(),
     );
     let reach = a.robot().unwrap().reach();
