@@ -555,3 +555,25 @@ fn binary_exit_codes_and_outputs() {
         stderr(&out)
     );
 }
+
+/// A pareto sweep of a calibrated problem goes through the calibrated allocation: its point at
+/// the file's own target (0.5 mm) costs what `allocate` of the file does, and a looser target
+/// never costs more.
+#[test]
+fn pareto_of_a_calibrated_problem_is_its_allocation_at_each_target() {
+    let json = |args: &[&str]| -> serde_json::Value {
+        let out = tolalloc(args);
+        assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let sweep = json(&[
+        "pareto", THETA, "--start", "0.5mm", "--stop", "0.6mm", "--steps", "2", "--format", "json",
+    ]);
+    let alone = json(&["allocate", THETA, "--format", "json"]);
+    let cost = |v: &serde_json::Value| v["total_cost"].as_f64().unwrap();
+    let points = sweep["points"].as_array().unwrap();
+    assert_eq!(points[0]["target"].as_f64(), Some(0.5));
+    let (at, whole) = (cost(&points[0]), cost(&alone));
+    assert!((at - whole).abs() <= 1e-6 * whole, "{at} against {whole}");
+    assert!(cost(&points[1]) <= at * (1.0 + 1e-9));
+}
