@@ -84,9 +84,7 @@ pub fn run(args: &VerifyArgs) -> Result<u8, Error> {
     emit_with(|out| match args.format.format {
         Format::Table => report::write_table(&mc, units, out),
         Format::Json => report::write_json(&mc, units, out),
-        Format::Csv => {
-            let _ = out.write_str(&report::csv(&mc, units));
-        }
+        Format::Csv => report::write_csv(&mc, units, out),
     })?;
     let target = problem.allocation().map(|s| s.target_position);
     histogram.commit_file(|| histogram_svg(&mc, target, units.length))?;

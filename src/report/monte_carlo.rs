@@ -266,8 +266,14 @@ pub fn document(report: &MonteCarloReport, units: DisplayUnits) -> MonteCarloDoc
 /// One CSV row per pose: position and orientation statistics in display units, the linear
 /// predictions beside them, and the within-target fraction.
 pub fn csv(report: &MonteCarloReport, units: DisplayUnits) -> String {
-    let (l, a) = (units.length.symbol(), units.angle.symbol());
     let mut out = String::new();
+    write_csv(report, units, &mut out);
+    out
+}
+
+/// [`csv`] written to `out` row by row.
+pub fn write_csv(report: &MonteCarloReport, units: DisplayUnits, out: &mut dyn Write) {
+    let (l, a) = (units.length.symbol(), units.angle.symbol());
     let _ = write!(out, "pose");
     for (q, u) in [("position", l), ("orientation", a)] {
         for c in [
@@ -311,7 +317,6 @@ pub fn csv(report: &MonteCarloReport, units: DisplayUnits) -> String {
             p.within_target.map_or(String::new(), |w| w.to_string())
         );
     }
-    out
 }
 
 #[cfg(test)]
