@@ -185,20 +185,7 @@ impl Robot {
     /// and the tool offset; for a frame chain [`FrameChain::reach`].
     pub fn reach(&self) -> f64 {
         match self {
-            Robot::Dh(c) => {
-                let links: f64 = c
-                    .links
-                    .iter()
-                    .map(|l| {
-                        let stroke = match (l.joint, l.limits) {
-                            (JointKind::Prismatic, Some((lo, hi))) => lo.abs().max(hi.abs()),
-                            _ => 0.0,
-                        };
-                        l.a.abs() + l.d.abs() + stroke
-                    })
-                    .sum();
-                links + c.tool.p.norm()
-            }
+            Robot::Dh(c) => c.reach(),
             Robot::Frames(c) => c.reach(),
         }
     }

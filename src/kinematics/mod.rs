@@ -126,6 +126,23 @@ impl Chain {
     pub fn dof(&self) -> usize {
         self.links.len()
     }
+
+    /// A characteristic length (m): the sum of the link lengths and offsets, the strokes of the
+    /// prismatic joints (the larger limit) and the tool offset.
+    pub fn reach(&self) -> f64 {
+        let links: f64 = self
+            .links
+            .iter()
+            .map(|l| {
+                let stroke = match (l.joint, l.limits) {
+                    (JointKind::Prismatic, Some((lo, hi))) => lo.abs().max(hi.abs()),
+                    _ => 0.0,
+                };
+                l.a.abs() + l.d.abs() + stroke
+            })
+            .sum();
+        links + self.tool.p.norm()
+    }
 }
 
 /// The PUMA 560 in the modified convention, as in Table 2 of Shiakolas, Conrad & Yih (after

@@ -58,18 +58,7 @@ impl ChainModel for Chain {
     }
 
     fn reach(&self) -> f64 {
-        let links: f64 = self
-            .links
-            .iter()
-            .map(|l| {
-                let stroke = match (l.joint, l.limits) {
-                    (JointKind::Prismatic, Some((lo, hi))) => lo.abs().max(hi.abs()),
-                    _ => 0.0,
-                };
-                l.a.abs() + l.d.abs() + stroke
-            })
-            .sum();
-        links + self.tool.p.norm()
+        Chain::reach(self)
     }
 
     fn fk(&self, q: &[f64], _buffers: &mut DhBuffers) -> Frame {
