@@ -385,14 +385,14 @@ fn check_files(
     problem: &Problem,
     files: &[(String, String)],
 ) -> Result<((f64, f64), usize), Error> {
-    let dir = tempfile::tempdir().map_err(|source| Error::Io {
+    let dir = tempfile::tempdir().map_err(|reason| Error::Io {
         path: std::env::temp_dir(),
-        source,
+        reason,
     })?;
     for (name, text) in files {
-        std::fs::write(dir.path().join(name), text).map_err(|source| Error::Io {
+        std::fs::write(dir.path().join(name), text).map_err(|reason| Error::Io {
             path: dir.path().join(name),
-            source,
+            reason,
         })?;
     }
     let written = Problem::from_path(dir.path().join(&files[0].0)).map_err(|e| {

@@ -15,13 +15,12 @@ pub enum Error {
     #[error(transparent)]
     Input(#[from] InputError),
     /// A file that could not be read or written.
-    #[error("cannot access {}", path.display())]
+    #[error("cannot access {}: {}", path.display(), io_reason(reason))]
     Io {
         /// The file.
         path: PathBuf,
-        /// The operating system's reason.
-        #[source]
-        source: std::io::Error,
+        /// The operating system's reason (displayed in words, see [`io_reason`]).
+        reason: std::io::Error,
     },
     /// An argument of a library call (or a command-line option) that cannot be used.
     #[error("{name}: {message}")]
@@ -71,6 +70,72 @@ impl Error {
             Error::Interrupted => EXIT_INTERRUPTED,
         }
     }
+}
+
+/// The reason of an I/O error in words: the operating system's reason without its error number
+/// (`no such file or folder`, not `No such file or directory (os error 2)`), or the message of an
+/// error made here.
+pub fn io_reason(e: &std::io::Error) -> String {
+    use std::io::ErrorKind;
+    if e.raw_os_error().is_none() {
+        return e.to_string();
+    }
+    match e.kind() {
+        ErrorKind::NotFound => "no such file or folder".into(),
+        ErrorKind::PermissionDenied => "permission denied".into(),
+        ErrorKind::IsADirectory => "it is a folder, not a file".into(),
+        ErrorKind::NotADirectory => "a part of the path is a file, not a folder".into(),
+        ErrorKind::ReadOnlyFilesystem => "the file system is read-only".into(),
+        ErrorKind::StorageFull => "the disk is full".into(),
+        ErrorKind::AlreadyExists => "it exists already".into(),
+        kind => kind.to_string(),
+    }
+}
+
+/// The contents of the text file at `path`, described as `what` in messages ("a JSON
+/// document"): a file that cannot be read is an [`Error::Io`]; bytes that are not UTF-8 are an
+/// [`InputError`] at the line and column of the first of them.
+pub fn read_text(path: &std::path::Path, what: &str) -> Result<String, Error> {
+    let bytes = std::fs::read(path).map_err(|reason| Error::Io {
+        path: path.to_path_buf(),
+        reason,
+    })?;
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let (line, column) = utf8_location(e.as_bytes(), at);
+        Error::Input(InputError {
+            file: path.display().to_string(),
+            line: Some(line),
+            column: Some(column),
+            key: None,
+            message: invalid_utf8_message(e.as_bytes()[at], what),
+        })
+    })
+}
+
+/// `invalid UTF-8 (byte 0xFF): <what> must be UTF-8 text`.
+pub(crate) fn invalid_utf8_message(byte: u8, what: &str) -> String {
+    format!("invalid UTF-8 (byte 0x{byte:02X}): {what} must be UTF-8 text")
+}
+
+/// The 1-based line and column (in characters) of byte `at` of `bytes`, all valid UTF-8 before it.
+pub(crate) fn utf8_location(bytes: &[u8], at: usize) -> (usize, usize) {
+    let before = std::str::from_utf8(&bytes[..at]).unwrap_or_default();
+    line_col(before, at)
+}
+
+/// The 1-based line and column (in characters) of byte `offset` of `text`.
+pub(crate) fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let mut offset = offset.min(text.len());
+    while !text.is_char_boundary(offset) {
+        offset -= 1;
+    }
+    let before = &text[..offset];
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    (
+        before.matches('\n').count() + 1,
+        before[line_start..].chars().count() + 1,
+    )
 }
 
 /// A mistake in an input file, located by file, line, column and key.
@@ -171,7 +236,7 @@ mod tests {
     fn exit_codes_are_distinct_by_kind() {
         let io = Error::Io {
             path: "x".into(),
-            source: std::io::Error::from(std::io::ErrorKind::NotFound),
+            reason: std::io::Error::from(std::io::ErrorKind::NotFound),
         };
         assert_eq!(io.exit_code(), 2);
         assert_eq!(Error::Solver("refused".into()).exit_code(), 4);

@@ -74,7 +74,7 @@ pub mod check;
 pub mod conic;
 pub mod conversion;
 pub mod cost;
-mod error;
+pub mod error;
 pub mod error_model;
 pub mod exchange;
 pub mod inspect;

@@ -46,6 +46,10 @@ pub const COST_EXPONENT: (f64, f64) = (0.01, 100.0);
 /// below 1e120 here, where costs near `f64::MAX` overflow it.
 pub const MAX_COST: f64 = 1e100;
 
+/// The most robots a Monte Carlo simulates: 10¹⁰, hours at the kernel's speed on a 100-pose
+/// set; a count beyond it would run for years.
+pub const MAX_SAMPLES: u64 = 10_000_000_000;
+
 /// The most joint values random poses may hold: `count` times the number of joints. A million
 /// poses of up to 20 joints, 160 MB; a long chain gets fewer poses.
 pub const MAX_RANDOM_JOINT_VALUES: i64 = 20_000_000;

@@ -167,6 +167,8 @@ fn a_loose_target_lists_no_binding_pose() {
     let a = &a.allocation;
     assert!(a.binding.is_empty(), "{:?}", a.binding);
     assert!(a.tolerances.iter().filter(|t| t.free).all(|t| t.at_upper));
+    // Every tolerance at its upper bound: relaxing the target saves nothing.
+    assert_eq!(a.marginal_cost, Some(0.0));
 }
 
 /// A failed check speaks the problem's units, not raw SI.

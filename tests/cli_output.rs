@@ -70,10 +70,132 @@ fn an_unwritable_destination_fails_before_the_solve() {
     assert!(run.stdout.is_empty(), "nothing was solved");
 }
 
+#[cfg(unix)]
+#[test]
+fn out_keeps_the_permissions_of_the_file_and_follows_a_link() {
+    use std::os::unix::fs::{PermissionsExt, symlink};
+    let dir = Folder::new("out-mode");
+    let real = dir.file("real.txt");
+    std::fs::write(&real, "earlier\n").unwrap();
+    std::fs::set_permissions(&real, std::fs::Permissions::from_mode(0o640)).unwrap();
+    let link = dir.file("link.txt");
+    symlink("real.txt", &link).unwrap();
+    let run = tolalloc(&["allocate", STACKUP, "--out", link.to_str().unwrap()]);
+    assert_eq!(run.status.code(), Some(0), "{}", stderr(&run));
+    // The link still points to the file, which holds the report with its permissions.
+    assert!(std::fs::symlink_metadata(&link).unwrap().is_symlink());
+    let text = std::fs::read_to_string(&real).unwrap();
+    assert!(text.contains("solved"), "{text}");
+    let mode = std::fs::metadata(&real).unwrap().permissions().mode() & 0o777;
+    assert_eq!(mode, 0o640);
+    assert_eq!(dir.listing(), ["link.txt", "real.txt"]);
+
+    // A new file gets what any new file gets from the process (umask 022 makes it 0644), not
+    // the private mode of a temporary file.
+    let fresh = dir.file("fresh.txt");
+    let run = tolalloc(&["allocate", STACKUP, "--out", fresh.to_str().unwrap()]);
+    assert_eq!(run.status.code(), Some(0), "{}", stderr(&run));
+    let mode = std::fs::metadata(&fresh).unwrap().permissions().mode() & 0o777;
+    assert_ne!(mode & 0o044, 0, "mode {mode:o}: readable only by its owner");
+}
+
+#[test]
+fn a_folder_is_refused_as_a_destination_before_the_solve() {
+    let dir = Folder::new("out-folder");
+    let folder = dir.file("reports");
+    std::fs::create_dir(&folder).unwrap();
+    let f = folder.to_str().unwrap();
+    for args in [
+        &["allocate", PUMA560_ALLOC, "--out", f][..],
+        &[
+            "pareto", STACKUP, "--from", "0.1", "--to", "0.2", "--steps", "2", "--svg", f,
+        ],
+    ] {
+        let run = tolalloc(args);
+        assert_eq!(run.status.code(), Some(64), "{args:?}: {}", stderr(&run));
+        assert!(stderr(&run).contains("is a folder"), "{}", stderr(&run));
+        assert!(run.stdout.is_empty(), "nothing was solved");
+    }
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn a_device_as_destination_is_written_directly() {
+    let run = tolalloc(&["allocate", STACKUP, "--out", "/dev/stdout"]);
+    assert_eq!(run.status.code(), Some(0), "{}", stderr(&run));
+    assert!(String::from_utf8_lossy(&run.stdout).contains("solved"));
+}
+
+#[test]
+fn unreadable_files_are_named_in_words() {
+    let dir = Folder::new("unreadable");
+    let missing = dir.file("missing.toml");
+    let run = tolalloc(&["analyze", missing.to_str().unwrap()]);
+    assert_eq!(run.status.code(), Some(2));
+    let e = stderr(&run);
+    assert!(e.contains("missing.toml: no such file or folder"), "{e}");
+    assert!(!e.contains("os error"), "{e}");
+    let run = tolalloc(&["analyze", dir.file("").to_str().unwrap()]);
+    assert_eq!(run.status.code(), Some(2));
+    assert!(
+        stderr(&run).contains("it is a folder, not a file"),
+        "{}",
+        stderr(&run)
+    );
+}
+
+#[test]
+fn a_tolerance_file_that_is_not_json_is_named_with_its_position() {
+    let dir = Folder::new("bad-json");
+    let cases: [(&str, &[u8], &str); 4] = [
+        (
+            "table.txt",
+            b"allocation of PUMA 560 allocation: solved\n",
+            "table.txt:1:1: not a JSON document",
+        ),
+        (
+            "utf8.json",
+            b"{\"tolerances\": [\n  {\"name\": \"a2\", \xff}]}",
+            "utf8.json:2:18: invalid UTF-8 (byte 0xFF)",
+        ),
+        (
+            "nan.json",
+            b"{\"tolerances\": [{\"name\": \"a2\", \"value\": NaN}]}",
+            "found NaN, which is not a JSON number",
+        ),
+        (
+            "cut.json",
+            b"{\"tolerances\": [{\"name\": \"a2\", \"value\": 1}",
+            "invalid JSON: EOF while parsing",
+        ),
+    ];
+    for (name, bytes, expected) in cases {
+        let path = dir.file(name);
+        std::fs::write(&path, bytes).unwrap();
+        let run = tolalloc(&[
+            "analyze",
+            PUMA560_ALLOC,
+            "--tolerances",
+            path.to_str().unwrap(),
+        ]);
+        assert_eq!(run.status.code(), Some(2), "{name}");
+        let e = stderr(&run);
+        assert!(e.contains(expected), "{name}: {e}");
+        assert!(!e.contains("expected value") && !e.contains("ident"), "{e}");
+    }
+}
+
 #[test]
 fn counts_must_be_positive_and_bounded() {
     for args in [
         &["allocate", STACKUP, "--verify", "0"][..],
+        &["allocate", STACKUP, "--verify", "18446744073709551615"],
+        &[
+            "verify",
+            "problems/planar2r.toml",
+            "--samples",
+            "18446744073709551615",
+        ],
         &["verify", "problems/planar2r.toml", "--samples", "0"],
         &["verify", "problems/planar2r.toml", "--samples", "-5"],
         &[

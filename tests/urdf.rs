@@ -280,6 +280,21 @@ fn bad_urdf_input_is_an_input_error_naming_both_files() {
     assert_eq!(e.key.as_deref(), Some("chain.urdf"), "{e}");
     assert!(e.message.contains("cannot read URDF file"), "{e}");
     assert!(e.message.contains("arm.urdf"), "{e}");
+    // A URDF file that is not UTF-8: the URDF file's line and column of the bad byte.
+    let dir = folder(&[("p.toml", &problem)]);
+    let mut bytes = ARM.as_bytes().to_vec();
+    let second_line = ARM.find('\n').expect("the URDF has several lines") + 1;
+    bytes.insert(second_line, 0xFF);
+    std::fs::write(dir.path().join("arm.urdf"), bytes).unwrap();
+    let Err(Error::Input(e)) = Problem::from_path(dir.path().join("p.toml")) else {
+        panic!("a URDF file that is not UTF-8 is an input error")
+    };
+    assert_eq!(e.key.as_deref(), Some("chain.urdf"), "{e}");
+    assert!(
+        e.message
+            .contains("arm.urdf:2:1: invalid UTF-8 (byte 0xFF)"),
+        "{e}"
+    );
     // A .xacro file.
     let xacro = problem.replace("arm.urdf", "arm.urdf.xacro");
     let dir = folder(&[("arm.urdf.xacro", ARM), ("p.toml", &xacro)]);

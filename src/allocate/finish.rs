@@ -154,6 +154,18 @@ fn solved(
         }
     }
     binding.sort_by(|a, b| b.dual.total_cmp(&a.dual));
+    // A marginal cost that carries no share of the cost either (rounding left in the duals of
+    // a loose target) is zero.
+    let targets = [
+        Some(eval.targets.position),
+        eval.targets.orientation,
+        eval.targets.repeatability,
+    ];
+    for (m, t) in marginal.iter_mut().zip(targets) {
+        if t.is_some_and(|t| m.abs() * t <= BINDING_SHARE * variable) {
+            *m = 0.0;
+        }
+    }
     // A marginal cost that overflows (costs near the largest float) is not reported.
     let finite = |x: f64, targeted: bool| (targeted && x.is_finite()).then_some(x);
     Allocation {

@@ -30,7 +30,7 @@ pub struct AllocateArgs {
     pub out: Option<PathBuf>,
     /// Also simulate N as-built robots with the allocated tolerances (Monte Carlo on the
     /// nonlinear kinematics, errors drawn as the file's [analysis] distribution says).
-    #[arg(long, value_name = "N", value_parser = count(u64::MAX))]
+    #[arg(long, value_name = "N", value_parser = count(tolalloc::limits::MAX_SAMPLES))]
     pub verify: Option<u64>,
     /// Seed of the Monte Carlo of `--verify`.
     #[arg(long, default_value_t = 1)]

@@ -32,10 +32,7 @@ pub struct ConvertArgs {
 
 /// Run `convert`: writes the files and says what it wrote.
 pub fn run(args: &ConvertArgs) -> Result<u8, Error> {
-    let text = std::fs::read_to_string(&args.file).map_err(|source| Error::Io {
-        path: args.file.clone(),
-        source,
-    })?;
+    let text = tolalloc::error::read_text(&args.file, "a problem file")?;
     let problem = Problem::from_toml_str_at(&text, &args.file)?;
     let target = match args.to {
         To::Urdf => Target::Urdf,
@@ -47,16 +44,16 @@ pub fn run(args: &ConvertArgs) -> Result<u8, Error> {
         .file_stem()
         .map_or("robot".into(), |s| s.to_string_lossy().into_owned());
     let converted = convert(&problem, &text, target, &stem)?;
-    std::fs::create_dir_all(&args.out).map_err(|source| Error::Io {
+    std::fs::create_dir_all(&args.out).map_err(|reason| Error::Io {
         path: args.out.clone(),
-        source,
+        reason,
     })?;
     let mut report = String::new();
     for (name, text) in &converted.files {
         let path = args.out.join(name);
-        std::fs::write(&path, text).map_err(|source| Error::Io {
+        std::fs::write(&path, text).map_err(|reason| Error::Io {
             path: path.clone(),
-            source,
+            reason,
         })?;
         report.push_str(&format!("wrote {}\n", path.display()));
     }

@@ -143,10 +143,7 @@ pub fn load(file: &Path, tolerances: Option<&TolerancesArgs>) -> Result<Problem,
     else {
         return Ok(problem);
     };
-    let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-        path: path.clone(),
-        source,
-    })?;
+    let text = tolalloc::error::read_text(path, "a tolerance file")?;
     let provenance = if *force {
         Provenance::Any
     } else {

@@ -20,7 +20,7 @@ pub struct VerifyArgs {
     #[command(flatten)]
     pub tolerances: TolerancesArgs,
     /// Number of simulated robots; each is evaluated at every pose.
-    #[arg(long, default_value_t = 100_000, value_parser = count(u64::MAX))]
+    #[arg(long, default_value_t = 100_000, value_parser = count(tolalloc::limits::MAX_SAMPLES))]
     pub samples: u64,
     /// Seed of the random streams (the same seed gives the same report on any thread count).
     #[arg(long, default_value_t = 1)]

@@ -99,7 +99,7 @@ impl Distribution {
             && !(k_min..=k_max).contains(&k)
         {
             return Err(format!(
-                "the coverage factor k must be a number from {k_min:e} to {k_max:e}, found {k:e}"
+                "the coverage factor k must be a number from {k_min:e} to {k_max:e}, found {k}"
             ));
         }
         let default_k = match default {

@@ -90,9 +90,9 @@ impl Problem {
     /// ```
     pub fn from_path(path: impl AsRef<Path>) -> Result<Problem, Error> {
         let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|source| Error::Io {
+        let bytes = std::fs::read(path).map_err(|reason| Error::Io {
             path: path.to_path_buf(),
-            source,
+            reason,
         })?;
         let file = path.display().to_string();
         let text = String::from_utf8(bytes).map_err(|e| invalid_utf8(&file, e.as_bytes(), &e))?;
@@ -186,10 +186,19 @@ fn tolerances_json(
         let m = m.split(" at line ").next().unwrap_or_default().to_string();
         (Some(e.line().max(1)), Some(e.column().max(1)), m)
     };
+    if !json_text.trim_start().starts_with(['{', '[']) {
+        return Err(input(
+            Some(1),
+            Some(1),
+            None,
+            "not a JSON document: expected the JSON object `tolalloc allocate --format json` writes (a table or CSV report cannot be read back)".into(),
+        ));
+    }
     let mut de = serde_json::Deserializer::from_str(json_text);
     let raw: raw::RawTolerancesJson = serde_path_to_error::deserialize(&mut de).map_err(|e| {
         let mut key = e.path().to_string();
         let (line, column, m) = located(e.inner());
+        let m = json_syntax_words(e.inner(), m, json_text);
         let (missing, message) = serde_message(&m, &JSON_WORDS);
         if let Some(field) = missing {
             key = match key.as_str() {
@@ -202,7 +211,7 @@ fn tolerances_json(
     // Trailing text after the document is a mistake too.
     de.end().map_err(|e| {
         let (line, column, m) = located(&e);
-        input(line, column, None, m)
+        input(line, column, None, json_syntax_words(&e, m, json_text))
     })?;
     if provenance == Provenance::Solved {
         if let Some(status) = raw.status.as_deref().filter(|s| *s != "solved") {
@@ -314,19 +323,54 @@ fn tolerances_json(
 /// Text that is not UTF-8, located at its first invalid byte.
 fn invalid_utf8(file: &str, bytes: &[u8], e: &std::string::FromUtf8Error) -> Error {
     let at = e.utf8_error().valid_up_to();
-    // Everything before `at` is valid, so it is text to count lines and columns in.
+    let (line, column) = crate::error::utf8_location(bytes, at);
+    // Everything before `at` is valid, so it is text to guess the key in.
     let before = std::str::from_utf8(&bytes[..at]).unwrap_or_default();
-    let (line, column) = validate::line_col(before, at);
     Error::Input(InputError {
         file: file.to_string(),
         line: Some(line),
         column: Some(column),
         key: guess_key(before, at),
-        message: format!(
-            "invalid UTF-8 (byte 0x{:02X}): a problem file must be UTF-8 text",
-            bytes[at]
-        ),
+        message: crate::error::invalid_utf8_message(bytes[at], "a problem file"),
     })
+}
+
+/// serde_json's message `m` of a syntax error in words: which values JSON has where it says
+/// `expected value` or `expected ident` (a `NaN` or `Infinity` named as such); other messages
+/// as they are.
+fn json_syntax_words(e: &serde_json::Error, m: String, text: &str) -> String {
+    use serde_json::error::Category;
+    if !matches!(e.classify(), Category::Syntax | Category::Eof) {
+        return m;
+    }
+    // The token at the error: serde_json's column is 1-based in bytes of its line.
+    let token = text
+        .lines()
+        .nth(e.line().saturating_sub(1))
+        .and_then(|l| l.get(e.column().saturating_sub(1)..))
+        .map(|rest| {
+            rest.trim_start_matches(|c: char| c != '-' && !c.is_alphanumeric())
+                .split(|c: char| !(c == '-' || c == '+' || c == '.' || c.is_alphanumeric()))
+                .next()
+                .unwrap_or_default()
+        })
+        .unwrap_or_default();
+    let lower = token.trim_start_matches(['-', '+']).to_ascii_lowercase();
+    let not_json = lower == "nan" || lower.starts_with("inf");
+    match m.as_str() {
+        _ if not_json => format!(
+            "invalid JSON: found {token}, which is not a JSON number (a tolerance is a finite number, or null for an exact source)"
+        ),
+        "expected value" | "expected ident" => format!(
+            "invalid JSON: expected a value (a number, a string in quotes, true, false, null, an array or an object){}",
+            if token.is_empty() {
+                String::new()
+            } else {
+                format!(", found {token}")
+            }
+        ),
+        _ => format!("invalid JSON: {m}"),
+    }
 }
 
 /// A TOML syntax error, located by its span, with the key guessed from the text around it.

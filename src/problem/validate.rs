@@ -30,19 +30,7 @@ pub(crate) struct Ctx<'a> {
     pub units: DisplayUnits,
 }
 
-/// 1-based line and column (in characters) of byte `offset` of `text`.
-pub(crate) fn line_col(text: &str, offset: usize) -> (usize, usize) {
-    let mut offset = offset.min(text.len());
-    while !text.is_char_boundary(offset) {
-        offset -= 1;
-    }
-    let before = &text[..offset];
-    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
-    (
-        before.matches('\n').count() + 1,
-        before[line_start..].chars().count() + 1,
-    )
-}
+pub(crate) use crate::error::line_col;
 
 /// The tolerance classes: the keys of `[tolerances]`, `[allocation.bounds]` and
 /// `[allocation.cost]` other than `parameters`.

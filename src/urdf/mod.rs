@@ -49,8 +49,11 @@ pub struct UrdfError {
 #[derive(Debug, thiserror::Error)]
 pub enum UrdfErrorKind {
     /// The file could not be read.
-    #[error("cannot read the file: {0}")]
-    Io(#[source] std::io::Error),
+    #[error("cannot read the file: {}", crate::error::io_reason(.0))]
+    Io(std::io::Error),
+    /// The file is not UTF-8 text (the byte at the error's position).
+    #[error("{}", crate::error::invalid_utf8_message(*.0, "a URDF file"))]
+    NotUtf8(u8),
     /// The file is xacro, which must be expanded first.
     #[error(
         "this is a xacro file ({reason}); tolalloc reads plain URDF: expand it first, e.g. \
@@ -196,7 +199,7 @@ impl From<UrdfError> for crate::error::Error {
         match *e.kind {
             UrdfErrorKind::Io(source) => crate::error::Error::Io {
                 path: PathBuf::from(e.file),
-                source,
+                reason: source,
             },
             kind => crate::error::Error::Input(crate::error::InputError {
                 file: e.file,

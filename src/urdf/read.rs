@@ -29,12 +29,23 @@ pub fn read_urdf(
 ) -> Result<FrameChain, UrdfError> {
     let path = path.as_ref();
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| UrdfError {
+    let bytes = std::fs::read(path).map_err(|e| UrdfError {
         file: file.clone(),
         line: None,
         column: None,
         element: None,
         kind: Box::new(UrdfErrorKind::Io(e)),
+    })?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let (line, column) = crate::error::utf8_location(e.as_bytes(), at);
+        UrdfError {
+            file: file.clone(),
+            line: Some(line as u32),
+            column: Some(column as u32),
+            element: None,
+            kind: Box::new(UrdfErrorKind::NotUtf8(e.as_bytes()[at])),
+        }
     })?;
     if path
         .file_name()

@@ -180,9 +180,7 @@ pub fn calibrated_monte_carlo(
         )
         .into());
     };
-    if options.samples == 0 {
-        return Err(Error::argument("samples", "expected at least 1 robot"));
-    }
+    super::check_samples(options.samples)?;
     if poses.len() > MAX_WORK_POSES {
         return Err(Error::argument(
             "poses",

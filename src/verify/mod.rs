@@ -37,6 +37,7 @@
 pub mod calibrated;
 mod robot;
 mod stream;
+
 #[cfg(test)]
 mod tests;
 
@@ -405,19 +406,14 @@ impl<'p> Simulation<'p> {
             .iter()
             .map(|t| t.unwrap_or(0.0))
             .collect();
-        if options.samples == 0 {
-            return Err(Error::argument(
-                "samples",
-                "the Monte Carlo needs at least one sample",
-            ));
-        }
+        check_samples(options.samples)?;
         if let Distribution::Normal { k } = options.distribution {
             let (lo, hi) = crate::limits::COVERAGE_FACTOR;
             if !(lo..=hi).contains(&k) {
                 return Err(Error::argument(
                     "k",
                     format!(
-                        "the coverage factor k must be a number from {lo:e} to {hi:e}, found {k:e}"
+                        "the coverage factor k must be a number from {lo:e} to {hi:e}, found {k}"
                     ),
                 ));
             }
@@ -772,5 +768,18 @@ fn plot_histogram(counts: &[u64], binning: &Binning) -> Histogram {
         bin_width: binning.width() * group as f64,
         counts,
         overflow: overflow + past,
+    }
+}
+
+/// A robot count a Monte Carlo can run: from 1 to [`crate::limits::MAX_SAMPLES`].
+pub(crate) fn check_samples(samples: u64) -> Result<(), Error> {
+    let max = crate::limits::MAX_SAMPLES;
+    if (1..=max).contains(&samples) {
+        Ok(())
+    } else {
+        Err(Error::argument(
+            "samples",
+            format!("the Monte Carlo simulates from 1 to {max} robots, found {samples}"),
+        ))
     }
 }

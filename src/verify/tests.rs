@@ -467,3 +467,15 @@ fn pose_statistics_do_not_depend_on_the_blocks() {
         assert_eq!(alone.poses[0], all.poses[k], "pose {k}");
     }
 }
+
+#[test]
+fn robot_counts_beyond_the_limit_are_refused() {
+    let max = crate::limits::MAX_SAMPLES;
+    assert!(super::check_samples(1).is_ok());
+    assert!(super::check_samples(max).is_ok());
+    for n in [0, max + 1, u64::MAX] {
+        let e = super::check_samples(n).unwrap_err();
+        assert_eq!(e.exit_code(), crate::EXIT_USAGE, "{e}");
+        assert!(e.to_string().contains(&format!("found {n}")), "{e}");
+    }
+}
