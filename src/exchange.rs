@@ -152,7 +152,19 @@ fn region_of(problem: &Problem) -> Result<(&Chain, &WorkspaceSpec), Error> {
 /// A workspace computation that failed on the problem's region: an input error of its
 /// `[workspace]` section.
 fn region_error(problem: &Problem, e: WorkspaceError) -> Error {
-    InputError::at_key(problem.file(), "workspace", e.to_string()).into()
+    let spec = problem.workspace();
+    let key = match spec.map(|w| &w.region) {
+        Some(Region::Task(_)) => "workspace.task",
+        _ => "workspace",
+    };
+    InputError {
+        file: problem.file().to_string(),
+        line: spec.map(|w| w.location.0),
+        column: spec.map(|w| w.location.1),
+        key: Some(key.to_string()),
+        message: e.to_string(),
+    }
+    .into()
 }
 
 fn prepare<'a>(

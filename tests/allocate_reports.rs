@@ -190,3 +190,29 @@ fn check_failures_are_in_display_units() {
     );
     assert!(!table.contains("e-4 m"), "{table}");
 }
+
+/// A certificate that fails makes the check fail: exit code 1, and the report gives its numbers.
+#[test]
+fn a_failed_certificate_is_not_solved() {
+    let problem = stackup(1e-4);
+    let mut a = allocate(&problem, 0);
+    let c = a.allocation.optimality.as_mut().unwrap();
+    // The figures of a design 1 % dearer than its bound.
+    c.lower_bound = c.cost / 1.01;
+    c.gap = c.cost - c.lower_bound;
+    c.relative_gap = 0.0099;
+    c.passed = false;
+    let check = tolalloc::check::run(&problem, &a.allocation, &Default::default());
+    assert!(!check.passed);
+    assert!(
+        check
+            .failures
+            .iter()
+            .any(|f| matches!(f, tolalloc::check::CheckFailure::NotOptimal(_)))
+    );
+    a.check = Some(check);
+    assert_eq!(a.exit_code(), 1);
+    let table = report::table(&problem, &a);
+    assert!(table.contains("not proven optimal"), "{table}");
+    assert!(table.contains("9.900e-3 of the variable cost"), "{table}");
+}

@@ -20,7 +20,7 @@ use tolalloc::allocate::{Allocation, Status};
 use tolalloc::analysis::{PerCase, analyze};
 use tolalloc::measures::{Measure, Settings};
 use tolalloc::report::analysis::{to_csv, to_json, to_text};
-use tolalloc::{Error, Problem};
+use tolalloc::{Error, InputError, Problem};
 use toml_edit::{DocumentMut, Item, Value};
 
 /// The generator's seed: another seed is another corpus.
@@ -854,16 +854,7 @@ fn corpus_is_up_to_date() {
 
 /// Known failures in code past the parser, by file and what goes wrong. Each must still fail
 /// (the test says when one is fixed, so its entry can go).
-const KNOWN_FAILURES: &[(&str, &str)] = &[
-    (
-        "puma560_task_06.toml",
-        "a task region none of whose samples is reachable loads, and allocate then refuses it",
-    ),
-    (
-        "puma560_task_13.toml",
-        "a task region none of whose samples is reachable loads, and allocate then refuses it",
-    ),
-];
+const KNOWN_FAILURES: &[(&str, &str)] = &[];
 
 /// How one hostile file went.
 #[derive(Debug)]
@@ -924,36 +915,44 @@ fn allocation_non_finite(a: &Allocation) -> Vec<String> {
     out
 }
 
+/// What is wrong with an input error's message, if anything: it must start with the file name,
+/// name the key (with its line) and speak of the file, not of Rust types.
+fn message_faults(name: &str, e: &InputError) -> Option<String> {
+    let shown = e.to_string();
+    let mut wrong = Vec::new();
+    if e.file != name || !shown.starts_with(&format!("{name}:")) {
+        wrong.push("does not start with the file name");
+    }
+    if e.key.is_some() && e.line.is_none() {
+        wrong.push("has a key but no line");
+    }
+    // Only a file with neither [chain] nor [linear] is wrong as a whole.
+    if e.key.is_none()
+        && !e.message.contains("[chain] section")
+        && !e.message.contains("invalid TOML")
+    {
+        wrong.push("names no key");
+    }
+    if RUST_NAMES.iter().any(|w| shown.contains(w))
+        || SERDE_WORDS.iter().any(|w| shown.to_lowercase().contains(w))
+    {
+        wrong.push("speaks of Rust types");
+    }
+    (!wrong.is_empty()).then(|| format!("the message {}: {shown}", wrong.join(", ")))
+}
+
 /// Runs one file through the library: parse, then analyse under every measure, then allocate.
+/// A region found unusable only when it is sampled (a task region none of whose samples is
+/// reachable) is refused by allocate as an input error, which must then name the file, line and
+/// key like a parse error.
 fn run(name: &str, text: &str) -> Outcome {
     let parsed = catch_unwind(|| Problem::from_toml_str(text, name));
     let p = match parsed {
         Err(_) => return Outcome::Failed("Problem::from_toml_str panicked".into()),
         Ok(Err(Error::Input(e))) => {
-            let shown = e.to_string();
-            let mut wrong = Vec::new();
-            if e.file != name || !shown.starts_with(&format!("{name}:")) {
-                wrong.push("does not start with the file name");
-            }
-            if e.key.is_some() && e.line.is_none() {
-                wrong.push("has a key but no line");
-            }
-            // Only a file with neither [chain] nor [linear] is wrong as a whole.
-            if e.key.is_none()
-                && !e.message.contains("[chain] section")
-                && !e.message.contains("invalid TOML")
-            {
-                wrong.push("names no key");
-            }
-            if RUST_NAMES.iter().any(|w| shown.contains(w))
-                || SERDE_WORDS.iter().any(|w| shown.to_lowercase().contains(w))
-            {
-                wrong.push("speaks of Rust types");
-            }
-            return if wrong.is_empty() {
-                Outcome::Rejected
-            } else {
-                Outcome::Failed(format!("the message {}: {shown}", wrong.join(", ")))
+            return match message_faults(name, &e) {
+                None => Outcome::Rejected,
+                Some(why) => Outcome::Failed(why),
             };
         }
         Ok(Err(e)) => return Outcome::Failed(format!("not an input error: {e}")),
@@ -1006,6 +1005,15 @@ fn run(name: &str, text: &str) -> Outcome {
         }));
         match result {
             Err(_) => failures.push("allocate panicked".into()),
+            Ok(Err(Error::Input(e)))
+                if failures.is_empty()
+                    && e.key.as_deref().is_some_and(|k| k.starts_with("workspace")) =>
+            {
+                return match message_faults(name, &e) {
+                    None => Outcome::Rejected,
+                    Some(why) => Outcome::Failed(format!("allocate: {why}")),
+                };
+            }
             Ok(Err(e)) => failures.push(format!("allocate refused a validated problem: {e}")),
             Ok(Ok((status, fields, table, csv))) => {
                 // Infeasible is an answer; a solver that gives up on a valid problem is not.

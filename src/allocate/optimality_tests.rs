@@ -492,3 +492,32 @@ mod regressions {
         check_separable(&p, -2.138760857931686, false).unwrap();
     }
 }
+
+/// A feasible design dearer than the optimum fails its certificate. min 1e-3/t₁ + 1e-3/t₂ with
+/// t₁ + t₂ ≤ 1 mm has its optimum at t₁ = t₂ = 0.5 mm, cost 4; the design (0.2, 0.8) mm meets the
+/// target at cost 6.25, and weak duality puts any certified bound at or below 4, so its gap is at
+/// least 2.25 whatever multipliers certify it.
+#[test]
+fn a_design_dearer_than_the_optimum_is_not_certified() {
+    let models = vec![CostModel::Reciprocal { a: 0.0, b: 1e-3 }; 2];
+    let p = linear_problem(
+        DMatrix::from_row_slice(1, 2, &[1.0, 1.0]),
+        &[crate::units::Dimension::Length; 2],
+        Allocation::all_free(Measure::WorstCase, 1e-3, vec![(1e-6, 1e-3); 2], models),
+    )
+    .expect("a valid stack-up");
+    let options = AllocateOptions::default();
+    let optimum = allocate(&p, &options).unwrap();
+    approx::assert_relative_eq!(optimum.total_cost.unwrap(), 4.0, max_relative = 1e-6);
+    assert!(optimum.optimality.as_ref().unwrap().passed);
+
+    let pre = presolve::Presolved::new(&p, &options).unwrap();
+    let t = [0.2e-3, 0.8e-3];
+    let ratio = pre.eval.worst_ratio(&pre.eval.evaluate_all(&t));
+    assert!(ratio <= 1.0 + 1e-12, "the design meets the target");
+    let c = certificate::certify(&pre.eval, &pre.certified, &t, &optimum.multipliers, ratio);
+    approx::assert_relative_eq!(c.cost, 6.25, max_relative = 1e-12);
+    assert!(!c.passed, "{c:?}");
+    assert!(c.gap >= 2.25 * (1.0 - 1e-9), "{c:?}");
+    assert!(c.relative_gap > GAP_TOLERANCE, "{c:?}");
+}

@@ -42,6 +42,7 @@ pub(super) fn workspace(
         ));
     };
     let w = raw.get_ref();
+    let region_span = w.task.as_ref().map_or(raw.span(), |t| t.span());
     let region = match (&w.joints, &w.task) {
         (Some(_), Some(t)) => {
             return Err(ctx.at(
@@ -151,6 +152,7 @@ pub(super) fn workspace(
         search,
         coverage,
         certify,
+        location: super::validate::line_col(ctx.text, region_span.start),
     })
 }
 
