@@ -19,7 +19,7 @@
 use crate::allocate::{Allocation, Status};
 use crate::analysis::{Analysis, PerCase, analyze as analyze_problem};
 use crate::calibration::poses::{Candidates, Criterion, Observability, Selection};
-use crate::calibration::{NoiseFigure, combine};
+use crate::calibration::{NoiseFigure, NoiseRange, combine};
 use crate::error::{Error, InputError};
 use crate::error_model::{JacobianWorkspace, parameter_jacobian_into, source_count};
 use crate::measures::{ErrorValue, Measure, Settings, linear_error};
@@ -40,9 +40,10 @@ pub struct CalibratedAnalysis {
     pub uncalibrated: Analysis,
     /// The residual after calibration (noise not included).
     pub calibrated: Analysis,
-    /// The largest noise figure over the poses.
-    pub noise: NoiseFigure,
-    /// The largest residual and noise combined at each pose (every toleranced source).
+    /// The noise figures over the poses: the largest and the smallest.
+    pub noise: NoiseRange,
+    /// The largest over the poses of the residual and the pose's own noise combined (every
+    /// toleranced source).
     pub combined: ErrorValue,
 }
 
@@ -76,13 +77,14 @@ pub fn analyze(
     })
 }
 
-/// The largest noise figure and the largest residual ⊕ noise over the poses.
-fn combined_figures(problem: &Problem, settings: &Settings) -> (NoiseFigure, ErrorValue) {
+/// The range of the noise figures and the largest residual ⊕ noise over the poses, each pose's
+/// residual combined with its own noise.
+fn combined_figures(problem: &Problem, settings: &Settings) -> (NoiseRange, ErrorValue) {
     let (Some(spec), Some(chain), Some(poses)) =
         (problem.calibration(), problem.chain(), problem.poses())
     else {
         return (
-            NoiseFigure::default(),
+            NoiseRange::default(),
             ErrorValue {
                 position: 0.0,
                 orientation: None,
@@ -108,7 +110,10 @@ fn combined_figures(problem: &Problem, settings: &Settings) -> (NoiseFigure, Err
                 let p = linear_error(settings, &rows(0), &t);
                 let o = linear_error(settings, &rows(3), &t);
                 (
-                    n,
+                    NoiseRange {
+                        largest: n,
+                        smallest: n,
+                    },
                     (
                         combine(settings.measure, p, n.position),
                         combine(settings.measure, o, n.orientation),
@@ -116,18 +121,22 @@ fn combined_figures(problem: &Problem, settings: &Settings) -> (NoiseFigure, Err
                 )
             },
         )
-        .reduce(
-            || (NoiseFigure::default(), (0.0, 0.0)),
-            |a, b| {
-                (
-                    NoiseFigure {
-                        position: a.0.position.max(b.0.position),
-                        orientation: a.0.orientation.max(b.0.orientation),
+        .reduce_with(|a, b| {
+            (
+                NoiseRange {
+                    largest: NoiseFigure {
+                        position: a.0.largest.position.max(b.0.largest.position),
+                        orientation: a.0.largest.orientation.max(b.0.largest.orientation),
                     },
-                    (a.1.0.max(b.1.0), a.1.1.max(b.1.1)),
-                )
-            },
-        );
+                    smallest: NoiseFigure {
+                        position: a.0.smallest.position.min(b.0.smallest.position),
+                        orientation: a.0.smallest.orientation.min(b.0.smallest.orientation),
+                    },
+                },
+                (a.1.0.max(b.1.0), a.1.1.max(b.1.1)),
+            )
+        })
+        .unwrap_or_default();
     (
         noise,
         ErrorValue {
@@ -171,8 +180,9 @@ pub struct CalibratedOutcome {
     pub outcome: Outcome,
     /// The same problem allocated without calibration, for comparison.
     pub uncalibrated: Allocation,
-    /// The largest noise figure over the poses, taken off the targets.
-    pub noise: NoiseFigure,
+    /// The calibration's noise figures over the poses (the largest and the smallest): each
+    /// pose's target is the stated one less that pose's own noise.
+    pub noise: NoiseRange,
     /// The allocations of the loop of the simulated check (one without a simulation).
     pub rounds: Vec<Round>,
     /// The last round's Monte Carlo of calibrated robots, if a simulation was asked for.
@@ -240,7 +250,6 @@ pub fn allocate(problem: &Problem, request: &Request) -> Result<CalibratedOutcom
         .target_position
         .unwrap_or(spec.target_position);
     let measure = request.options.measure.unwrap_or(spec.measure);
-    let noise = problem.calibration_noise_max(measure);
     let mut rounds = Vec::new();
     let mut working = problem.clone();
     let mut monte_carlo = None;
@@ -301,6 +310,7 @@ pub fn allocate(problem: &Problem, request: &Request) -> Result<CalibratedOutcom
         }
         working = working.with_upper_bounds(&caps);
     };
+    let noise = outcome.allocation.calibration_noise.unwrap_or_default();
     Ok(CalibratedOutcome {
         outcome,
         uncalibrated,

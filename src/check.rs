@@ -1,9 +1,15 @@
 //! The check of an allocation: the allocated tolerances re-evaluated by the analysis code, at
 //! every case with the linear model and at a documented set of poses with the nonlinear one, its
 //! optimality certificate, and the degree of influence at the worst pose.
+//!
+//! A calibrated problem's linear figure at a pose is the residual's measure combined with that
+//! pose's noise figure ([`crate::calibration::combine`]), the noise recomputed here from the
+//! pose's parameter Jacobian, so that every pose is held to the stated targets independently of
+//! how the allocation split them.
 
 use crate::allocate::{Allocation, Certificate, TargetKind};
 use crate::analysis::{InfluenceRow, PerCase, analyze};
+use crate::calibration::{LinearCalibration, NoiseFigure, combine};
 use crate::error_model::Robot;
 use crate::measures::nonlinear::{Plan, PoseInput, PoseStream};
 use crate::measures::{ErrorValue, RowBuffer, Settings, linear_error};
@@ -96,7 +102,8 @@ pub enum CheckFailure {
 /// The re-evaluation of an allocation by [`crate::measures`].
 #[derive(Clone, Debug)]
 pub struct Check {
-    /// Largest linear values over every case (position m, orientation rad).
+    /// Largest linear values over every case (position m, orientation rad), each combined with
+    /// the case's calibration noise when calibrated.
     pub linear_max: ErrorValue,
     /// Largest linear repeatability (joint resolutions only) over every case, if targeted.
     pub linear_repeatability_max: Option<f64>,
@@ -140,6 +147,11 @@ pub fn run(problem: &Problem, allocation: &Allocation, options: &CheckOptions) -
     let chain = problem.robot();
     let count = problem.case_count();
     let repeatability = targets.repeatability.is_some();
+    let noisy = problem
+        .calibration()
+        .map(|c| c.linear())
+        .filter(|l| !l.noise.is_zero());
+    let measure = settings.measure;
 
     // Linear, every case: the measures' linear values, chunk by chunk, on rows rebuilt in buffers
     // reused from case to case.
@@ -156,12 +168,18 @@ pub fn run(problem: &Problem, allocation: &Allocation, options: &CheckOptions) -
             let mut rows =
                 chain.map(|r| RowBuffer::new(r).with_transform(problem.jacobian_transform()));
             for i in range {
-                let (position, orientation) = case_rows(problem, i, &mut rows);
-                let p = linear_error(&settings, position, &t);
+                let (position, orientation, noise) = case_rows(problem, i, &mut rows, noisy);
+                let noise = noise.map(|l| l.figure(measure));
+                let with_noise = |value: f64, of: fn(&NoiseFigure) -> f64| match &noise {
+                    Some(n) => combine(measure, value, of(n)),
+                    None => value,
+                };
+                let p = with_noise(linear_error(&settings, position, &t), |n| n.position);
                 positions.push(p);
                 max.position = max.position.max(p);
                 if let (Some(m), Some(o)) = (max.orientation.as_mut(), orientation) {
-                    *m = m.max(linear_error(&settings, o, &t));
+                    let o = with_noise(linear_error(&settings, o, &t), |n| n.orientation);
+                    *m = m.max(o);
                 }
                 if let Some(r) = rep.as_mut() {
                     *r = r.max(linear_error(&settings, position, &t_joint));
@@ -324,22 +342,43 @@ pub fn run(problem: &Problem, allocation: &Allocation, options: &CheckOptions) -
     }
 }
 
-/// The position rows of case `i` and, for a chain, its orientation rows; a chain's are rebuilt in
-/// `rows` (which a chain must have).
+/// The noise term of a calibration at one pose, ready to be a figure of a measure.
+struct PoseNoise<'a> {
+    linear: &'a LinearCalibration,
+    axes: crate::calibration::NoiseAxes,
+}
+
+impl PoseNoise<'_> {
+    fn figure(&self, measure: crate::measures::Measure) -> NoiseFigure {
+        self.linear.noise_figure(&self.axes, measure)
+    }
+}
+
+/// The position rows of case `i` and, for a chain, its orientation rows and (with `noisy`, a
+/// calibration with noise) the noise term there, from the Jacobian before the calibration's
+/// residual transform; a chain's rows are rebuilt in `rows` (which a chain must have).
 fn case_rows<'a>(
     problem: &'a Problem,
     i: usize,
     rows: &'a mut Option<RowBuffer>,
+    noisy: Option<&'a LinearCalibration>,
 ) -> (
     &'a nalgebra::DMatrix<f64>,
     Option<&'a nalgebra::DMatrix<f64>>,
+    Option<PoseNoise<'a>>,
 ) {
     match (problem.model(), rows) {
         (Model::Chain { robot, poses }, Some(rows)) => {
-            let (p, o) = rows.rows(robot, poses.q(i));
-            (p, Some(o))
+            let mut noise = None;
+            let (p, o) = rows.rows_observing(robot, poses.q(i), |j| {
+                noise = noisy.map(|linear| PoseNoise {
+                    linear,
+                    axes: linear.noise_axes(j),
+                });
+            });
+            (p, Some(o), noise)
         }
-        (Model::Linear { cases }, _) => (&cases[i].rows, None),
+        (Model::Linear { cases }, _) => (&cases[i].rows, None, None),
         (Model::Chain { .. }, None) => unreachable!("a chain's buffer has rows"),
     }
 }

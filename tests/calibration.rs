@@ -274,9 +274,11 @@ fn calibrated_analysis_removes_the_calibrated_sources() {
     assert!(theta_row(&a.calibrated) < 1e-15);
     // The noise figure of a bound, worst-case, is positive and below the bound times the
     // number of measurements times the largest gain; residual ⊕ noise is their sum at some pose.
-    assert!(a.noise.position > 0.0);
+    assert!(a.noise.largest.position > 0.0);
+    assert!(a.noise.smallest.position <= a.noise.largest.position);
     assert!(
-        a.combined.position <= a.calibrated.accuracy.max_linear.position + a.noise.position + 1e-15
+        a.combined.position
+            <= a.calibrated.accuracy.max_linear.position + a.noise.largest.position + 1e-15
     );
     assert!(a.combined.position >= a.calibrated.accuracy.max_linear.position);
 }
@@ -543,17 +545,33 @@ fn binary_exit_codes_and_outputs() {
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
     assert!(stderr(&out).contains("calibration"));
 
-    // Noise that alone exceeds the target: an input error naming calibration.noise.
+    // Noise that alone exceeds the target: the target is infeasible (exit 3), and the report
+    // names the pose, its index and the figures in display units.
     let loud = original.replace("position = \"0.01 mm\"", "position = \"1 mm\"");
     let file = dir.file("loud.toml");
     std::fs::write(&file, loud).unwrap();
     let out = tolalloc(&["allocate", file.to_str().unwrap()]);
-    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert_eq!(out.status.code(), Some(3), "{}", stderr(&out));
+    let text = String::from_utf8_lossy(&out.stdout);
     assert!(
-        stderr(&out).contains("calibration.noise"),
-        "{}",
-        stderr(&out)
+        text.contains("measurement noise alone gives a position error of")
+            && text.contains(" mm at pose random ")
+            && text.contains(" of 200 poses), not below the target 0.5 mm"),
+        "{text}"
     );
+    let out = tolalloc(&["allocate", file.to_str().unwrap(), "--format", "json"]);
+    assert_eq!(out.status.code(), Some(3), "{}", stderr(&out));
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let inf = &doc["infeasibility"];
+    assert_eq!(doc["status"], "infeasible");
+    assert_eq!(inf["kind"], "position");
+    let case = inf["case"].as_u64().unwrap();
+    assert_eq!(inf["pose"], format!("random {}", case + 1));
+    assert!(text.contains(&format!("at pose random {} (index {case} of", case + 1)));
+    assert_eq!(inf["target"].as_f64(), Some(0.5));
+    let noise = inf["noise"].as_f64().unwrap();
+    assert!(noise >= 0.5, "{inf}");
+    assert!(inf["best"].as_f64().unwrap() >= noise, "{inf}");
 }
 
 /// A pareto sweep of a calibrated problem goes through the calibrated allocation: its point at
@@ -576,4 +594,256 @@ fn pareto_of_a_calibrated_problem_is_its_allocation_at_each_target() {
     let (at, whole) = (cost(&points[0]), cost(&alone));
     assert!((at - whole).abs() <= 1e-6 * whole, "{at} against {whole}");
     assert!(cost(&points[1]) <= at * (1.0 + 1e-9));
+}
+
+/// An `[allocation]` for `ARM`: every static source free, reciprocal costs.
+const ARM_ALLOCATION: &str = r#"
+[allocation]
+measure = "worst-case"
+target = "0.3 mm"
+[allocation.bounds]
+length = ["0.001 mm", "1 mm"]
+angle = ["0.0001 deg", "0.5 deg"]
+joint_offset = ["0.0001 deg", "0.5 deg"]
+[allocation.cost]
+length = { model = "reciprocal", b = 0.05, unit = "mm" }
+angle = { model = "reciprocal", b = 0.002, unit = "deg" }
+joint_offset = { model = "reciprocal", b = 0.002, unit = "deg" }
+"#;
+
+/// The calibrated arm with an allocation; `poses` replaces the 20 random work poses.
+fn calibrated_arm(poses: Option<&str>, noise: &str) -> Problem {
+    let arm = match poses {
+        Some(p) => ARM.replace("[poses.random]\ncount = 20\nseed = 3", p),
+        None => ARM.to_string(),
+    };
+    let calibration = CALIBRATION.replace("position = \"0.01 mm\"", noise);
+    problem(&format!("{arm}{ARM_ALLOCATION}{calibration}")).unwrap()
+}
+
+/// Per work pose, computed here from the parameter Jacobian: the noise figure of the
+/// calibration and the residual's linear measure of the position at tolerances `t`.
+fn noise_and_residual(p: &Problem, settings: &Settings, t: &[f64]) -> Vec<(f64, f64)> {
+    let (chain, poses) = (p.chain().unwrap(), p.poses().unwrap());
+    let linear = p.calibration().unwrap().linear();
+    (0..poses.len())
+        .map(|i| {
+            let j = tolalloc::error_model::parameter_jacobian(chain, poses.q(i));
+            let noise = linear
+                .noise_figure(&linear.noise_axes(&j), settings.measure)
+                .position;
+            let r = linear.residual(&j);
+            let rows = nalgebra::DMatrix::from_fn(3, r.ncols(), |a, s| r[(a, s)]);
+            (noise, tolalloc::measures::linear_error(settings, &rows, t))
+        })
+        .collect()
+}
+
+fn allocate_with(p: &Problem, measure: Measure) -> tolalloc::allocate::Allocation {
+    let options = tolalloc::allocate::AllocateOptions {
+        measure: Some(measure),
+        ..Default::default()
+    };
+    tolalloc::allocate::solve(p, &options).unwrap()
+}
+
+fn combine(measure: Measure, residual: f64, noise: f64) -> f64 {
+    match measure {
+        Measure::Rss => (residual * residual + noise * noise).sqrt(),
+        Measure::Paper | Measure::WorstCase => residual + noise,
+    }
+}
+
+fn allowance(measure: Measure, target: f64, noise: f64) -> f64 {
+    match measure {
+        Measure::Rss => (target * target - noise * noise).sqrt(),
+        Measure::Paper | Measure::WorstCase => target - noise,
+    }
+}
+
+/// One work pose: its own target T less its noise is the single allowance, so the allocation is
+/// the noise-free calibrated allocation at that lowered target, tolerance by tolerance.
+#[test]
+fn a_calibrated_single_pose_is_allocated_against_its_own_allowance() {
+    let pose = "[poses]\nlist = [[\"20 deg\", \"-40 deg\", \"70 deg\"]]";
+    let noisy = calibrated_arm(Some(pose), "position = \"0.01 mm\"");
+    let quiet = calibrated_arm(Some(pose), "position = 0");
+    for measure in [Measure::WorstCase, Measure::Rss, Measure::Paper] {
+        let settings = Settings {
+            measure,
+            distribution: noisy.analysis().distribution,
+        };
+        let t0: Vec<f64> = vec![0.0; noisy.sources().len()];
+        let noise = noise_and_residual(&noisy, &settings, &t0)[0].0;
+        assert!(noise > 1e-6, "{noise}");
+        let lowered = allowance(measure, 3e-4, noise);
+        let a = allocate_with(&noisy, measure);
+        let b = tolalloc::allocate::solve(
+            &quiet,
+            &tolalloc::allocate::AllocateOptions {
+                measure: Some(measure),
+                target_position: Some(lowered),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(a.status, tolalloc::allocate::Status::Solved, "{measure:?}");
+        assert_eq!(b.status, tolalloc::allocate::Status::Solved, "{measure:?}");
+        let (ca, cb) = (a.total_cost.unwrap(), b.total_cost.unwrap());
+        assert!(
+            (ca - cb).abs() <= 1e-7 * cb,
+            "{measure:?}: {ca} against {cb}"
+        );
+        for (x, y) in a.tolerances.iter().zip(&b.tolerances) {
+            assert!(
+                (x.value - y.value).abs() <= 1e-5 * y.value,
+                "{measure:?} {}: {} against {}",
+                x.name,
+                x.value,
+                y.value
+            );
+        }
+        // The document states the target as written, and the achieved figure is the residual
+        // and the noise combined: the target itself, where it binds.
+        assert_eq!(a.targets.position, 3e-4);
+        let achieved = a.achieved.as_ref().unwrap().position.value;
+        assert!((achieved - 3e-4).abs() <= 1e-6 * 3e-4, "{achieved}");
+    }
+}
+
+/// Many work poses with noise that varies from pose to pose: each pose held to its own
+/// allowance costs no more than every pose held to the smallest one (the largest noise off the
+/// target), every pose meets the target with its own noise, some pose binds, and the
+/// certificate holds.
+#[test]
+fn per_pose_noise_allowances_cost_no_more_and_hold_at_every_pose() {
+    let noisy = calibrated_arm(None, "position = \"0.02 mm\"");
+    let quiet = calibrated_arm(None, "position = 0");
+    let target = 3e-4;
+    for measure in [Measure::WorstCase, Measure::Rss, Measure::Paper] {
+        let settings = Settings {
+            measure,
+            distribution: noisy.analysis().distribution,
+        };
+        let t0: Vec<f64> = vec![0.0; noisy.sources().len()];
+        let noise: Vec<f64> = noise_and_residual(&noisy, &settings, &t0)
+            .iter()
+            .map(|x| x.0)
+            .collect();
+        let (smallest, largest) = noise
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(a, b), &n| (a.min(n), b.max(n)));
+        assert!(largest > 1.2 * smallest, "{smallest} .. {largest}");
+        let exact = allocate_with(&noisy, measure);
+        assert_eq!(
+            exact.status,
+            tolalloc::allocate::Status::Solved,
+            "{measure:?}"
+        );
+        assert!(exact.optimality.as_ref().unwrap().passed, "{measure:?}");
+        let range = exact.calibration_noise.unwrap();
+        assert!((range.largest.position - largest).abs() <= 1e-12 * largest);
+        assert!((range.smallest.position - smallest).abs() <= 1e-12 * smallest);
+        // The old model: the largest noise off the target at every pose.
+        let old = tolalloc::allocate::solve(
+            &quiet,
+            &tolalloc::allocate::AllocateOptions {
+                measure: Some(measure),
+                target_position: Some(allowance(measure, target, largest)),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let (new_cost, old_cost) = (exact.total_cost.unwrap(), old.total_cost.unwrap());
+        assert!(
+            new_cost <= old_cost * (1.0 + 1e-9),
+            "{measure:?}: {new_cost} above {old_cost}"
+        );
+        // Every pose, from its own Jacobian: residual and noise combined within the target.
+        let t: Vec<f64> = exact.tolerances.iter().map(|r| r.value).collect();
+        let combined: Vec<f64> = noise_and_residual(&noisy, &settings, &t)
+            .iter()
+            .map(|&(n, r)| combine(measure, r, n))
+            .collect();
+        for (i, c) in combined.iter().enumerate() {
+            assert!(*c <= target * (1.0 + 1e-6), "{measure:?} pose {i}: {c}");
+        }
+        let worst = combined.iter().copied().fold(0.0, f64::max);
+        assert!(
+            worst >= target * (1.0 - 1e-5),
+            "{measure:?}: nothing binds ({worst})"
+        );
+        let achieved = exact.achieved.as_ref().unwrap().position.value;
+        assert!(
+            (achieved - worst).abs() <= 1e-9 * worst,
+            "{achieved} {worst}"
+        );
+        // The binding report: combined figures at the target, with the pose's own noise.
+        assert!(!exact.binding.is_empty());
+        for b in &exact.binding {
+            assert!((b.value - target).abs() <= 1e-5 * target, "{b:?}");
+            let n = b.noise.unwrap();
+            assert!((n - noise[b.case]).abs() <= 1e-12 * n, "{b:?}");
+        }
+        // And the check of the workflow holds every pose to the stated target the same way.
+        let outcome = tolalloc::workflow::allocate(
+            &noisy,
+            &tolalloc::workflow::Request {
+                options: tolalloc::allocate::AllocateOptions {
+                    measure: Some(measure),
+                    ..Default::default()
+                },
+                ..Default::default()
+            },
+            Default::default(),
+        )
+        .unwrap();
+        let check = outcome.check.as_ref().unwrap();
+        assert!(check.passed, "{measure:?}: {:?}", check.failures);
+        assert!((check.linear_max.position - worst).abs() <= 1e-6 * worst);
+        assert_eq!(outcome.exit_code(), 0);
+    }
+}
+
+/// Noise that alone reaches the target at one pose only: the allocation is infeasible there,
+/// and says at which pose and by how much (in SI here; the reports convert).
+#[test]
+fn noise_alone_over_the_target_is_an_infeasible_target_at_a_named_pose() {
+    let noisy = calibrated_arm(None, "position = \"0.02 mm\"");
+    let settings = Settings {
+        measure: Measure::WorstCase,
+        distribution: noisy.analysis().distribution,
+    };
+    let t0: Vec<f64> = vec![0.0; noisy.sources().len()];
+    let noise: Vec<f64> = noise_and_residual(&noisy, &settings, &t0)
+        .iter()
+        .map(|x| x.0)
+        .collect();
+    let (worst, largest) = noise
+        .iter()
+        .enumerate()
+        .fold((0, 0.0f64), |b, (i, &n)| if n > b.1 { (i, n) } else { b });
+    // A target between the second largest noise and the largest: only one pose is out of reach.
+    let second = noise
+        .iter()
+        .enumerate()
+        .filter(|&(i, _)| i != worst)
+        .map(|(_, &n)| n)
+        .fold(0.0f64, f64::max);
+    let target = 0.5 * (second + largest);
+    let a = tolalloc::allocate::solve(
+        &noisy,
+        &tolalloc::allocate::AllocateOptions {
+            target_position: Some(target),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(a.status, tolalloc::allocate::Status::Infeasible);
+    let inf = a.infeasibility.unwrap();
+    assert_eq!(inf.case, worst);
+    assert_eq!(inf.pose, format!("random {}", worst + 1));
+    assert_eq!(inf.target, target);
+    assert!((inf.noise.unwrap() - largest).abs() <= 1e-12 * largest);
+    assert!(inf.best >= largest);
 }

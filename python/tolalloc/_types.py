@@ -98,6 +98,7 @@ class AnalysisDocument(TypedDict, total=False):
     identifiability: Optional[Dict[str, Any]]
     workspace: Optional[Dict[str, Any]]
     per_pose: Dict[str, Any]
+    calibration: Optional[Dict[str, Any]]
 
 
 class AllocationDocument(TypedDict, total=False):
@@ -122,6 +123,7 @@ class AllocationDocument(TypedDict, total=False):
     check: Optional[Dict[str, Any]]
     workspace: Optional[Dict[str, Any]]
     monte_carlo: Optional[Dict[str, Any]]
+    calibration: Optional[Dict[str, Any]]
 
 
 class ParetoPoint(TypedDict, total=False):

@@ -5,7 +5,9 @@
 //! auxiliaries some cost encodings need. The objective is `Σ c₀_f z_f / C` with `C = Σ c₀_f`, so
 //! that it is O(1) too; the cost is `C · objective + constants`.
 //!
-//! Constraints, every row divided by its target `T` so that the bound entry is 1:
+//! Constraints, every row divided by its target `T` so that the bound entry is 1 (each case's
+//! own target: for a calibrated problem the stated target less that pose's noise,
+//! [`super::rows::Evaluator::target`]):
 //!
 //! * bounds `u_min ≤ u ≤ u_max`: two nonnegative rows per free source;
 //! * per case and targeted measure, one second-order cone `(1, e/T)`:
@@ -203,12 +205,29 @@ pub(crate) fn build(eval: &Evaluator, layout: &Layout, cases: &[usize]) -> Built
                         squared: eval.settings.measure == Measure::Rss,
                     });
                 };
-            push(TargetKind::Position, pos, targets.position, false);
-            if let (Some(t), Some(o)) = (targets.orientation, ori) {
-                push(TargetKind::Orientation, o, t, false);
+            // Each case's own target: the stated one less its calibration noise.
+            let target = |kind| eval.target(case, kind);
+            push(
+                TargetKind::Position,
+                pos,
+                target(TargetKind::Position),
+                false,
+            );
+            if let (Some(_), Some(o)) = (targets.orientation, ori) {
+                push(
+                    TargetKind::Orientation,
+                    o,
+                    target(TargetKind::Orientation),
+                    false,
+                );
             }
-            if let Some(t) = targets.repeatability {
-                push(TargetKind::Repeatability, pos, t, true);
+            if targets.repeatability.is_some() {
+                push(
+                    TargetKind::Repeatability,
+                    pos,
+                    target(TargetKind::Repeatability),
+                    true,
+                );
             }
         });
     }

@@ -1,7 +1,7 @@
 //! The last step of an allocation: the result, from where constraint generation ended.
 
 use super::build::Built;
-use super::presolve::{Presolved, Settled};
+use super::presolve::{Presolved, Settled, value_of};
 use super::rounds::{Candidate, End};
 use super::rows::CaseValues;
 use super::{
@@ -93,6 +93,10 @@ fn empty(pre: &Presolved, solver: SolverStats) -> Allocation {
         status: Status::Infeasible,
         settings: pre.eval.settings,
         targets: pre.eval.targets,
+        calibration_noise: pre
+            .eval
+            .noise_figures()
+            .map(crate::calibration::NoiseRange::of),
         tolerances: Vec::new(),
         total_cost: None,
         achieved: None,
@@ -140,7 +144,10 @@ fn solved(
     let mut binding = Vec::new();
     let mut marginal = [0.0f64; 3];
     for m in &c.multipliers {
-        marginal[m.kind as usize] -= m.dual;
+        // λ is per unit of the case's own target (the stated one less its noise when
+        // calibrated); per unit of the stated target it is λ times d(own)/d(stated).
+        let dual = m.dual * eval.target_slope(m.case, m.kind);
+        marginal[m.kind as usize] -= dual;
         let value = value_of(&c.values[m.case], m.kind);
         let tight = value >= m.target * (1.0 - ACTIVE_TOLERANCE);
         if tight && m.dual * m.target > BINDING_SHARE * variable {
@@ -148,8 +155,12 @@ fn solved(
                 case: m.case,
                 pose: pre.problem.case_name(m.case),
                 kind: m.kind,
-                value,
-                dual: m.dual,
+                value: eval.combined(m.case, m.kind, value),
+                noise: eval
+                    .noise_figures()
+                    .map(|_| eval.noise(m.case, m.kind))
+                    .filter(|_| m.kind != TargetKind::Repeatability),
+                dual,
             });
         }
     }
@@ -171,30 +182,26 @@ fn solved(
     }
 }
 
-fn value_of(v: &CaseValues, kind: TargetKind) -> f64 {
-    match kind {
-        TargetKind::Position => v.position,
-        TargetKind::Orientation => v.orientation,
-        TargetKind::Repeatability => v.repeatability,
-    }
-}
-
-/// The largest value of each targeted measure over the cases, and where (the first of equals).
+/// The largest value of each targeted measure over the cases, and where (the first of equals),
+/// combined with each case's calibration noise when calibrated: the figures the stated targets
+/// bound.
 fn achieved(pre: &Presolved, values: &[CaseValues]) -> Achieved {
+    let eval = &pre.eval;
     let worst_of = |kind: TargetKind| {
-        let (case, value) = values.iter().map(|v| value_of(v, kind)).enumerate().fold(
-            (0, f64::NEG_INFINITY),
-            |best, (i, v)| {
+        let (case, value) = values
+            .iter()
+            .enumerate()
+            .map(|(c, v)| eval.combined(c, kind, value_of(v, kind)))
+            .enumerate()
+            .fold((0, f64::NEG_INFINITY), |best, (i, v)| {
                 if v > best.1 { (i, v) } else { best }
-            },
-        );
+            });
         Worst {
             value,
             case,
             pose: pre.problem.case_name(case),
         }
     };
-    let eval = &pre.eval;
     Achieved {
         position: worst_of(TargetKind::Position),
         orientation: eval

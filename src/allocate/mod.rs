@@ -13,7 +13,11 @@
 //!
 //! where `m` is the linear measure of [`crate::measures::linear_error`] (worst-case, paper or
 //! RSS), fixed sources enter `t` as constants, and every constraint is a second-order cone and
-//! every cost an exponential, power or second-order cone ([`crate::cost`]). The program is built
+//! every cost an exponential, power or second-order cone ([`crate::cost`]). A calibrated
+//! problem's rows are the residual Jacobian's and its error at pose `p` is the residual combined
+//! with the pose's noise figure `n_p` ([`crate::calibration::combine`]); its accuracy targets are
+//! then per pose, `T − n_p` (paper, worst-case) or `√(T² − n_p²)` (rss)
+//! ([`crate::calibration::allowance`]), which is the combined bound exactly. The program is built
 //! as plain data ([`crate::conic::ConicProgram`]) in scaled variables, so that tolerances from
 //! 10⁻⁶ rad to 10⁻³ m and costs over many decades are all O(1) at the optimum.
 //!
@@ -104,7 +108,8 @@ impl Default for AllocateOptions {
     }
 }
 
-/// The targets of an allocation (SI).
+/// The targets of an allocation (SI), as stated: for a calibrated problem they bound the residual
+/// and the noise combined at every pose.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Targets {
     /// Position accuracy (m).
@@ -223,7 +228,8 @@ pub struct Worst {
     pub pose: String,
 }
 
-/// The achieved measures of an allocation over every case (linear model).
+/// The achieved measures of an allocation over every case (linear model), each the figure its
+/// target bounds: for a calibrated problem the residual combined with the pose's noise.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Achieved {
     /// Position accuracy (m) and the worst pose.
@@ -243,9 +249,13 @@ pub struct BindingCase {
     pub pose: String,
     /// Which target.
     pub kind: TargetKind,
-    /// The measure at the case (m or rad): equal to the target when the multiplier is positive.
+    /// The measure at the case (m or rad), combined with its calibration noise when calibrated:
+    /// equal to the target when the multiplier is positive.
     pub value: f64,
-    /// The multiplier λ ≥ 0: the cost saved per unit (m or rad) this case's target is relaxed.
+    /// The calibration's noise figure at the case (m or rad), when calibrated with noise.
+    pub noise: Option<f64>,
+    /// The multiplier λ ≥ 0: the cost saved per unit (m or rad) the target is relaxed at this
+    /// case.
     pub dual: f64,
 }
 
@@ -258,12 +268,15 @@ pub struct Infeasibility {
     pub case: usize,
     /// Its name.
     pub pose: String,
-    /// The best achievable value of that measure at that case: with every free tolerance at its
-    /// lower bound (exact for worst-case and RSS, which grow with every tolerance; an upper bound
+    /// The best achievable value of that measure at that case (combined with its calibration
+    /// noise when calibrated): with every free tolerance at its lower bound (exact for worst-case and RSS, which grow with every tolerance; an upper bound
     /// of the best for the paper's signed measure).
     pub best: f64,
     /// The target it misses.
     pub target: f64,
+    /// The calibration's noise figure of that measure at that case, when calibrated with noise:
+    /// the target is out of reach there when it alone reaches it.
+    pub noise: Option<f64>,
     /// The best achievable position accuracy over the case set (max over cases, at `t_min`).
     pub best_position: f64,
     /// The same for orientation, if targeted.
@@ -304,8 +317,11 @@ pub struct Allocation {
     pub status: Status,
     /// The measure and distribution the targets are stated in.
     pub settings: Settings,
-    /// The targets.
+    /// The targets, as stated.
     pub targets: Targets,
+    /// The calibration's noise figures over the case set, when calibrated with noise: each
+    /// case's target is the stated one less its own noise.
+    pub calibration_noise: Option<crate::calibration::NoiseRange>,
     /// Every source, in source order.
     pub tolerances: Vec<AllocatedTolerance>,
     /// Total cost of the free sources; `None` without a solution.
@@ -328,7 +344,7 @@ pub struct Allocation {
     /// The optimality certificate of the final program's solution; `None` without a program.
     pub optimality: Option<Certificate>,
     /// Every accuracy constraint of the final program with its multiplier (cost per unit of
-    /// measure); `binding` lists the significant ones.
+    /// measure) and its case's own target; `binding` lists the significant ones.
     pub multipliers: Vec<Multiplier>,
     /// Solver and constraint-generation figures.
     pub solver: SolverStats,

@@ -72,16 +72,15 @@ impl<'a> Presolved<'a> {
                 format!("expected a position target from {lo:e} m to {hi:e} m, found {target:e} m"),
             ));
         }
-        let targets = calibrated_targets(
-            problem,
-            settings.measure,
-            Targets {
-                position: target,
-                orientation: spec.target_orientation,
-                repeatability: spec.target_repeatability,
-            },
-        )?;
-        let eval = Evaluator::new(problem, settings, targets);
+        let targets = Targets {
+            position: target,
+            orientation: spec.target_orientation,
+            repeatability: spec.target_repeatability,
+        };
+        // A calibrated problem's noise, once per pose: each pose's targets are the stated ones
+        // less its own noise (rows.rs).
+        let eval = Evaluator::new(problem, settings, targets)
+            .with_noise(problem.calibration_noise(settings.measure));
         let sources = problem.sources();
         let s = sources.len();
         let free = |i: usize| sources[i].allocation();
@@ -174,7 +173,9 @@ impl<'a> Presolved<'a> {
         let lo_worst = self.eval.worst_ratio(&self.lo_values);
         let monotone = self.eval.settings.measure != Measure::Paper;
         let nothing_to_choose = self.layout.free.is_empty();
-        if self.violated(lo_worst) && (monotone || nothing_to_choose) {
+        // Noise that alone reaches a target at some pose: no tolerance meets it there.
+        let unreachable = self.eval.unreachable().is_some();
+        if unreachable || self.violated(lo_worst) && (monotone || nothing_to_choose) {
             return Some(Settled::Infeasible);
         }
         if nothing_to_choose {
@@ -198,71 +199,69 @@ impl<'a> Presolved<'a> {
         }
     }
 
-    /// Why the targets cannot be met, from the measures at the lower bounds.
+    /// Why the targets cannot be met, from the measures at the lower bounds: the case and target
+    /// with the largest measure / target there (first of all a pose whose calibration noise alone
+    /// reaches a target), its figure compared with the stated target (combined with the pose's
+    /// noise when calibrated).
     pub fn infeasibility(&self, from_solver: bool) -> Infeasibility {
         let eval = &self.eval;
         let lo = &self.lo_values;
-        let worst = eval.worst_cases(lo, 1, &vec![false; lo.len()])[0];
+        let worst = match eval.unreachable() {
+            Some((case, _)) => case,
+            None => eval.worst_cases(lo, 1, &vec![false; lo.len()])[0],
+        };
         let v = lo[worst];
-        let t = eval.targets;
-        let mut candidates = vec![(TargetKind::Position, v.position, t.position)];
-        if let Some(to) = t.orientation.filter(|_| eval.orientation_targeted()) {
-            candidates.push((TargetKind::Orientation, v.orientation, to));
+        let ratio = |value: f64, kind: TargetKind| {
+            let target = eval.target(worst, kind);
+            if target > 0.0 {
+                value / target
+            } else {
+                f64::INFINITY
+            }
+        };
+        let mut candidates = vec![(TargetKind::Position, v.position)];
+        if eval.stated(TargetKind::Orientation).is_some() {
+            candidates.push((TargetKind::Orientation, v.orientation));
         }
-        if let Some(tr) = t.repeatability {
-            candidates.push((TargetKind::Repeatability, v.repeatability, tr));
+        if eval.targets.repeatability.is_some() {
+            candidates.push((TargetKind::Repeatability, v.repeatability));
         }
-        let (kind, best, target) = candidates
+        let (kind, value) = candidates
             .into_iter()
-            .max_by(|a, b| (a.1 / a.2).total_cmp(&(b.1 / b.2)))
-            .unwrap_or((TargetKind::Position, v.position, t.position));
-        let max = |f: fn(&CaseValues) -> f64| lo.iter().map(f).fold(0.0, f64::max);
+            .max_by(|a, b| ratio(a.1, a.0).total_cmp(&ratio(b.1, b.0)))
+            .unwrap_or((TargetKind::Position, v.position));
+        let max = |kind: TargetKind| {
+            lo.iter()
+                .enumerate()
+                .map(|(c, v)| eval.combined(c, kind, value_of(v, kind)))
+                .fold(0.0, f64::max)
+        };
+        let noise = eval.noise_figures().map(|_| eval.noise(worst, kind));
         Infeasibility {
             kind,
             case: worst,
             pose: self.problem.case_name(worst),
-            best,
-            target,
-            best_position: max(|v| v.position),
-            best_orientation: eval.orientation_targeted().then(|| max(|v| v.orientation)),
-            best_repeatability: t.repeatability.map(|_| max(|v| v.repeatability)),
+            best: eval.combined(worst, kind, value),
+            target: eval.stated(kind).unwrap_or(eval.targets.position),
+            noise: noise.filter(|_| kind != TargetKind::Repeatability),
+            best_position: max(TargetKind::Position),
+            best_orientation: eval
+                .orientation_targeted()
+                .then(|| max(TargetKind::Orientation)),
+            best_repeatability: eval
+                .targets
+                .repeatability
+                .map(|_| max(TargetKind::Repeatability)),
             from_solver,
         }
     }
 }
 
-/// The targets the residual error must meet when the problem is calibrated: each accuracy
-/// target less the largest noise figure over the pose set ([`crate::calibration::allowance`]),
-/// so that the residual and the noise together meet the target at every pose (repeatability is
-/// not changed by calibration). Without a calibration, `targets`.
-fn calibrated_targets(
-    problem: &Problem,
-    measure: Measure,
-    targets: Targets,
-) -> Result<Targets, Error> {
-    if problem.calibration().is_none() {
-        return Ok(targets);
+/// The value of `kind` among a case's measures.
+pub(crate) fn value_of(v: &CaseValues, kind: TargetKind) -> f64 {
+    match kind {
+        TargetKind::Position => v.position,
+        TargetKind::Orientation => v.orientation,
+        TargetKind::Repeatability => v.repeatability,
     }
-    let noise = problem.calibration_noise_max(measure);
-    let left = |target: f64, noise: f64, what: &str, unit: &str| -> Result<f64, Error> {
-        crate::calibration::allowance(measure, target, noise).ok_or_else(|| {
-            InputError::at_key(
-                problem.file(),
-                "calibration.noise",
-                format!(
-                    "the calibration's measurement noise alone gives a {what} error of {noise:e} {unit} at some pose under the {} measure, which is not below the {what} target of {target:e} {unit}",
-                    measure.name()
-                ),
-            )
-            .into()
-        })
-    };
-    Ok(Targets {
-        position: left(targets.position, noise.position, "position", "m")?,
-        orientation: match targets.orientation {
-            Some(t) => Some(left(t, noise.orientation, "orientation", "rad")?),
-            None => None,
-        },
-        repeatability: targets.repeatability,
-    })
 }

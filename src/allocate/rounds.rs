@@ -121,7 +121,7 @@ impl<'p> Rounds<'p> {
                 &self.in_program,
             )
             .into_iter()
-            .filter(|&c| self.pre.violated(eval.ratio(&solved.values[c])))
+            .filter(|&c| self.pre.violated(eval.ratio(c, &solved.values[c])))
             .collect();
         // The next program is scaled at this solution, where its cost and tolerances are O(1).
         self.layout.rescale(&solved.t);
@@ -274,11 +274,17 @@ fn restore_feasibility(
         (0..values.len()).collect()
     } else {
         (0..values.len())
-            .filter(|&c| eval.ratio(&values[c]) > 1.0)
+            .filter(|&c| eval.ratio(c, &values[c]) > 1.0)
             .collect()
     };
-    let worst = |v: &[CaseValues]| eval.worst_ratio(v);
-    if over.is_empty() || worst(&values) <= 1.0 {
+    // The worst ratio over the cases of `over`, their values in its order.
+    let worst = |v: &[CaseValues]| {
+        over.iter()
+            .zip(v)
+            .map(|(&c, v)| eval.ratio(c, v))
+            .fold(0.0, f64::max)
+    };
+    if over.is_empty() || eval.worst_ratio(&values) <= 1.0 {
         return (t, values);
     }
     let mut buf = eval.buffer();
@@ -297,7 +303,7 @@ fn restore_feasibility(
     // Secant on r(θ) − (1 − margin), from θ = 1 and θ = 1/r(1); r is affine in θ without fixed
     // parts, and nearly so with them, so a few steps reach it.
     let goal = 1.0 - 4.0 * f64::EPSILON;
-    let (mut theta0, mut r0) = (1.0, worst(&values));
+    let (mut theta0, mut r0) = (1.0, eval.worst_ratio(&values));
     let mut theta1 = goal / r0;
     for _ in 0..8 {
         let (scaled, vals) = at(theta1);

@@ -5,7 +5,8 @@
 //! 100,000-pose set is never stored as Jacobians: each pass recomputes them, chunk by chunk, on
 //! every core.
 
-use super::Targets;
+use super::{TargetKind, Targets};
+use crate::calibration::{self, NoiseFigure};
 use crate::error_model::Robot;
 use crate::measures::{Measure, RowBuffer, Settings, linear_error};
 use crate::problem::{Model, Problem};
@@ -41,14 +42,22 @@ impl Buffer {
 }
 
 /// The case set of a problem seen through the measure and the targets of an allocation.
+///
+/// A calibrated problem's error at a pose is its residual (the measure of the rows, the
+/// residual Jacobian) and its noise combined ([`calibration::combine`]), and the stated targets
+/// bound that combination. Each case's linear measure is therefore held to its own target: the
+/// stated one less that case's noise ([`calibration::allowance`]), exactly the combined bound.
 pub(crate) struct Evaluator<'a> {
     pub problem: &'a Problem,
     pub settings: Settings,
+    /// The stated targets (of the combined error when calibrated).
     pub targets: Targets,
     /// Number of cases.
     pub count: usize,
     /// Per source: true for joint resolutions (the repeatability sources).
     pub joint: Vec<bool>,
+    /// Per case, the calibration's noise figure; `None` without a noisy calibration.
+    noise: Option<Vec<NoiseFigure>>,
 }
 
 impl<'a> Evaluator<'a> {
@@ -65,7 +74,99 @@ impl<'a> Evaluator<'a> {
             targets,
             count,
             joint,
+            noise: None,
         }
+    }
+
+    /// The same evaluator with the calibration's noise figure of every case (in case order).
+    pub fn with_noise(mut self, noise: Option<Vec<NoiseFigure>>) -> Self {
+        debug_assert!(noise.as_ref().is_none_or(|n| n.len() == self.count));
+        self.noise = noise;
+        self
+    }
+
+    /// The noise figures of every case, if any.
+    pub fn noise_figures(&self) -> Option<&[NoiseFigure]> {
+        self.noise.as_deref()
+    }
+
+    /// The calibration's noise figure of `kind` at `case` (m or rad): 0 without a noisy
+    /// calibration, and for repeatability (the joint resolutions' part, which calibration does
+    /// not change).
+    pub fn noise(&self, case: usize, kind: TargetKind) -> f64 {
+        match (&self.noise, kind) {
+            (Some(n), TargetKind::Position) => n[case].position,
+            (Some(n), TargetKind::Orientation) => n[case].orientation,
+            _ => 0.0,
+        }
+    }
+
+    /// The stated target of `kind`, if targeted (orientation only where there are orientation
+    /// rows).
+    pub fn stated(&self, kind: TargetKind) -> Option<f64> {
+        match kind {
+            TargetKind::Position => Some(self.targets.position),
+            TargetKind::Orientation => self
+                .targets
+                .orientation
+                .filter(|_| self.orientation_targeted()),
+            TargetKind::Repeatability => self.targets.repeatability,
+        }
+    }
+
+    /// The target the linear measure of `kind` at `case` must meet: the stated target less the
+    /// case's noise, 0 where the noise alone reaches it (no tolerance meets that), and the
+    /// stated target itself without noise. `kind` must be targeted.
+    pub fn target(&self, case: usize, kind: TargetKind) -> f64 {
+        let stated = self.stated(kind).expect("a targeted measure");
+        let noise = self.noise(case, kind);
+        if noise == 0.0 {
+            return stated;
+        }
+        calibration::allowance(self.settings.measure, stated, noise).unwrap_or(0.0)
+    }
+
+    /// `d target(case, kind) / d stated target`: how a multiplier per unit of the case's own
+    /// target becomes one per unit of the stated target (1 without noise).
+    pub fn target_slope(&self, case: usize, kind: TargetKind) -> f64 {
+        let stated = self.stated(kind).expect("a targeted measure");
+        let left = self.target(case, kind);
+        if self.noise(case, kind) == 0.0 || left <= 0.0 {
+            return 1.0;
+        }
+        calibration::allowance_slope(self.settings.measure, stated, left)
+    }
+
+    /// The figure of `kind` at `case` that the stated target bounds: the linear measure `value`
+    /// combined with the case's noise ([`calibration::combine`]); `value` itself without noise.
+    pub fn combined(&self, case: usize, kind: TargetKind, value: f64) -> f64 {
+        let noise = self.noise(case, kind);
+        if noise == 0.0 {
+            return value;
+        }
+        calibration::combine(self.settings.measure, value, noise)
+    }
+
+    /// The case and target where the calibration's noise alone reaches the stated target, by
+    /// the most (noise / target; the first of equals), if anywhere.
+    pub fn unreachable(&self) -> Option<(usize, TargetKind)> {
+        let noise = self.noise.as_ref()?;
+        let mut worst: Option<(f64, usize, TargetKind)> = None;
+        for (c, n) in noise.iter().enumerate() {
+            for (kind, value) in [
+                (TargetKind::Position, n.position),
+                (TargetKind::Orientation, n.orientation),
+            ] {
+                let Some(stated) = self.stated(kind) else {
+                    continue;
+                };
+                let ratio = value / stated;
+                if self.target(c, kind) <= 0.0 && worst.is_none_or(|w| ratio > w.0) {
+                    worst = Some((ratio, c, kind));
+                }
+            }
+        }
+        worst.map(|(_, c, kind)| (c, kind))
     }
 
     /// Whether orientation rows exist and are targeted.
@@ -187,33 +288,41 @@ impl<'a> Evaluator<'a> {
         }
     }
 
-    /// The largest ratio value / target over the targeted measures: > 1 is a violation.
-    pub fn ratio(&self, v: &CaseValues) -> f64 {
-        let mut r = v.position / self.targets.position;
-        if let Some(t) = self
-            .targets
-            .orientation
-            .filter(|_| self.orientation_targeted())
-        {
-            r = r.max(v.orientation / t);
+    /// The largest ratio value / target over the targeted measures of case `case` with values
+    /// `v`: > 1 is a violation (infinite where the noise alone reaches a target).
+    pub fn ratio(&self, case: usize, v: &CaseValues) -> f64 {
+        let over = |value: f64, kind: TargetKind| {
+            let target = self.target(case, kind);
+            if target > 0.0 {
+                value / target
+            } else {
+                f64::INFINITY
+            }
+        };
+        let mut r = over(v.position, TargetKind::Position);
+        if self.stated(TargetKind::Orientation).is_some() {
+            r = r.max(over(v.orientation, TargetKind::Orientation));
         }
-        if let Some(t) = self.targets.repeatability {
-            r = r.max(v.repeatability / t);
+        if self.targets.repeatability.is_some() {
+            r = r.max(over(v.repeatability, TargetKind::Repeatability));
         }
         r
     }
 
-    /// `t` with everything but the joint resolutions zeroed.
-    /// The largest measure / target over every case.
+    /// The largest measure / target over every case (`values` in case order).
     pub fn worst_ratio(&self, values: &[CaseValues]) -> f64 {
-        values.iter().map(|v| self.ratio(v)).fold(0.0, f64::max)
+        values
+            .iter()
+            .enumerate()
+            .map(|(c, v)| self.ratio(c, v))
+            .fold(0.0, f64::max)
     }
 
     /// The `count` cases with the largest value / target not excluded, worst first.
     pub fn worst_cases(&self, values: &[CaseValues], count: usize, exclude: &[bool]) -> Vec<usize> {
         let mut idx: Vec<(f64, usize)> = (0..values.len())
             .filter(|&c| !exclude[c])
-            .map(|c| (self.ratio(&values[c]), c))
+            .map(|c| (self.ratio(c, &values[c]), c))
             .collect();
         let by_ratio = |a: &(f64, usize), b: &(f64, usize)| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1));
         if idx.len() > count {
@@ -224,6 +333,7 @@ impl<'a> Evaluator<'a> {
         idx.into_iter().map(|(_, c)| c).collect()
     }
 
+    /// `t` with everything but the joint resolutions zeroed.
     pub fn joint_only(&self, t: &[f64]) -> Vec<f64> {
         t.iter()
             .zip(&self.joint)

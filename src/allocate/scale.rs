@@ -34,13 +34,15 @@ pub(crate) fn estimate(eval: &Evaluator, layout: &Layout, case: usize) -> Vec<f6
     let mut t: Vec<f64> = layout.free.iter().map(|f| f.2.1).collect();
     let mut buf = eval.buffer();
     let targets = eval.targets;
+    let target = |kind| eval.target(case, kind);
     eval.with_rows(case, &mut buf, |pos, ori| {
-        let mut constraints: Vec<(&DMatrix<f64>, f64, bool)> = vec![(pos, targets.position, false)];
-        if let (Some(target), Some(ori)) = (targets.orientation, ori) {
-            constraints.push((ori, target, false));
+        let mut constraints: Vec<(&DMatrix<f64>, f64, bool)> =
+            vec![(pos, target(TargetKind::Position), false)];
+        if let (Some(_), Some(ori)) = (targets.orientation, ori) {
+            constraints.push((ori, target(TargetKind::Orientation), false));
         }
-        if let Some(target) = targets.repeatability {
-            constraints.push((pos, target, true));
+        if targets.repeatability.is_some() {
+            constraints.push((pos, target(TargetKind::Repeatability), true));
         }
         for (rows, target, joint_only) in constraints {
             let kind = if joint_only {

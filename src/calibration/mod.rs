@@ -191,6 +191,41 @@ pub struct NoiseFigure {
     pub orientation: f64,
 }
 
+/// The noise figures over a pose set: the largest and the smallest of each component (position
+/// and orientation separately, so each may come from another pose).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct NoiseRange {
+    /// The largest figure of each component.
+    pub largest: NoiseFigure,
+    /// The smallest figure of each component.
+    pub smallest: NoiseFigure,
+}
+
+impl NoiseRange {
+    /// The range of `figures`; zero for none.
+    pub fn of(figures: &[NoiseFigure]) -> NoiseRange {
+        let Some(first) = figures.first() else {
+            return NoiseRange::default();
+        };
+        figures.iter().fold(
+            NoiseRange {
+                largest: *first,
+                smallest: *first,
+            },
+            |r, f| NoiseRange {
+                largest: NoiseFigure {
+                    position: r.largest.position.max(f.position),
+                    orientation: r.largest.orientation.max(f.orientation),
+                },
+                smallest: NoiseFigure {
+                    position: r.smallest.position.min(f.position),
+                    orientation: r.smallest.orientation.min(f.orientation),
+                },
+            },
+        )
+    }
+}
+
 /// The linear calibration model of a chain: which sources are identified, from which
 /// measurements, and what error is left (see the module documentation).
 #[derive(Clone, Debug)]
@@ -399,6 +434,16 @@ pub fn allowance(measure: Measure, target: f64, noise: f64) -> Option<f64> {
         Measure::Rss => ((target - noise) * (target + noise)).max(0.0).sqrt(),
     };
     (left > 0.0).then_some(left)
+}
+
+/// `d allowance / d target` at `target` with the allowance `left` (> 0): 1 for paper and
+/// worst-case, `target / left` for rss. A multiplier per unit of the residual's target times
+/// this is per unit of the stated target.
+pub fn allowance_slope(measure: Measure, target: f64, left: f64) -> f64 {
+    match measure {
+        Measure::Paper | Measure::WorstCase => 1.0,
+        Measure::Rss => target / left,
+    }
 }
 
 /// `A_c⁺` of the calibrated columns of `a`, and the identification report (see the module

@@ -71,7 +71,22 @@ impl RowBuffer {
 
     /// The position and orientation rows (3 × S each) of `chain` at `q`, as [`Case`] holds them.
     pub fn rows(&mut self, robot: &Robot, q: &[f64]) -> (&DMatrix<f64>, &DMatrix<f64>) {
-        self.compute(robot, q);
+        self.rows_observing(robot, q, |_| {})
+    }
+
+    /// [`Self::rows`], with `observe` shown the parameter Jacobian before the transform (what
+    /// the calibration's noise term is computed from).
+    pub fn rows_observing(
+        &mut self,
+        robot: &Robot,
+        q: &[f64],
+        observe: impl FnOnce(&Matrix6xX<f64>),
+    ) -> (&DMatrix<f64>, &DMatrix<f64>) {
+        robot.parameter_jacobian_into(q, &mut self.ws, &mut self.jacobian);
+        observe(&self.jacobian);
+        if let Some(t) = &self.transform {
+            t.apply(&mut self.jacobian, &mut self.scratch);
+        }
         let j = self.jacobian.as_slice();
         let (p, o) = (
             self.position.as_mut_slice(),

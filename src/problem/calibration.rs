@@ -280,20 +280,21 @@ fn calibrated_sources(
 }
 
 impl super::Problem {
-    /// The largest noise figure of the calibration over the pose set under `measure` (zero
-    /// without a calibration or without noise), computed from each pose's parameter Jacobian.
-    pub fn calibration_noise_max(&self, measure: crate::measures::Measure) -> NoiseFigure {
+    /// The noise figure of the calibration at every pose of the pose set under `measure`, in
+    /// pose order, computed from each pose's parameter Jacobian; `None` without a calibration or
+    /// without noise (every figure zero).
+    pub fn calibration_noise(&self, measure: crate::measures::Measure) -> Option<Vec<NoiseFigure>> {
         use rayon::prelude::*;
         let (Some(spec), Some(chain), Some(poses)) =
             (self.calibration(), self.chain(), self.poses())
         else {
-            return NoiseFigure::default();
+            return None;
         };
         let linear = spec.linear();
         if linear.noise.is_zero() {
-            return NoiseFigure::default();
+            return None;
         }
-        (0..poses.len())
+        let figures = (0..poses.len())
             .into_par_iter()
             .map_init(
                 || {
@@ -307,10 +308,8 @@ impl super::Problem {
                     linear.noise_figure(&linear.noise_axes(j), measure)
                 },
             )
-            .reduce(NoiseFigure::default, |a, b| NoiseFigure {
-                position: a.position.max(b.position),
-                orientation: a.orientation.max(b.orientation),
-            })
+            .collect();
+        Some(figures)
     }
 }
 

@@ -23,13 +23,15 @@
 //!                        "orientation": null | 0.01, "orientation_pose": null | "...",
 //!                        "repeatability": null | 0.05, "repeatability_pose": null | "..." },
 //!   "binding": [ { "pose": "random 92", "case": 91, "kind": "position", "value": 0.5,
+//!                  "noise": null | 0.03,                   // the pose's calibration noise
 //!                  "dual": 65.6 } ],                       // dual: cost per display unit
 //!   "marginal_cost": -65.6 | null,                         // d cost*/d target, per length unit
 //!   "marginal_cost_orientation": null | -1.0,              // per angle unit
 //!   "marginal_cost_repeatability": null | -1.0,            // per length unit
 //!   "no_influence": ["theta6", "q6"],
 //!   "infeasibility": null | { "kind": "position", "pose": "random 3", "case": 2,
-//!                             "best": 0.0019, "target": 0.001, "best_position": 0.0019,
+//!                             "best": 0.0019, "target": 0.001, "noise": null | 0.0012,
+//!                             "best_position": 0.0019,
 //!                             "best_orientation": null, "best_repeatability": null,
 //!                             "from_solver": false },
 //!   "solver": { "iterations": 14, "solve_time_s": 0.003, "elapsed_s": 0.02, "rounds": 1,
@@ -50,7 +52,10 @@
 //! ```
 //!
 //! Lengths (positions, repeatability, length tolerances) are in `units.length`, angles in
-//! `units.angle`; `degree` is a ratio.
+//! `units.angle`; `degree` is a ratio. For a calibrated problem `targets` are as stated and bound
+//! the residual and each pose's own noise combined; `achieved`, `binding[].value`,
+//! `infeasibility.best` and `check.linear_max` are those combined figures, and `noise` the
+//! pose's noise figure (`null` without calibration noise).
 //!
 //! # JSON of a Pareto sweep
 //!
@@ -156,6 +161,7 @@ struct JsonBinding<'a> {
     case: usize,
     kind: TargetKind,
     value: f64,
+    noise: Option<f64>,
     dual: f64,
 }
 
@@ -166,6 +172,7 @@ struct JsonInfeasibility<'a> {
     case: usize,
     best: f64,
     target: f64,
+    noise: Option<f64>,
     best_position: f64,
     best_orientation: Option<f64>,
     best_repeatability: Option<f64>,
@@ -354,6 +361,7 @@ pub fn document<'a>(problem: &'a Problem, outcome: &'a Outcome) -> AllocationDoc
                 case: b.case,
                 kind: b.kind,
                 value: u.of(b.kind, b.value),
+                noise: b.noise.map(|n| u.of(b.kind, n)),
                 dual: u.per(b.kind, b.dual),
             })
             .collect(),
@@ -371,6 +379,7 @@ pub fn document<'a>(problem: &'a Problem, outcome: &'a Outcome) -> AllocationDoc
             case: i.case,
             best: u.of(i.kind, i.best),
             target: u.of(i.kind, i.target),
+            noise: i.noise.map(|n| u.of(i.kind, n)),
             best_position: u.len(i.best_position),
             best_orientation: i.best_orientation.map(|v| u.ang(v)),
             best_repeatability: i.best_repeatability.map(|v| u.len(v)),
@@ -469,7 +478,35 @@ pub fn table(problem: &Problem, outcome: &Outcome) -> String {
     if let Some(t) = a.targets.repeatability {
         let _ = writeln!(o, "target repeatability {} {ls}", num(u.len(t)));
     }
-    if let Some(inf) = &a.infeasibility {
+    if let Some(n) = &a.calibration_noise {
+        let _ = writeln!(
+            o,
+            "calibrated: each pose's target is the stated one less its own measurement noise \
+             ({} to {} {ls} position, {} to {} {as_} orientation over the poses)",
+            num(u.len(n.smallest.position)),
+            num(u.len(n.largest.position)),
+            num(u.ang(n.smallest.orientation)),
+            num(u.ang(n.largest.orientation)),
+        );
+    }
+    if let Some(inf) = a
+        .infeasibility
+        .as_ref()
+        .filter(|i| i.noise.is_some_and(|n| n >= i.target))
+    {
+        let _ = writeln!(
+            o,
+            "\ninfeasible: the calibration's measurement noise alone gives a {} error of {} {} at pose {} (index {} of {} poses), not below the target {} {}",
+            inf.kind.name(),
+            num(u.of(inf.kind, inf.noise.unwrap_or(0.0))),
+            u.sym(inf.kind),
+            inf.pose,
+            inf.case,
+            a.solver.pose_count,
+            num(u.of(inf.kind, inf.target)),
+            u.sym(inf.kind),
+        );
+    } else if let Some(inf) = &a.infeasibility {
         // Repeatability depends on the joint resolutions alone: name them, not every tolerance.
         let joint_free = a
             .tolerances

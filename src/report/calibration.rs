@@ -5,7 +5,7 @@
 
 use crate::calibrated::{CalibratedAnalysis, CalibratedOutcome, PoseChoice};
 use crate::calibration::poses::Observability;
-use crate::calibration::{Identification, NOISE_COVERAGE};
+use crate::calibration::{Identification, NOISE_COVERAGE, NoiseFigure};
 use crate::problem::Problem;
 use crate::report::{Sig, format_sig};
 use crate::units::Dimension;
@@ -187,7 +187,15 @@ pub fn analysis_text(problem: &Problem, a: &CalibratedAnalysis, out: &mut String
         out,
         "measurement noise, position",
         0.0,
-        a.noise.position,
+        a.noise.largest.position,
+        lu,
+        length,
+    );
+    row(
+        out,
+        "  smallest over the poses",
+        0.0,
+        a.noise.smallest.position,
         lu,
         length,
     );
@@ -204,14 +212,22 @@ pub fn analysis_text(problem: &Problem, a: &CalibratedAnalysis, out: &mut String
             out,
             "measurement noise, orientation",
             0.0,
-            a.noise.orientation,
+            a.noise.largest.orientation,
+            au,
+            angle,
+        );
+        row(
+            out,
+            "  smallest over the poses",
+            0.0,
+            a.noise.smallest.orientation,
             au,
             angle,
         );
         row(out, "accuracy with noise, orientation", x, y, au, angle);
     }
     out.push_str(&format!(
-        "  (noise and residual combined as the measure combines independent parts: summed for paper and worst-case, root-sum-square for rss; σ noise counts {NOISE_COVERAGE}σ in paper and worst-case)\n"
+        "  (measurement noise: the largest over the poses; with noise: each pose's residual and its own noise combined as the measure combines independent parts, summed for paper and worst-case, root-sum-square for rss, the largest over the poses; σ noise counts {NOISE_COVERAGE}σ in paper and worst-case)\n"
     ));
     out.push_str(
         "  nonlinear figures of a calibrated robot: tolalloc verify (simulated calibration)\n",
@@ -238,10 +254,15 @@ pub fn analysis_json(problem: &Problem, a: &CalibratedAnalysis) -> Value {
             "accuracy": fig(&a.calibrated.accuracy.max_linear),
             "static_accuracy": fig(&a.calibrated.static_accuracy.max_linear),
             "repeatability": fig(&a.calibrated.repeatability.max_linear),
-            "noise": {"position": length(problem, a.noise.position), "orientation": angle(problem, a.noise.orientation)},
+            "noise": noise_json(problem, &a.noise.largest),
+            "noise_smallest": noise_json(problem, &a.noise.smallest),
             "accuracy_with_noise": fig(&a.combined),
         },
     })
+}
+
+fn noise_json(problem: &Problem, n: &NoiseFigure) -> Value {
+    json!({"position": length(problem, n.position), "orientation": angle(problem, n.orientation)})
 }
 
 fn percentiles_json(problem: &Problem, p: &Percentiles, dim: Dimension) -> Value {
@@ -321,12 +342,21 @@ pub fn allocation_text(problem: &Problem, o: &CalibratedOutcome, out: &mut Strin
     let u = problem.units();
     out.push('\n');
     identification_text(problem, out);
-    out.push_str(&format!(
-        "  measurement noise taken off the targets: {} {} position, {} {} orientation\n",
-        num(length(problem, o.noise.position)),
+    let (n, lu, au) = (
+        &o.noise,
         u.symbol(Dimension::Length),
-        num(angle(problem, o.noise.orientation)),
-        u.symbol(Dimension::Angle)
+        u.symbol(Dimension::Angle),
+    );
+    out.push_str(&format!(
+        "  measurement noise over the poses: {} to {} {lu} position, {} to {} {au} orientation; each pose's target is the stated one less its own noise ({})\n",
+        num(length(problem, n.smallest.position)),
+        num(length(problem, n.largest.position)),
+        num(angle(problem, n.smallest.orientation)),
+        num(angle(problem, n.largest.orientation)),
+        match o.outcome.allocation.settings.measure {
+            crate::measures::Measure::Rss => "√(T² − n²), rss",
+            _ => "T − n",
+        }
     ));
     match (o.uncalibrated.total_cost, o.outcome.allocation.total_cost) {
         (Some(un), Some(ca)) => out.push_str(&format!(
@@ -404,7 +434,13 @@ pub fn allocation_json(problem: &Problem, o: &CalibratedOutcome) -> Value {
     json!({
         "units": units_json(problem),
         "identification": identification_json(problem),
-        "noise_allowance": {"position": length(problem, o.noise.position), "orientation": angle(problem, o.noise.orientation)},
+        // Each pose's target is the stated one less its own noise; `noise_allowance` is the
+        // largest noise, as documents of earlier versions held it.
+        "noise": {
+            "largest": noise_json(problem, &o.noise.largest),
+            "smallest": noise_json(problem, &o.noise.smallest),
+        },
+        "noise_allowance": noise_json(problem, &o.noise.largest),
         "uncalibrated_status": o.uncalibrated.status.name(),
         "uncalibrated_cost": o.uncalibrated.total_cost,
         "saving": o.saving(),
