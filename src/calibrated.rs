@@ -21,7 +21,7 @@ use crate::analysis::{Analysis, PerCase, analyze as analyze_problem};
 use crate::calibration::poses::{Candidates, Criterion, Observability, Selection};
 use crate::calibration::{NoiseFigure, combine};
 use crate::error::{Error, InputError};
-use crate::error_model::{JacobianWorkspace, parameter_jacobian_into, source_count};
+use crate::error_model::JacobianWorkspace;
 use crate::measures::{ErrorValue, Measure, Settings, linear_error};
 use crate::problem::Problem;
 use crate::verify::calibrated::{CalibratedReport, calibrated_monte_carlo, options_for};
@@ -78,8 +78,8 @@ pub fn analyze(
 
 /// The largest noise figure and the largest residual ⊕ noise over the poses.
 fn combined_figures(problem: &Problem, settings: &Settings) -> (NoiseFigure, ErrorValue) {
-    let (Some(spec), Some(chain), Some(poses)) =
-        (problem.calibration(), problem.chain(), problem.poses())
+    let (Some(spec), Some(robot), Some(poses)) =
+        (problem.calibration(), problem.robot(), problem.poses())
     else {
         return (
             NoiseFigure::default(),
@@ -95,13 +95,13 @@ fn combined_figures(problem: &Problem, settings: &Settings) -> (NoiseFigure, Err
         .iter()
         .map(|s| s.tolerance().unwrap_or(0.0))
         .collect();
-    let s = source_count(chain.dof());
+    let s = robot.source_count();
     let (noise, combined) = (0..poses.len())
         .into_par_iter()
         .map_init(
             || (JacobianWorkspace::new(), Matrix6xX::zeros(s), Vec::new()),
             |(ws, j, scratch), i| {
-                parameter_jacobian_into(chain, poses.q(i), ws, j);
+                robot.parameter_jacobian_into(poses.q(i), ws, j);
                 let n = linear.noise_figure(&linear.noise_axes(j), settings.measure);
                 linear.residual_into(j, scratch);
                 let rows = |from: usize| DMatrix::from_fn(3, s, |r, c| j[(from + r, c)]);
@@ -366,12 +366,12 @@ pub fn select_poses(
     seed: u64,
 ) -> Result<PoseChoice, Error> {
     require(problem)?;
-    let (Some(spec), Some(chain), Some(poses)) =
-        (problem.calibration(), problem.chain(), problem.poses())
+    let (Some(spec), Some(robot), Some(poses)) =
+        (problem.calibration(), problem.robot(), problem.poses())
     else {
         unreachable!("a calibrated problem is a chain")
     };
-    let dof = chain.dof();
+    let dof = robot.dof();
     let list: Vec<Vec<f64>> = match candidates {
         CandidateSource::PoseSet => (0..poses.len()).map(|i| poses.q(i).to_vec()).collect(),
         CandidateSource::Random { count, seed } => {
@@ -379,19 +379,20 @@ pub fn select_poses(
             let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
             let mut out = Vec::with_capacity(count);
             let mut ranges = Vec::with_capacity(dof);
-            for (j, l) in chain.links.iter().enumerate() {
-                ranges.push(match (l.limits, l.joint) {
+            for j in 0..dof {
+                ranges.push(match (robot.joint_limits(j), robot.joint_kind(j)) {
                     (Some(r), _) => r,
                     (None, crate::kinematics::JointKind::Revolute) => {
                         (-std::f64::consts::PI, std::f64::consts::PI)
                     }
                     (None, crate::kinematics::JointKind::Prismatic) => {
+                        let joint = match robot {
+                            crate::error_model::Robot::Dh(_) => format!("{}", j + 1),
+                            crate::error_model::Robot::Frames(_) => robot.joint_name(j),
+                        };
                         return Err(Error::argument(
                             "--candidates",
-                            format!(
-                                "joint {} is prismatic without limits to sample within",
-                                j + 1
-                            ),
+                            format!("joint {joint} is prismatic without limits to sample within"),
                         ));
                     }
                 });
@@ -418,10 +419,10 @@ pub fn select_poses(
     }
     let linear = spec.linear();
     let rows = linear.measured.rows();
-    let s = source_count(dof);
+    let s = robot.source_count();
     let block = |q: &[f64], ws: &mut JacobianWorkspace| {
         let mut j = Matrix6xX::zeros(s);
-        parameter_jacobian_into(chain, q, ws, &mut j);
+        robot.parameter_jacobian_into(q, ws, &mut j);
         DMatrix::from_fn(rows, linear.calibrated.len(), |r, k| {
             j[(r, linear.calibrated[k])]
         })

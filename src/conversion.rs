@@ -7,7 +7,9 @@
 //! the joint limits to 1e-9 of the reach (and 1e-9 rad), or the conversion fails and says at
 //! which pose. Everything but `[chain]` is kept; per-source names are renamed where the models
 //! share the source (joint offsets, resolutions, the tool) and dropped with a note where they
-//! do not (a DH `a2` has no one URDF counterpart), and poses by joint name become lists.
+//! do not (a DH `a2` has no one URDF counterpart), and poses by joint name become lists. The
+//! calibrated sources of a `[calibration]` are renamed the same way; `theta` (the zero offsets),
+//! `static` and `tool` name the same kind of sources in both models.
 
 use crate::error::{Error, InputError};
 use crate::error_model::Robot;
@@ -143,6 +145,7 @@ pub fn convert(
     };
     doc.insert("chain".into(), Value::Table(chain_table));
     rename_sources(&mut doc, &renames, &mut notes);
+    rename_calibrated(problem, &mut doc, robot, target, &renames, &mut notes)?;
     if let Robot::Frames(_) = robot {
         poses_as_lists(&mut doc, robot);
     }
@@ -355,6 +358,98 @@ fn rename_sources(doc: &mut Table, renames: &[(String, String)], notes: &mut Vec
     }
 }
 
+/// Renames the names of `[calibration] sources` into the new model's: source names as the
+/// per-source settings are renamed, a frame chain's `joints.<joint>.<component>` as its source
+/// `<joint>.<component>`; groups the new model has are kept (`static`, `theta` and `tool` in
+/// both, a frame chain's `offset` becomes `theta`). Groups and names the new model does not share
+/// are dropped with a note, and a list left empty is an error: the calibration would identify
+/// nothing.
+fn rename_calibrated(
+    problem: &Problem,
+    doc: &mut Table,
+    robot: &Robot,
+    target: Target,
+    renames: &[(String, String)],
+    notes: &mut Vec<String>,
+) -> Result<(), Error> {
+    let Some(sources) = doc
+        .get_mut("calibration")
+        .and_then(Value::as_table_mut)
+        .and_then(|c| c.get_mut("sources"))
+    else {
+        return Ok(());
+    };
+    let groups: &[&str] = match target {
+        Target::Urdf => &[
+            "static",
+            "theta",
+            "tool",
+            "translation",
+            "rotation",
+            "offset",
+        ],
+        Target::Dh(_) => &["static", "theta", "tool", "d", "a", "alpha"],
+    };
+    let frames = matches!(robot, Robot::Frames(_));
+    let mut dropped = Vec::new();
+    let mut whole_model = false;
+    match sources {
+        Value::String(s) => whole_model = *s == "static",
+        Value::Array(items) => {
+            let mut kept = Vec::new();
+            for item in items.drain(..) {
+                let Some(name) = item.as_str() else {
+                    kept.push(item);
+                    continue;
+                };
+                whole_model |= name == "static";
+                let source = if frames {
+                    name.strip_prefix("joints.").unwrap_or(name)
+                } else {
+                    name
+                };
+                let to = if frames && name == "offset" && target != Target::Urdf {
+                    Some("theta".to_string())
+                } else if groups.contains(&name) {
+                    Some(name.to_string())
+                } else {
+                    renames
+                        .iter()
+                        .find(|(from, _)| from == source)
+                        .map(|(_, to)| to.clone())
+                };
+                match to {
+                    Some(to) => kept.push(Value::String(to)),
+                    None => dropped.push(name.to_string()),
+                }
+            }
+            if kept.is_empty() {
+                return Err(conversion_error(
+                    problem,
+                    format!(
+                        "none of the calibrated sources ({}) has a counterpart in the other model; name its sources in [calibration] sources after converting",
+                        dropped.join(", ")
+                    ),
+                ));
+            }
+            *items = kept;
+        }
+        _ => {}
+    }
+    if whole_model {
+        notes.push(
+            "calibration.sources: static now means every static source of the converted model, which are other sources than the original's".into(),
+        );
+    }
+    if !dropped.is_empty() {
+        notes.push(format!(
+            "calibrated sources and groups the other model does not have were dropped from calibration.sources: {}",
+            dropped.join(", ")
+        ));
+    }
+    Ok(())
+}
+
 /// Poses written as tables by joint name become lists in chain order (a DH chain's joints have
 /// no names).
 fn poses_as_lists(doc: &mut Table, robot: &Robot) {
@@ -368,14 +463,21 @@ fn poses_as_lists(doc: &mut Table, robot: &Robot) {
             *v = Value::Array(list);
         }
     };
-    let Some(poses) = doc.get_mut("poses").and_then(Value::as_table_mut) else {
-        return;
-    };
-    if let Some(Value::Array(list)) = poses.get_mut("list") {
-        list.iter_mut().for_each(as_list);
-    }
-    if let Some(Value::Table(named)) = poses.get_mut("named") {
-        named.iter_mut().for_each(|(_, v)| as_list(v));
+    // The work poses and the calibration poses.
+    for path in [&["poses"][..], &["calibration", "poses"][..]] {
+        let mut node = Some(&mut *doc);
+        for key in path {
+            node = node
+                .and_then(|t| t.get_mut(*key))
+                .and_then(Value::as_table_mut);
+        }
+        let Some(poses) = node else { continue };
+        if let Some(Value::Array(list)) = poses.get_mut("list") {
+            list.iter_mut().for_each(as_list);
+        }
+        if let Some(Value::Table(named)) = poses.get_mut("named") {
+            named.iter_mut().for_each(|(_, v)| as_list(v));
+        }
     }
 }
 

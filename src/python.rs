@@ -579,7 +579,7 @@ fn py_verify(
                 distribution,
                 crate::verify::calibrated::DEFAULT_ITERATIONS,
             )?;
-            return Ok(report::calibration::monte_carlo_json(p, &r).to_string());
+            return Ok(report::calibration::verify_json(p, &r).to_string());
         }
         let options = MonteCarloOptions {
             progress: watch.progress,

@@ -510,10 +510,6 @@ fn binary_exit_codes_and_outputs() {
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(doc["calibration_poses"], 50);
 
-    // A calibrated verify has no CSV: a usage error.
-    let out = tolalloc(&["verify", THETA, "--samples", "10", "--format", "csv"]);
-    assert_eq!(out.status.code(), Some(64), "{}", stderr(&out));
-
     let dir = Folder::new("calibration-poses");
     let snippet = dir.file("poses.toml");
     let out = tolalloc(&[
@@ -576,4 +572,85 @@ fn pareto_of_a_calibrated_problem_is_its_allocation_at_each_target() {
     let (at, whole) = (cost(&points[0]), cost(&alone));
     assert!((at - whole).abs() <= 1e-6 * whole, "{at} against {whole}");
     assert!(cost(&points[1]) <= at * (1.0 + 1e-9));
+}
+
+/// `verify` of a calibrated problem writes what plain `verify` writes, for the same robots: the
+/// tables pose by pose beside the linear (calibrated) figures, the CSV with plain verify's
+/// columns, plain verify's JSON document under `monte_carlo`, and the histogram.
+#[test]
+fn calibrated_verify_has_the_outputs_of_plain_verify() {
+    let dir = Folder::new("calibrated-verify");
+    let svg = dir.file("histogram.svg");
+    let run = |args: &[&str]| -> String {
+        let out = tolalloc(args);
+        assert_eq!(out.status.code(), Some(0), "{args:?}: {}", stderr(&out));
+        String::from_utf8(out.stdout).unwrap()
+    };
+    let common = ["verify", THETA, "--samples", "200", "--seed", "3"];
+    let call = |extra: &[&str]| -> String {
+        let mut all: Vec<&str> = common.to_vec();
+        all.extend(extra.iter().copied());
+        run(&all)
+    };
+
+    let table = call(&["--histogram", svg.to_str().unwrap()]);
+    assert!(
+        table.starts_with("Monte Carlo with simulated calibration"),
+        "{table}"
+    );
+    assert!(
+        table.contains("lin. worst") && table.contains("all poses"),
+        "{table}"
+    );
+    let plot = std::fs::read_to_string(&svg).unwrap();
+    assert!(plot.starts_with("<svg") && plot.contains("<rect"), "{plot}");
+
+    let doc: serde_json::Value = serde_json::from_str(&call(&["--format", "json"])).unwrap();
+    // The summary as before, and the plain document of the same errors beside it.
+    assert_eq!(doc["calibration_poses"], 50);
+    let mc = &doc["monte_carlo"];
+    let poses = mc["poses"].as_array().unwrap();
+    assert_eq!(poses.len(), 200);
+    assert_eq!(mc["samples"], 200);
+    assert_eq!(mc["evaluations"], 200 * 200);
+    assert_eq!(mc["position"]["max"], doc["position"]["max"]);
+    assert_eq!(mc["within_target"], doc["within_target"]);
+    assert_eq!(mc["units"]["length"], "mm");
+    let bars: u64 = mc["histogram"]["counts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c.as_u64().unwrap())
+        .sum();
+    assert_eq!(
+        bars + mc["histogram"]["overflow"].as_u64().unwrap(),
+        200 * 200
+    );
+    for p in poses {
+        let name = p["name"].as_str().unwrap();
+        assert!(
+            table.contains(&format!("\n{name} ")),
+            "{name} not in the table"
+        );
+        let linear = p["linear"]["position_worst_case"].as_f64().unwrap();
+        assert!(linear > 0.0 && p["position"]["max"].as_f64().unwrap() > 0.0);
+    }
+
+    let csv = call(&["--format", "csv"]);
+    let plain = run(&["verify", NONE, "--samples", "10", "--format", "csv"]);
+    let header = |text: &str| text.lines().next().unwrap().to_string();
+    assert_eq!(header(&csv), header(&plain));
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert_eq!(rows.len(), 200);
+    // The CSV's numbers are the JSON's, pose by pose.
+    let first: Vec<&str> = rows[0].split(',').collect();
+    assert_eq!(first[0], poses[0]["name"].as_str().unwrap());
+    assert_eq!(
+        first[1].parse::<f64>().unwrap(),
+        poses[0]["position"]["max"].as_f64().unwrap()
+    );
+    assert_eq!(
+        first[7].parse::<f64>().unwrap(),
+        poses[0]["linear"]["position_worst_case"].as_f64().unwrap()
+    );
 }

@@ -4,6 +4,7 @@
 mod allocate_reports;
 mod binary;
 mod calibration;
+mod calibration_urdf;
 mod cli;
 mod cli_output;
 mod finite;

@@ -303,6 +303,12 @@ def verify(
     ``poses`` and ``histogram``; plus ``per_pose``, the ``poses`` list as columns
     (``position_max``, ``position_p99``, ``linear_position_worst_case``, ...).
 
+    For a problem with a ``[calibration]`` each robot is calibrated first (simulated): the
+    document is that of the calibrated Monte Carlo (``position``, ``orientation``,
+    ``linear_position``, ... as percentiles, ``calibration_poses``, ``iterations``), and
+    ``monte_carlo`` holds the document above for the same robots, its ``linear`` the calibrated
+    model's residual and noise.
+
     The run uses every core unless ``threads`` says how many (the report is the same for any
     number). ``progress(done, total)``, if given, is called about every 20 ms from the calling
     thread with the robots simulated so far, and once more at the end. Ctrl-C (or Jupyter's
@@ -318,6 +324,8 @@ def verify(
     document: Dict[str, Any] = json.loads(
         _native.verify(p._native, samples, seed, dist, k, _threads(threads), progress)
     )
+    if isinstance(document.get("monte_carlo"), dict):
+        with_columns(document["monte_carlo"], "poses", "per_pose")
     return cast(VerifyDocument, with_columns(document, "poses", "per_pose"))
 
 

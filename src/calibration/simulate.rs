@@ -20,6 +20,8 @@
 //! with the linear prediction.
 
 use super::{LinearCalibration, Measured};
+use crate::error_model::frames::perturb_into;
+use crate::kinematics::frames::FrameChain;
 use crate::kinematics::{Chain, Convention, Frame, JointKind, link_transform_sc, rotation_vector};
 use crate::workspace::ChainModel;
 use nalgebra::Vector3;
@@ -127,6 +129,26 @@ fn fk_dh(convention: Convention, base: Frame, robot: &DhRobot, q: &[f64]) -> Fra
         t = t * link_transform_sc(convention, l.sa, l.ca, l.a, st, ct, d);
     }
     t * robot.tool
+}
+
+/// A frame chain perturbed is the as-built chain of the frame error model
+/// ([`crate::error_model::frames::perturb`]): six errors on every joint origin, the zero offsets
+/// of the moving joints folded into their origins, and the tool offset. The frame-chain Monte
+/// Carlo builds its robots the same way.
+impl PerturbedModel for FrameChain {
+    type Robot = FrameChain;
+
+    fn nominal_robot(&self) -> FrameChain {
+        self.clone()
+    }
+
+    fn robot_into(&self, delta: &[f64], out: &mut FrameChain) {
+        perturb_into(self, delta, out);
+    }
+
+    fn fk_robot(&self, robot: &FrameChain, q: &[f64]) -> Frame {
+        crate::kinematics::frames::fk(robot, q)
+    }
 }
 
 /// The difference `[p − p₀; rotvec(R R₀ᵀ)]` of two frames, in the base frame: what a row of the

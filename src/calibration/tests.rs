@@ -356,3 +356,56 @@ fn a_source_the_measurements_cannot_see_is_unidentifiable() {
     assert!(cal.pseudoinverse().amax() < 1e3);
     assert!(cal.gain().row(5).amax() == 0.0);
 }
+
+mod frame_chains {
+    //! The frame model's perturbed robot: its forward kinematics and their derivative.
+    use super::super::simulate::PerturbedModel;
+    use crate::error_model::frames::{parameter_jacobian, perturb};
+    use crate::kinematics::frames::fk;
+    use crate::kinematics::frames::testing::chain_and_pose;
+    use crate::test_support::assert_columns_are_central_differences;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+
+        /// The frame model's parameter Jacobian is the derivative of the perturbed forward
+        /// kinematics the simulated calibration measures and identifies with, every column
+        /// (origins, offsets, tool, resolutions) against central differences, over random
+        /// chains (oblique axes, prismatic and fixed joints, random base and tool) and poses.
+        #[test]
+        fn perturbed_fk_has_the_frame_jacobian_as_derivative((chain, q) in chain_and_pose()) {
+            let j = parameter_jacobian(&chain, &q);
+            assert_columns_are_central_differences(&j, &fk(&chain, &q), |delta| {
+                chain.fk_perturbed(&q, delta, &mut Default::default())
+            });
+        }
+
+        /// A robot prepared once and evaluated at another pose, and a robot reused for another
+        /// error, are the as-built chain of the frame-chain Monte Carlo
+        /// ([`crate::error_model::frames::perturb`]) exactly.
+        #[test]
+        fn perturbed_robot_is_the_monte_carlos_as_built_chain(
+            (chain, q) in chain_and_pose(),
+            scale in 1e-4..1e-1f64,
+            seed in 0u64..1000,
+        ) {
+            use rand::{Rng, SeedableRng};
+            let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
+            let s = crate::workspace::ChainModel::source_count(&chain);
+            let mut robot = chain.nominal_robot();
+            for _ in 0..2 {
+                let mut delta: Vec<f64> = (0..s).map(|_| scale * rng.random_range(-1.0..1.0)).collect();
+                // Resolutions belong to the joint values, not to the robot.
+                let first_resolution = s - chain.dof();
+                delta[first_resolution..].fill(0.0);
+                chain.robot_into(&delta, &mut robot);
+                let (built, qb) = perturb(&chain, &q, &delta);
+                prop_assert_eq!(&qb, &q);
+                let (got, expected) = (chain.fk_robot(&robot, &q), fk(&built, &q));
+                prop_assert_eq!(got.p, expected.p);
+                prop_assert_eq!(got.r, expected.r);
+            }
+        }
+    }
+}

@@ -1,7 +1,7 @@
 //! `tolalloc verify`: Monte Carlo of the nonlinear kinematics against the linear predictions.
 
 use super::{
-    Destination, DistributionArgs, Format, FormatArg, TolerancesArgs, count, emit, emit_with, load,
+    Destination, DistributionArgs, Format, FormatArg, TolerancesArgs, count, emit_with, load,
 };
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -67,7 +67,7 @@ pub fn run(args: &VerifyArgs) -> Result<u8, Error> {
     let problem = load(&args.file, Some(&args.tolerances))?;
     let distribution = args.distribution.resolve(problem.analysis().distribution)?;
     if problem.calibration().is_some() {
-        return run_calibrated(args, &problem, distribution);
+        return run_calibrated(args, &problem, distribution, histogram);
     }
     let bar = progress_bar(args.samples);
     let progress = progress(&bar);
@@ -91,19 +91,17 @@ pub fn run(args: &VerifyArgs) -> Result<u8, Error> {
     Ok(0)
 }
 
-/// `verify` of a problem with a `[calibration]`: the Monte Carlo of calibrated robots.
+/// `verify` of a problem with a `[calibration]`: the Monte Carlo of calibrated robots, its
+/// summary (the nonlinear and the linear errors of the same robots, the identification's
+/// settings) before the plain verify's report of the same errors (per pose, beside the linear
+/// calibrated model's figures), in the plain verify's formats and with its histogram.
 fn run_calibrated(
     args: &VerifyArgs,
     problem: &tolalloc::Problem,
     distribution: tolalloc::measures::Distribution,
+    histogram: Destination,
 ) -> Result<u8, Error> {
     use tolalloc::report::calibration as cal;
-    if args.histogram.is_some() {
-        return Err(Error::argument(
-            "--histogram",
-            "the Monte Carlo with simulated calibration has no histogram yet: leave out --histogram",
-        ));
-    }
     let r = tolalloc::calibrated::verify(
         problem,
         args.samples,
@@ -111,20 +109,23 @@ fn run_calibrated(
         distribution,
         args.iterations as usize,
     )?;
-    let text = match args.format.format {
+    let units = problem.units();
+    emit_with(|out| match args.format.format {
         Format::Table => {
             let mut text = String::new();
             cal::monte_carlo_text(problem, &r, &mut text);
-            text
+            let _ = out.write_str(&text);
+            let _ = out.write_str(
+                "\nThe same robots pose by pose (linear columns: the calibrated model's residual and noise)\n",
+            );
+            report::write_table(&r.monte_carlo, units, out);
         }
-        Format::Json => tolalloc::report::json_text(&cal::monte_carlo_json(problem, &r)),
-        Format::Csv => {
-            return Err(Error::argument(
-                "--format",
-                "the Monte Carlo with simulated calibration is reported as table or json",
-            ));
+        Format::Json => {
+            let _ = out.write_str(&tolalloc::report::json_text(&cal::verify_json(problem, &r)));
         }
-    };
-    emit(&text)?;
+        Format::Csv => report::write_csv(&r.monte_carlo, units, out),
+    })?;
+    let target = problem.allocation().map(|s| s.target_position);
+    histogram.commit_file(|| histogram_svg(&r.monte_carlo, target, units.length))?;
     Ok(0)
 }

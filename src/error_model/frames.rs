@@ -366,29 +366,45 @@ pub fn parameter_jacobian_into(
 /// # Panics
 /// If `delta.len() != source_count(chain)` or `q.len() != chain.dof()`.
 pub fn perturb(chain: &FrameChain, q: &[f64], delta: &[f64]) -> (FrameChain, Vec<f64>) {
-    assert_eq!(delta.len(), source_count(chain), "one delta per source");
     assert_eq!(q.len(), chain.dof(), "one joint value per moving joint");
     let mut built = chain.clone();
+    perturb_into(chain, delta, &mut built);
+    let resolutions = &delta[source_count(chain) - chain.dof()..];
+    let q_built = q.iter().zip(resolutions).map(|(qi, d)| qi + d).collect();
+    (built, q_built)
+}
+
+/// The static part of [`perturb`] into `out`, reusing its storage: `out` becomes the as-built
+/// chain of `chain` for source errors `delta`, whose resolution entries are ignored (they belong
+/// to the joint values). `out` is a clone of `chain` or an earlier result of this function for
+/// it; anything else is replaced by a clone first.
+///
+/// # Panics
+/// If `delta.len() != source_count(chain)`.
+pub fn perturb_into(chain: &FrameChain, delta: &[f64], out: &mut FrameChain) {
+    assert_eq!(delta.len(), source_count(chain), "one delta per source");
+    if out.joints.len() != chain.joints.len() {
+        *out = chain.clone();
+    }
     let mut c = 0;
-    for joint in &mut built.joints {
+    for (joint, built) in chain.joints.iter().zip(&mut out.joints) {
         let d = &delta[c..c + 6];
         let small = axis_rotation(&Vector3::x_axis(), d[3])
             * axis_rotation(&Vector3::y_axis(), d[4])
             * axis_rotation(&Vector3::z_axis(), d[5]);
-        joint.origin = Frame {
+        built.origin = Frame {
             r: joint.origin.r * small,
             p: joint.origin.p + Vector3::new(d[0], d[1], d[2]),
         };
         c += 6;
         if joint.motion.is_moving() {
-            joint.origin = joint.origin * joint.motion.transform(delta[c]);
+            built.origin = built.origin * joint.motion.transform(delta[c]);
             c += 1;
         }
     }
-    built.tool.p += Vector3::new(delta[c], delta[c + 1], delta[c + 2]);
-    c += 3;
-    let q_built = q.iter().zip(&delta[c..]).map(|(qi, d)| qi + d).collect();
-    (built, q_built)
+    out.base = chain.base;
+    out.tool = chain.tool;
+    out.tool.p += Vector3::new(delta[c], delta[c + 1], delta[c + 2]);
 }
 
 #[cfg(test)]

@@ -9,7 +9,8 @@ use crate::calibration::{
     DEFAULT_RANK_TOLERANCE, LinearCalibration, Measured, Noise, NoiseFigure, NoiseKind,
 };
 use crate::error::Error;
-use crate::error_model::{Group, Source};
+use crate::error_model::{Group, Source, SourceKind};
+use crate::kinematics::frames::FrameChain;
 use crate::limits;
 use crate::units::Dimension;
 use std::sync::Arc;
@@ -62,14 +63,6 @@ pub(super) fn validate(
             "a [linear] problem has no kinematics to calibrate; [calibration] needs a [chain]",
         ));
     };
-    if robot.dh().is_none() {
-        return Err(ctx.at(
-            raw.span(),
-            "calibration",
-            "calibration is modelled for DH chains; this chain is read from a URDF file \
-             (convert it with `tolalloc convert FILE --to modified` to calibrate it)",
-        ));
-    }
     let chain = robot;
     let srcs: Vec<Source> = problem
         .sources()
@@ -82,7 +75,7 @@ pub(super) fn validate(
     let limit_spans: LimitSpans = vec![None; chain.dof()];
     let limit_spans = &limit_spans;
     let r = raw.get_ref();
-    let (calibrated, sources_text) = calibrated_sources(ctx, &r.sources, srcs)?;
+    let (calibrated, sources_text) = calibrated_sources(ctx, &r.sources, srcs, robot.frames())?;
     let poses = poses_at(
         ctx,
         Some(&r.poses),
@@ -175,14 +168,44 @@ fn kind_of(v: &toml::Value) -> &'static str {
 }
 
 /// The calibrated source indices of `sources = "theta" | "static" | [names]`.
+///
+/// For a DH chain the names are its source names and the groups `d`, `a`, `alpha`, `theta`,
+/// `tool`. For a frame chain (`frames`) they are its source names (`elbow_joint.offset`), the
+/// same under the `joints.` prefix of the tolerance tables (`joints.elbow_joint.offset`),
+/// `joints.<joint>` for every static source of one joint, and the groups `translation`,
+/// `rotation`, `offset` (also called `theta`: the zero offsets of the moving joints) and `tool`.
 fn calibrated_sources(
     ctx: &Ctx<'_>,
     raw: &Spanned<toml::Value>,
     srcs: &[Source],
+    frames: Option<&FrameChain>,
 ) -> Result<(Vec<usize>, String), Error> {
     const KEY: &str = "calibration.sources";
-    let expected = "expected \"theta\" (the joint zero offsets), \"static\" (every static source) or a list of source and group names such as [\"theta\", \"a2\", \"tool\"]";
-    let group_of = |name: &str| Group::STATIC.into_iter().find(|g| g.name() == name);
+    let expected = match frames {
+        None => {
+            "expected \"theta\" (the joint zero offsets), \"static\" (every static source) or a list of source and group names such as [\"theta\", \"a2\", \"tool\"]"
+        }
+        Some(_) => {
+            "expected \"theta\" (the zero offsets of the moving joints), \"static\" (every static source) or a list of source, joint and group names such as [\"theta\", \"joints.elbow_joint.x\", \"tool\"]"
+        }
+    };
+    let group_of = |name: &str| match frames {
+        None => Group::STATIC.into_iter().find(|g| g.name() == name),
+        Some(_) if name == "theta" => Some(Group::Offset),
+        Some(_) => Group::FRAME_STATIC.into_iter().find(|g| g.name() == name),
+    };
+    // `joints.<joint>`: every static source of a frame chain's joint.
+    let joint_of = |name: &str| {
+        let chain = frames?;
+        let joint = chain.joint_index(name.strip_prefix("joints.")?)?;
+        Some(
+            srcs.iter()
+                .enumerate()
+                .filter(|(_, s)| matches!(s.kind, SourceKind::Frame { joint: j, .. } if j == joint))
+                .map(|(i, _)| i)
+                .collect::<Vec<_>>(),
+        )
+    };
     let mut out: Vec<usize> = Vec::new();
     let mut add_name = |name: &str,
                         span: std::ops::Range<usize>,
@@ -206,7 +229,15 @@ fn calibrated_sources(
             );
             return Ok(());
         }
-        match srcs.iter().position(|s| s.name == name) {
+        if let Some(sources) = joint_of(name) {
+            out.extend(sources);
+            return Ok(());
+        }
+        // A frame chain's source may be written as in the tolerance tables.
+        let source = |n: &str| srcs.iter().position(|s| s.name == n);
+        let found =
+            source(name).or_else(|| frames.and(name.strip_prefix("joints.")).and_then(source));
+        match found {
             Some(i) if srcs[i].is_joint_resolution() => Err(ctx.at(
                 span,
                 key,
@@ -218,22 +249,7 @@ fn calibrated_sources(
                 out.push(i);
                 Ok(())
             }
-            None => {
-                let names: Vec<&str> = srcs
-                    .iter()
-                    .filter(|s| !s.is_joint_resolution())
-                    .map(|s| s.name.as_str())
-                    .collect();
-                Err(ctx.at(
-                    span,
-                    key,
-                    format!(
-                        "unknown source or group {name:?}; expected static, a group ({}) or a source ({})",
-                        Group::STATIC.map(|g| g.name()).join(", "),
-                        names.join(", ")
-                    ),
-                ))
-            }
+            None => Err(ctx.at(span, key, unknown_source(name, srcs, frames))),
         }
     };
     let text = match raw.get_ref() {
@@ -279,13 +295,39 @@ fn calibrated_sources(
     Ok((out, text))
 }
 
+/// The message for a name in `calibration.sources` that is no source, joint or group.
+fn unknown_source(name: &str, srcs: &[Source], frames: Option<&FrameChain>) -> String {
+    match frames {
+        None => {
+            let names: Vec<&str> = srcs
+                .iter()
+                .filter(|s| !s.is_joint_resolution())
+                .map(|s| s.name.as_str())
+                .collect();
+            format!(
+                "unknown source or group {name:?}; expected static, a group ({}) or a source ({})",
+                Group::STATIC.map(|g| g.name()).join(", "),
+                names.join(", ")
+            )
+        }
+        Some(chain) => {
+            let joints: Vec<&str> = chain.joints.iter().map(|j| j.name.as_str()).collect();
+            format!(
+                "unknown source, joint or group {name:?}; expected static, theta, a group ({}), joints.<joint> (every static source of the joint) or joints.<joint>.<component> with a joint of the chain ({}) and a component x, y, z, rx, ry, rz or offset, or tool_x, tool_y, tool_z",
+                Group::FRAME_STATIC.map(|g| g.name()).join(", "),
+                joints.join(", ")
+            )
+        }
+    }
+}
+
 impl super::Problem {
     /// The largest noise figure of the calibration over the pose set under `measure` (zero
     /// without a calibration or without noise), computed from each pose's parameter Jacobian.
     pub fn calibration_noise_max(&self, measure: crate::measures::Measure) -> NoiseFigure {
         use rayon::prelude::*;
-        let (Some(spec), Some(chain), Some(poses)) =
-            (self.calibration(), self.chain(), self.poses())
+        let (Some(spec), Some(robot), Some(poses)) =
+            (self.calibration(), self.robot(), self.poses())
         else {
             return NoiseFigure::default();
         };
@@ -299,11 +341,11 @@ impl super::Problem {
                 || {
                     (
                         crate::error_model::JacobianWorkspace::new(),
-                        nalgebra::Matrix6xX::zeros(crate::error_model::source_count(chain.dof())),
+                        nalgebra::Matrix6xX::zeros(robot.source_count()),
                     )
                 },
                 |(ws, j), i| {
-                    crate::error_model::parameter_jacobian_into(chain, poses.q(i), ws, j);
+                    robot.parameter_jacobian_into(poses.q(i), ws, j);
                     linear.noise_figure(&linear.noise_axes(j), measure)
                 },
             )

@@ -532,3 +532,17 @@ pub fn poses_json(problem: &Problem, c: &PoseChoice) -> String {
     });
     super::json_text(&doc)
 }
+
+/// The document of `verify` of a calibrated problem: [`monte_carlo_json`] with, under
+/// `monte_carlo`, the document plain `verify` writes ([`super::monte_carlo::document`]) of the
+/// same robots: statistics per pose and over all poses, each beside the linear calibrated
+/// model's worst-case and RSS figures, and the histogram.
+pub fn verify_json(problem: &Problem, r: &CalibratedReport) -> Value {
+    let mut doc = monte_carlo_json(problem, r);
+    doc["monte_carlo"] = serde_json::to_value(super::monte_carlo::document(
+        &r.monte_carlo,
+        problem.units(),
+    ))
+    .expect("plain data serialises");
+    doc
+}

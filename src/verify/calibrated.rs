@@ -14,18 +14,37 @@
 //! ([`crate::calibration::LinearCalibration`]); where the two differ, the tolerances are large
 //! enough for second-order effects to matter.
 //!
+//! Both chain models are simulated, each through its [`PerturbedModel`]: a DH chain's links, or a
+//! frame chain's as-built joint origins (the frame error model's, as in the plain Monte Carlo).
+//!
+//! # The report pose by pose
+//! Beside the percentiles over every (robot, pose) pair, [`CalibratedReport::monte_carlo`] holds
+//! the same errors in the form of the plain Monte Carlo's [`MonteCarloReport`], which `tolalloc
+//! verify` writes with the plain report's writers: statistics per pose and over all poses from
+//! fixed histograms (their ranges those of the plain report, widened to hold the largest error,
+//! which is known before binning, so that none overflows), the histogram of the position error,
+//! and as the linear columns the calibrated model's figures at each pose: the worst-case bound and
+//! the RSS prediction of the residual Jacobian, each combined with the noise term as the
+//! worst-case and rss measures combine it.
+//!
 //! # Reproducibility
 //! Robots are simulated in chunks of [`CHUNK`]; chunk `c` draws from its own Xoshiro256++
 //! generator seeded with `seed ⊕ c · 0x9E3779B97F4A7C15` (expanded by SplitMix64), chunks run in
 //! parallel and their errors are concatenated in chunk order, so a report is bit-identical for a
 //! seed whatever the number of threads.
 
+use super::stream::{Binning, Moments};
+use super::{
+    LinearPrediction, MonteCarloReport, OVERALL_BINS, POSE_BINS, PoseReport, linear_prediction,
+    max_prediction, plot_histogram, range, range_factor, stream,
+};
 use crate::calibration::simulate::{Identifier, PerturbedModel, frame_difference};
-use crate::calibration::{LinearCalibration, NoiseKind};
+use crate::calibration::{LinearCalibration, NoiseKind, combine};
 use crate::error::{Error, InputError};
+use crate::error_model::{JacobianWorkspace, Robot};
 use crate::kinematics::Chain;
-use crate::measures::Distribution;
-use crate::problem::Problem;
+use crate::measures::{Distribution, Measure};
+use crate::problem::{PoseSet, Problem};
 use nalgebra::{DMatrix, Matrix6xX};
 use rand::{Rng, SeedableRng};
 use rand_distr::StandardNormal;
@@ -137,6 +156,10 @@ pub struct CalibratedReport {
     pub robots_per_second: f64,
     /// Threads of the pool it ran on.
     pub threads: usize,
+    /// The same errors in the form of the plain Monte Carlo's report: statistics per pose and
+    /// over all poses, the histogram of the position error, and the linear calibrated model's
+    /// worst-case and RSS figures (residual and noise) at each pose.
+    pub monte_carlo: MonteCarloReport,
 }
 
 /// The options of a calibrated Monte Carlo of `problem` with the targets of its `[allocation]`.
@@ -164,14 +187,6 @@ pub fn calibrated_monte_carlo(
     options: &CalibratedOptions,
 ) -> Result<CalibratedReport, Error> {
     let (robot, poses) = super::simulated_chain(problem)?;
-    let Some(chain) = robot.dh() else {
-        return Err(InputError::at_key(
-            problem.file(),
-            "calibration",
-            "the calibrated Monte Carlo is modelled for DH chains; this chain is read from a URDF file",
-        )
-        .into());
-    };
     let Some(spec) = problem.calibration() else {
         return Err(InputError::at_key(
             problem.file(),
@@ -219,8 +234,13 @@ pub fn calibrated_monte_carlo(
     let work: Vec<&[f64]> = (0..poses.len()).map(|i| poses.q(i)).collect();
     let cal: Vec<&[f64]> = (0..spec.poses().len()).map(|i| spec.poses().q(i)).collect();
     let started = Instant::now();
-    let errors = simulate(chain, spec.linear(), &cal, &work, &t, options);
+    let errors = match robot {
+        Robot::Dh(chain) => simulate(chain, spec.linear(), &cal, &work, &t, options),
+        Robot::Frames(chain) => simulate(chain, spec.linear(), &cal, &work, &t, options),
+    };
     let elapsed = started.elapsed().as_secs_f64();
+    let predictions = linear_predictions(robot, spec.linear(), &work, &t, options.distribution);
+    let monte_carlo = per_pose_report(&errors, poses, predictions, options);
     let n = errors.position.len() as f64;
     let within = |p: &[f64], o: &[f64]| {
         let ok = p
@@ -235,6 +255,7 @@ pub fn calibrated_monte_carlo(
     };
     let has_target = options.target_position.is_some() || options.target_orientation.is_some();
     Ok(CalibratedReport {
+        monte_carlo,
         samples: options.samples,
         seed: options.seed,
         iterations: options.iterations,
@@ -441,6 +462,169 @@ fn simulate<M: PerturbedModel>(
         all.linear_orientation.extend(p.linear_orientation);
     }
     all
+}
+
+/// The linear calibrated model's figures at each work pose, for the tolerances `t`: the
+/// residual Jacobian's worst-case bound and RSS prediction ([`super::linear_prediction`]), each
+/// combined with the noise term as the worst-case and rss measures combine independent parts
+/// (a noise bound adds its worst case, or counts as uniform for RSS; a σ adds 3σ, or itself).
+/// Joint resolution during the calibration measurements is part of the simulation only, as
+/// it is of the linear model only through the noise the file gives.
+fn linear_predictions(
+    robot: &Robot,
+    linear: &LinearCalibration,
+    work: &[&[f64]],
+    t: &[f64],
+    distribution: Distribution,
+) -> Vec<LinearPrediction> {
+    let sigma: Vec<f64> = t.iter().map(|&ti| distribution.sigma(ti)).collect();
+    work.par_iter()
+        .map_init(
+            || {
+                (
+                    JacobianWorkspace::new(),
+                    Matrix6xX::zeros(robot.source_count()),
+                    Vec::new(),
+                )
+            },
+            |(ws, j, scratch), q| {
+                robot.parameter_jacobian_into(q, ws, j);
+                let axes = linear.noise_axes(j);
+                linear.residual_into(j, scratch);
+                let residual = linear_prediction(j, t, &sigma);
+                let worst = linear.noise_figure(&axes, Measure::WorstCase);
+                let rss = linear.noise_figure(&axes, Measure::Rss);
+                LinearPrediction {
+                    position_worst_case: combine(
+                        Measure::WorstCase,
+                        residual.position_worst_case,
+                        worst.position,
+                    ),
+                    position_rss: combine(Measure::Rss, residual.position_rss, rss.position),
+                    orientation_worst_case: combine(
+                        Measure::WorstCase,
+                        residual.orientation_worst_case,
+                        worst.orientation,
+                    ),
+                    orientation_rss: combine(
+                        Measure::Rss,
+                        residual.orientation_rss,
+                        rss.orientation,
+                    ),
+                }
+            },
+        )
+        .collect()
+}
+
+/// A histogram range for errors whose linear bound is `bound` and whose largest is `max`: the
+/// plain Monte Carlo's range, widened to hold `max` when it lies beyond (every error is known
+/// here before it is binned, so none need overflow).
+fn covering(bound: f64, factor: f64, max: f64) -> f64 {
+    let hi = range(bound, factor);
+    if max.is_finite() && max * (1.0 + 1e-9) > hi {
+        max * (1.0 + 1e-9)
+    } else {
+        hi
+    }
+}
+
+/// The errors of every (robot, work pose) pair as a [`MonteCarloReport`], the report of plain
+/// `verify`: per pose and over all poses the moments and the percentiles of fixed histograms
+/// ([`super::ErrorStats`]), within-target fractions, the plotted histogram, and `predictions`
+/// as the linear columns.
+fn per_pose_report(
+    errors: &Errors,
+    poses: &PoseSet,
+    predictions: Vec<LinearPrediction>,
+    options: &CalibratedOptions,
+) -> MonteCarloReport {
+    let count = predictions.len();
+    let samples = options.samples;
+    let factor = range_factor(options.distribution);
+    let (tp, to) = (
+        options.target_position.unwrap_or(f64::INFINITY),
+        options.target_orientation.unwrap_or(f64::INFINITY),
+    );
+    let has_target = options.target_position.is_some() || options.target_orientation.is_some();
+    let largest = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
+    let worst = max_prediction(&predictions);
+    let overall = (
+        Binning::new(
+            covering(worst.position_worst_case, factor, largest(&errors.position)),
+            OVERALL_BINS,
+        ),
+        Binning::new(
+            covering(
+                worst.orientation_worst_case,
+                factor,
+                largest(&errors.orientation),
+            ),
+            OVERALL_BINS,
+        ),
+    );
+    let mut totals = [Moments::default(); 2];
+    let mut overall_counts: [Vec<u64>; 2] = [overall.0.zeros(), overall.1.zeros()];
+    let mut within_all = 0u64;
+    let mut reports = Vec::with_capacity(count);
+    // Errors are stored robot by robot: pose k of robot r at r · count + k.
+    for (k, linear) in predictions.into_iter().enumerate() {
+        let at = |v: &[f64]| {
+            v.iter()
+                .skip(k)
+                .step_by(count.max(1))
+                .copied()
+                .collect::<Vec<_>>()
+        };
+        let (position, orientation) = (at(&errors.position), at(&errors.orientation));
+        let bins = (
+            Binning::new(
+                covering(linear.position_worst_case, factor, largest(&position)),
+                POSE_BINS,
+            ),
+            Binning::new(
+                covering(linear.orientation_worst_case, factor, largest(&orientation)),
+                POSE_BINS,
+            ),
+        );
+        let mut moments = [Moments::default(); 2];
+        let mut counts: [Vec<u64>; 2] = [bins.0.zeros(), bins.1.zeros()];
+        let mut within = 0u64;
+        for (&p, &o) in position.iter().zip(&orientation) {
+            moments[0].push(p);
+            moments[1].push(o);
+            bins.0.push(&mut counts[0], p);
+            bins.1.push(&mut counts[1], o);
+            overall.0.push(&mut overall_counts[0], p);
+            overall.1.push(&mut overall_counts[1], o);
+            within += u64::from(has_target && p <= tp && o <= to);
+        }
+        totals[0].merge(&moments[0]);
+        totals[1].merge(&moments[1]);
+        within_all += within;
+        reports.push(PoseReport {
+            name: poses.name(k),
+            position: stream::stats(&moments[0], &counts[0], &bins.0, samples),
+            orientation: stream::stats(&moments[1], &counts[1], &bins.1, samples),
+            within_target: has_target.then(|| within as f64 / samples as f64),
+            linear,
+        });
+    }
+    let evaluations = samples * count as u64;
+    MonteCarloReport {
+        samples,
+        seed: options.seed,
+        distribution: options.distribution,
+        evaluations,
+        position: stream::stats(&totals[0], &overall_counts[0], &overall.0, evaluations),
+        orientation: stream::stats(&totals[1], &overall_counts[1], &overall.1, evaluations),
+        target_position: options.target_position,
+        target_orientation: options.target_orientation,
+        within_target: has_target.then(|| within_all as f64 / evaluations.max(1) as f64),
+        linear: worst,
+        histogram: plot_histogram(&overall_counts[0], &overall.0),
+        poses: reports,
+    }
 }
 
 /// The throughput figure of the benchmark: `robots` calibrated robots of `chain` (every source
