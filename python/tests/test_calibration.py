@@ -73,3 +73,26 @@ def test_calibration_poses_and_its_snippet():
         tolalloc.calibration_poses(NONE, 5)
     with pytest.raises(tolalloc.InputError):
         tolalloc.calibration_poses(THETA, 0)
+
+
+def test_a_urdf_robot_calibrates_through_the_package():
+    urdf = PROBLEMS / "ur5e_urdf_calibrated.toml"
+    doc = tolalloc.allocate(urdf)
+    cal = doc["calibration"]
+    # The same robot and target without calibration is the bundled uncalibrated URDF problem.
+    reference = tolalloc.allocate(PROBLEMS / "ur5e_urdf.toml")
+    assert cal["uncalibrated_cost"] == pytest.approx(reference["total_cost"], rel=1e-6)
+    assert cal["saving"] == pytest.approx(cal["uncalibrated_cost"] - doc["total_cost"])
+    assert cal["saving"] > 0
+    # Each pose is held to the target less its own noise: the figures range over the poses.
+    noise = cal["noise"]
+    assert 0 < noise["smallest"]["position"] <= noise["largest"]["position"]
+    assert doc["achieved"]["position"] <= doc["targets"]["position"] * (1 + 1e-6)
+    assert doc["achieved"]["orientation"] == pytest.approx(doc["targets"]["orientation"], rel=1e-6)
+    out = subprocess.run(
+        [cli_binary("allocate"), "allocate", str(urdf), "--format", "json"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert json.loads(out.stdout)["total_cost"] == pytest.approx(doc["total_cost"], rel=1e-9)

@@ -46,6 +46,17 @@ pub trait PerturbedModel: ChainModel {
     /// The tool frame of `robot` at joint values `q`.
     fn fk_robot(&self, robot: &Self::Robot, q: &[f64]) -> Frame;
 
+    /// What a pose's forward kinematics share whatever the robot, computed once per pose.
+    type Pose: Clone + Send + Sync;
+
+    /// Joint values `q` prepared for [`Self::fk_at`].
+    fn prepare(&self, q: &[f64]) -> Self::Pose;
+
+    /// The tool frame of `robot` at the pose `pose` was prepared from, each joint further off by
+    /// `dq` (joint order; empty for none); `q` is that pose's joint values plus `dq`. The same
+    /// frame as [`Self::fk_robot`] at `q`, to rounding.
+    fn fk_at(&self, robot: &Self::Robot, pose: &Self::Pose, q: &[f64], dq: &[f64]) -> Frame;
+
     /// The tool frame with every source shifted by `delta`, joint resolutions included.
     fn fk_perturbed(&self, q: &[f64], delta: &[f64], _buffers: &mut Self::Buffers) -> Frame {
         let mut robot = self.nominal_robot();
@@ -59,7 +70,7 @@ pub trait PerturbedModel: ChainModel {
 }
 
 /// A DH link prepared for forward kinematics: its twist's sine and cosine, length, offset and
-/// angle, perturbed.
+/// angle, perturbed, and the errors of its angle (with their sine and cosine) and offset.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct DhLink {
     sa: f64,
@@ -67,7 +78,42 @@ pub struct DhLink {
     a: f64,
     d: f64,
     theta: f64,
+    dtheta: f64,
+    sdt: f64,
+    cdt: f64,
+    dd: f64,
     prismatic: bool,
+}
+
+/// The nominal part of one DH link at one pose: sin and cos of its angle `θ + q` (or `θ` for a
+/// prismatic joint) and its offset `d` (or `d + q`).
+#[derive(Clone, Copy, Debug)]
+pub struct DhPoseLink {
+    st: f64,
+    ct: f64,
+    d: f64,
+}
+
+/// `x.sin_cos()` for the small angles of joint errors, by the Taylor series to x⁹ (sine) and
+/// x¹⁰ (cosine): for |x| ≤ 0.1 the first omitted terms are below 3·10⁻¹⁹ x and 3·10⁻²¹, far under
+/// the rounding of the result, so this agrees with the library function to an ulp or two;
+/// larger angles go to the library function.
+#[inline]
+pub fn sin_cos_small(x: f64) -> (f64, f64) {
+    if x.abs() > 0.1 {
+        return x.sin_cos();
+    }
+    let x2 = x * x;
+    let s = x2 * (1.0 / 362_880.0) - 1.0 / 5040.0;
+    let s = x2 * s + 1.0 / 120.0;
+    let s = x2 * s - 1.0 / 6.0;
+    let s = x + x * (x2 * s);
+    let c = x2 * (-1.0 / 3_628_800.0) + 1.0 / 40_320.0;
+    let c = x2 * c - 1.0 / 720.0;
+    let c = x2 * c + 1.0 / 24.0;
+    let c = x2 * c - 0.5;
+    let c = 1.0 + x2 * c;
+    (s, c)
 }
 
 /// A perturbed DH chain (see [`PerturbedModel`]).
@@ -97,12 +143,18 @@ impl PerturbedModel for Chain {
         out.links.resize(n, DhLink::default());
         for (j, (link, o)) in self.links.iter().zip(out.links.iter_mut()).enumerate() {
             let (sa, ca) = (link.alpha + delta[4 * j]).sin_cos();
+            let dtheta = delta[4 * j + 3];
+            let (sdt, cdt) = sin_cos_small(dtheta);
             *o = DhLink {
                 sa,
                 ca,
                 a: link.a + delta[4 * j + 1],
                 d: link.d + delta[4 * j + 2],
-                theta: link.theta + delta[4 * j + 3],
+                theta: link.theta + dtheta,
+                dtheta,
+                sdt,
+                cdt,
+                dd: delta[4 * j + 2],
                 prismatic: link.joint == JointKind::Prismatic,
             };
         }
@@ -114,6 +166,42 @@ impl PerturbedModel for Chain {
 
     fn fk_robot(&self, robot: &DhRobot, q: &[f64]) -> Frame {
         fk_dh(self.convention, self.base, robot, q)
+    }
+
+    type Pose = Vec<DhPoseLink>;
+
+    fn prepare(&self, q: &[f64]) -> Vec<DhPoseLink> {
+        self.links
+            .iter()
+            .zip(q)
+            .map(|(link, &qj)| {
+                let (theta, d) = link.joint_values(qj);
+                let (st, ct) = theta.sin_cos();
+                DhPoseLink { st, ct, d }
+            })
+            .collect()
+    }
+
+    /// The angle `θ + q + δθ + dq` by angle addition from the pose's `θ + q` and the error
+    /// `δθ + dq`, whose sine and cosine ([`sin_cos_small`]) are the robot's own without `dq`: no
+    /// library sine or cosine per link and pose.
+    fn fk_at(&self, robot: &DhRobot, pose: &Vec<DhPoseLink>, _q: &[f64], dq: &[f64]) -> Frame {
+        let mut t = self.base;
+        for (j, (l, n)) in robot.links.iter().zip(pose).enumerate() {
+            let e = dq.get(j).copied().unwrap_or(0.0);
+            let (sdt, cdt, dd) = if l.prismatic {
+                (l.sdt, l.cdt, l.dd + e)
+            } else if e == 0.0 {
+                (l.sdt, l.cdt, l.dd)
+            } else {
+                let (s, c) = sin_cos_small(l.dtheta + e);
+                (s, c, l.dd)
+            };
+            let st = n.st * cdt + n.ct * sdt;
+            let ct = n.ct * cdt - n.st * sdt;
+            t = t * link_transform_sc(self.convention, l.sa, l.ca, l.a, st, ct, n.d + dd);
+        }
+        t * robot.tool
     }
 }
 
@@ -149,6 +237,14 @@ impl PerturbedModel for FrameChain {
     fn fk_robot(&self, robot: &FrameChain, q: &[f64]) -> Frame {
         crate::kinematics::frames::fk(robot, q)
     }
+
+    type Pose = ();
+
+    fn prepare(&self, _q: &[f64]) {}
+
+    fn fk_at(&self, robot: &FrameChain, _pose: &(), q: &[f64], _dq: &[f64]) -> Frame {
+        crate::kinematics::frames::fk(robot, q)
+    }
 }
 
 /// The difference `[p − p₀; rotvec(R R₀ᵀ)]` of two frames, in the base frame: what a row of the
@@ -166,6 +262,8 @@ pub struct Identifier<'a, M: PerturbedModel> {
     calibration: &'a LinearCalibration,
     /// Calibration poses, flat.
     poses: Vec<f64>,
+    /// The calibration poses prepared for [`PerturbedModel::fk_at`].
+    prepared: Vec<M::Pose>,
     /// The nominal robot's frames at the calibration poses.
     nominal: Vec<Frame>,
     dof: usize,
@@ -190,6 +288,7 @@ impl<'a, M: PerturbedModel> Identifier<'a, M> {
         Identifier {
             model,
             calibration,
+            prepared: poses.iter().map(|q| model.prepare(q)).collect(),
             poses: poses.iter().flat_map(|q| q.iter().copied()).collect(),
             nominal,
             dof: model.dof(),
@@ -199,6 +298,11 @@ impl<'a, M: PerturbedModel> Identifier<'a, M> {
     /// Number of calibration poses.
     pub fn pose_count(&self) -> usize {
         self.nominal.len()
+    }
+
+    /// Calibration pose `k` prepared for [`PerturbedModel::fk_at`].
+    pub fn prepared(&self, k: usize) -> &M::Pose {
+        &self.prepared[k]
     }
 
     /// Calibration pose `k`.
@@ -239,7 +343,8 @@ impl<'a, M: PerturbedModel> Identifier<'a, M> {
                 let model_frame = if it == 0 {
                     self.nominal[k]
                 } else {
-                    self.model.fk_robot(&buffers.robot, self.pose(k))
+                    self.model
+                        .fk_at(&buffers.robot, &self.prepared[k], self.pose(k), &[])
                 };
                 let r = &mut buffers.residual[rows * k..rows * (k + 1)];
                 if rows == 3 {

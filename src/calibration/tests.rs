@@ -409,3 +409,75 @@ mod frame_chains {
         }
     }
 }
+
+/// The small-angle sine and cosine agree with the library's to two ulps over the range the series
+/// covers, and are the library's beyond it.
+#[test]
+fn small_angle_sin_cos_is_the_library_one_to_rounding() {
+    use super::simulate::sin_cos_small;
+    let ulps = |a: f64, b: f64| (a - b).abs() / (f64::EPSILON * b.abs().max(f64::MIN_POSITIVE));
+    for i in -20_000..=20_000 {
+        let x = 0.1 * f64::from(i) / 20_000.0 * (1.0 + 1e-9 * f64::from(i % 7));
+        let (s, c) = sin_cos_small(x);
+        let (s0, c0) = x.sin_cos();
+        assert!(ulps(s, s0) <= 2.0, "sin {x}: {s} against {s0}");
+        assert!(ulps(c, c0) <= 2.0, "cos {x}: {c} against {c0}");
+    }
+    for x in [0.100_000_1, -0.3, 1.0, 3.0, -100.0] {
+        assert_eq!(sin_cos_small(x), x.sin_cos());
+    }
+    assert_eq!(sin_cos_small(0.0), (0.0, 1.0));
+}
+
+/// A prepared pose gives the frame of the plain forward kinematics of the perturbed robot, with
+/// and without extra joint errors, for both conventions and a prismatic joint.
+#[test]
+fn prepared_poses_give_the_perturbed_forward_kinematics() {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+    let mut prismatic = arm();
+    prismatic.links[2].joint = crate::kinematics::JointKind::Prismatic;
+    let mut chains = vec![arm(), prismatic];
+    let mut modified = arm();
+    modified.convention = crate::kinematics::Convention::Modified;
+    chains.push(modified);
+    for chain in &chains {
+        let s = crate::workspace::ChainModel::source_count(chain);
+        let dof = chain.dof();
+        for scale in [1e-6, 1e-3, 0.05] {
+            let delta: Vec<f64> = (0..s)
+                .map(|_| scale * rng.random_range(-1.0..1.0))
+                .collect();
+            let mut robot = chain.nominal_robot();
+            chain.robot_into(&delta, &mut robot);
+            for q0 in random_poses(20, 5) {
+                let q0 = &q0[..dof];
+                let pose = chain.prepare(q0);
+                let dq: Vec<f64> = (0..dof)
+                    .map(|_| scale * rng.random_range(-1.0..1.0))
+                    .collect();
+                let q: Vec<f64> = q0.iter().zip(&dq).map(|(a, b)| a + b).collect();
+                for (got, expected) in [
+                    (
+                        chain.fk_at(&robot, &pose, q0, &[]),
+                        chain.fk_robot(&robot, q0),
+                    ),
+                    (
+                        chain.fk_at(&robot, &pose, &q, &dq),
+                        chain.fk_robot(&robot, &q),
+                    ),
+                ] {
+                    assert!(
+                        (got.p - expected.p).norm() <= 1e-14,
+                        "{:?}",
+                        got.p - expected.p
+                    );
+                    assert!(
+                        (got.r - expected.r).norm() <= 1e-14,
+                        "{:?}",
+                        got.r - expected.r
+                    );
+                }
+            }
+        }
+    }
+}

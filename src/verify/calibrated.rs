@@ -314,7 +314,22 @@ fn simulate<M: PerturbedModel>(
         }
     }
     let work_j: Vec<Matrix6xX<f64>> = work.iter().map(|q| jacobian(q, &mut buffers)).collect();
+    // Row-major copies, so that every product below runs along contiguous memory.
+    let a_rows: Vec<f64> = (0..m)
+        .flat_map(|i| (0..s).map(move |c| (i, c)))
+        .map(|(i, c)| a[(i, c)])
+        .collect();
+    let work_rows: Vec<Vec<f64>> = work_j
+        .iter()
+        .map(|j| {
+            (0..6)
+                .flat_map(|r| (0..s).map(move |c| j[(r, c)]))
+                .collect()
+        })
+        .collect();
+    let work_prepared: Vec<M::Pose> = work.iter().map(|q| model.prepare(q)).collect();
     let pinv = linear.pseudoinverse();
+    let n_cal = linear.calibrated.len();
     let noise = linear.noise;
     let chunks = options.samples.div_ceil(CHUNK);
     let parts: Vec<Errors> = (0..chunks)
@@ -375,7 +390,7 @@ fn simulate<M: PerturbedModel>(
                         dq[j] = draw(&mut rng, t[col]);
                         q[j] = qk[j] + dq[j];
                     }
-                    let mut f = model.fk_robot(&robot, &q);
+                    let mut f = model.fk_at(&robot, ident.prepared(k), &q, &dq);
                     let mut nu = [0.0; 6];
                     for (a, n) in nu.iter_mut().take(3).enumerate() {
                         *n = draw_noise(&mut rng, noise.position);
@@ -391,12 +406,13 @@ fn simulate<M: PerturbedModel>(
                     // The linear measurement: A δ + the joint errors' columns + ν.
                     for (r, &n) in nu.iter().take(rows).enumerate() {
                         let i = rows * k + r;
+                        let row = &a_rows[s * i..s * (i + 1)];
                         let mut v = n;
-                        for (col, &d) in delta.iter().enumerate() {
-                            v += a[(i, col)] * d;
+                        for (&x, &d) in row.iter().zip(&delta) {
+                            v += x * d;
                         }
                         for (j, &col) in joints.iter().enumerate() {
-                            v += a[(i, col)] * dq[j];
+                            v += row[col] * dq[j];
                         }
                         y[i] = v;
                     }
@@ -408,33 +424,36 @@ fn simulate<M: PerturbedModel>(
                 };
                 ident.identify(&measured, on, options.iterations, &mut ib, &mut hat);
                 model.robot_into(&hat, &mut identified);
-                // δ̂_lin = A_c⁺ y.
-                for (k, h) in hat_lin.iter_mut().enumerate() {
-                    *h = (0..m).map(|i| pinv[(k, i)] * y[i]).sum();
+                // δ̂_lin = A_c⁺ y, column by column of A_c⁺ (column-major, c × m).
+                hat_lin.fill(0.0);
+                for (col, &yi) in pinv.as_slice().chunks_exact(n_cal).zip(&y) {
+                    for (h, &p) in hat_lin.iter_mut().zip(col) {
+                        *h += p * yi;
+                    }
                 }
-                for (qw, jw) in work.iter().zip(&work_j) {
+                for ((qw, jw), pw) in work.iter().zip(&work_rows).zip(&work_prepared) {
                     for (j, &col) in joints.iter().enumerate() {
                         dq[j] = draw(&mut rng, t[col]);
                         q[j] = qw[j] + dq[j];
                     }
-                    let truth = model.fk_robot(&robot, &q);
-                    let commanded = model.fk_robot(&identified, qw);
+                    let truth = model.fk_at(&robot, pw, &q, &dq);
+                    let commanded = model.fk_at(&identified, pw, qw, &[]);
                     let e = frame_difference(&truth, &commanded);
                     out.position
                         .push((e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt());
                     out.orientation
                         .push((e[3] * e[3] + e[4] * e[4] + e[5] * e[5]).sqrt());
                     let mut lin = [0.0; 6];
-                    for (a, l) in lin.iter_mut().enumerate() {
+                    for (l, row) in lin.iter_mut().zip(jw.chunks_exact(s)) {
                         let mut v = 0.0;
-                        for (col, &d) in delta.iter().enumerate() {
-                            v += jw[(a, col)] * d;
+                        for (&x, &d) in row.iter().zip(&delta) {
+                            v += x * d;
                         }
                         for (j, &col) in joints.iter().enumerate() {
-                            v += jw[(a, col)] * dq[j];
+                            v += row[col] * dq[j];
                         }
                         for (k, &col) in linear.calibrated.iter().enumerate() {
-                            v -= jw[(a, col)] * hat_lin[k];
+                            v -= row[col] * hat_lin[k];
                         }
                         *l = v;
                     }
