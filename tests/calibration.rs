@@ -635,6 +635,15 @@ fn noise_and_residual(p: &Problem, settings: &Settings, t: &[f64]) -> Vec<(f64, 
         .collect()
 }
 
+/// Per work pose, the noise figure of the calibration's position (the residual's part left out).
+fn noise_alone(p: &Problem, settings: &Settings) -> Vec<f64> {
+    let t0 = vec![0.0; p.sources().len()];
+    noise_and_residual(p, settings, &t0)
+        .iter()
+        .map(|x| x.0)
+        .collect()
+}
+
 fn allocate_with(p: &Problem, measure: Measure) -> tolalloc::allocate::Allocation {
     let options = tolalloc::allocate::AllocateOptions {
         measure: Some(measure),
@@ -669,8 +678,7 @@ fn a_calibrated_single_pose_is_allocated_against_its_own_allowance() {
             measure,
             distribution: noisy.analysis().distribution,
         };
-        let t0: Vec<f64> = vec![0.0; noisy.sources().len()];
-        let noise = noise_and_residual(&noisy, &settings, &t0)[0].0;
+        let noise = noise_alone(&noisy, &settings)[0];
         assert!(noise > 1e-6, "{noise}");
         let lowered = allowance(measure, 3e-4, noise);
         let a = allocate_with(&noisy, measure);
@@ -721,11 +729,7 @@ fn per_pose_noise_allowances_cost_no_more_and_hold_at_every_pose() {
             measure,
             distribution: noisy.analysis().distribution,
         };
-        let t0: Vec<f64> = vec![0.0; noisy.sources().len()];
-        let noise: Vec<f64> = noise_and_residual(&noisy, &settings, &t0)
-            .iter()
-            .map(|x| x.0)
-            .collect();
+        let noise = noise_alone(&noisy, &settings);
         let (smallest, largest) = noise
             .iter()
             .fold((f64::INFINITY, 0.0f64), |(a, b), &n| (a.min(n), b.max(n)));
@@ -810,11 +814,7 @@ fn noise_alone_over_the_target_is_an_infeasible_target_at_a_named_pose() {
         measure: Measure::WorstCase,
         distribution: noisy.analysis().distribution,
     };
-    let t0: Vec<f64> = vec![0.0; noisy.sources().len()];
-    let noise: Vec<f64> = noise_and_residual(&noisy, &settings, &t0)
-        .iter()
-        .map(|x| x.0)
-        .collect();
+    let noise = noise_alone(&noisy, &settings);
     let (worst, largest) = noise
         .iter()
         .enumerate()

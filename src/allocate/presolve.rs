@@ -211,14 +211,7 @@ impl<'a> Presolved<'a> {
             None => eval.worst_cases(lo, 1, &vec![false; lo.len()])[0],
         };
         let v = lo[worst];
-        let ratio = |value: f64, kind: TargetKind| {
-            let target = eval.target(worst, kind);
-            if target > 0.0 {
-                value / target
-            } else {
-                f64::INFINITY
-            }
-        };
+        let ratio = |value: f64, kind: TargetKind| eval.over(worst, kind, value);
         let mut candidates = vec![(TargetKind::Position, v.position)];
         if eval.stated(TargetKind::Orientation).is_some() {
             candidates.push((TargetKind::Orientation, v.orientation));

@@ -288,17 +288,21 @@ impl<'a> Evaluator<'a> {
         }
     }
 
+    /// `value / target(case, kind)`: > 1 is a violation (infinite where the noise alone reaches
+    /// the target).
+    pub fn over(&self, case: usize, kind: TargetKind, value: f64) -> f64 {
+        let target = self.target(case, kind);
+        if target > 0.0 {
+            value / target
+        } else {
+            f64::INFINITY
+        }
+    }
+
     /// The largest ratio value / target over the targeted measures of case `case` with values
     /// `v`: > 1 is a violation (infinite where the noise alone reaches a target).
     pub fn ratio(&self, case: usize, v: &CaseValues) -> f64 {
-        let over = |value: f64, kind: TargetKind| {
-            let target = self.target(case, kind);
-            if target > 0.0 {
-                value / target
-            } else {
-                f64::INFINITY
-            }
-        };
+        let over = |value: f64, kind: TargetKind| self.over(case, kind, value);
         let mut r = over(v.position, TargetKind::Position);
         if self.stated(TargetKind::Orientation).is_some() {
             r = r.max(over(v.orientation, TargetKind::Orientation));

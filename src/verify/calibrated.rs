@@ -620,7 +620,7 @@ fn per_pose_report(
         totals[1].merge(&moments[1]);
         within_all += within;
         reports.push(PoseReport {
-            name: poses.name(k),
+            name: poses.name(k).into(),
             position: stream::stats(&moments[0], &counts[0], &bins.0, samples),
             orientation: stream::stats(&moments[1], &counts[1], &bins.1, samples),
             within_target: has_target.then(|| within as f64 / samples as f64),

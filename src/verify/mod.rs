@@ -218,8 +218,8 @@ pub struct LinearPrediction {
 /// The result at one pose.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct PoseReport {
-    /// The pose's name.
-    pub name: String,
+    /// The pose's name (held inline up to 24 bytes: a report of 10⁶ poses allocates no name).
+    pub name: compact_str::CompactString,
     /// Position error statistics (m).
     pub position: ErrorStats,
     /// Orientation error statistics (rad).
@@ -658,7 +658,7 @@ impl<'p> Simulation<'p> {
             let [position, orientation] = &acc.moments[k];
             let (bins_position, bins_orientation) = &block.bins[k];
             totals.poses.push(PoseReport {
-                name: self.poses.name(block.first + k),
+                name: self.poses.name(block.first + k).into(),
                 position: stream::stats(position, &counts[..slots], bins_position, acc.robots),
                 orientation: stream::stats(
                     orientation,
