@@ -143,6 +143,13 @@ fn bad_calibration_keys_are_input_errors_at_their_line() {
     );
     assert_error(
         "sources = \"theta\"",
+        "sources = [\"theta\", \"a2\", \"theta\"]",
+        "sources =",
+        "calibration.sources[2]",
+        &["\"theta\" is listed twice", "entries 0 and 2"],
+    );
+    assert_error(
+        "sources = \"theta\"",
         "sources = [\"q1\"]",
         "sources =",
         "calibration.sources[0]",

@@ -267,6 +267,13 @@ fn calibrated_sources(
                         format!("expected a source or group name, found {}", kind_of(item)),
                     ));
                 };
+                if let Some(first) = words.iter().position(|w: &String| w == name) {
+                    return Err(ctx.at(
+                        raw.span(),
+                        format!("{KEY}[{i}]"),
+                        format!("{name:?} is listed twice (entries {first} and {i}): name each source or group once"),
+                    ));
+                }
                 add_name(name, raw.span(), format!("{KEY}[{i}]"))?;
                 words.push(name.clone());
             }
