@@ -14,24 +14,53 @@ use crate::measures::Measure;
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
-/// Bisection steps of a one-dimensional minimisation (in log t: from 10⁻¹² to 10⁶ m this
-/// resolves t to 10⁻¹² relative).
+/// Most steps of a one-dimensional minimisation: as bisections in log t, from 10⁻¹² to 10⁶ m
+/// they would resolve t to 10⁻¹² relative.
 const BISECTION_STEPS: usize = 64;
 
-/// The root in `bounds` of an increasing function, or the end it is pinned to.
-pub(crate) fn increasing_root((lo, hi): (f64, f64), f: impl Fn(f64) -> f64) -> f64 {
-    if f(lo) >= 0.0 {
+/// The root in `bounds` of an increasing function `f` with derivative, or the end it is pinned
+/// to: Newton's method from `start`, kept inside a bracket that shrinks with every evaluation
+/// (a step that leaves it, or a derivative that is not positive, bisects the bracket instead).
+/// From a nearby start it converges in a few evaluations, where a bisection takes
+/// [`BISECTION_STEPS`]; it stops when a step moves by less than 10⁻¹⁵ of the point.
+pub(crate) fn increasing_root_newton(
+    (lo, hi): (f64, f64),
+    start: f64,
+    f: impl Fn(f64) -> (f64, f64),
+) -> f64 {
+    if f(lo).0 >= 0.0 {
         return lo;
     }
-    if f(hi) <= 0.0 {
+    if f(hi).0 <= 0.0 {
         return hi;
     }
     let (mut a, mut b) = (lo, hi);
+    let mut x = if start > lo && start < hi {
+        start
+    } else {
+        (lo * hi).sqrt()
+    };
     for _ in 0..BISECTION_STEPS {
-        let m = (a * b).sqrt();
-        if f(m) > 0.0 { b = m } else { a = m }
+        let (fx, dfx) = f(x);
+        if fx > 0.0 {
+            b = x;
+        } else if fx < 0.0 {
+            a = x;
+        } else {
+            return x;
+        }
+        let newton = x - fx / dfx;
+        let next = if dfx > 0.0 && newton > a && newton < b {
+            newton
+        } else {
+            (a * b).sqrt()
+        };
+        if (next - x).abs() <= 1e-15 * x || b - a <= 1e-15 * a {
+            return next;
+        }
+        x = next;
     }
-    (a * b).sqrt()
+    x
 }
 
 /// One accuracy constraint of the program with its multiplier.
@@ -175,6 +204,15 @@ impl Block {
         }
     }
 
+    /// `∂²g/∂t_s²` at `t` with image `image`, value `g` and first partial `partial`:
+    /// `((AᵀA)_{ss} − (∂g/∂t_s)²) / g`.
+    fn second_partial(&self, g: f64, s: usize, partial: f64) -> f64 {
+        if g <= 0.0 {
+            return 0.0;
+        }
+        (self.gram(s, s) - partial * partial) / g
+    }
+
     /// `(AᵀA)_{s s'}`.
     fn gram(&self, s: usize, s2: usize) -> f64 {
         match &self.operator {
@@ -231,36 +269,40 @@ impl Lagrangian<'_> {
     }
 
     /// One sweep of coordinate-wise minimisation of `L` over the box, in place: along each
-    /// coordinate `L` is convex, so its minimiser is the root of the partial derivative.
+    /// coordinate `L` is convex, so its minimiser is the root of the partial derivative, found
+    /// by a safeguarded Newton iteration from the current value ([`increasing_root_newton`]).
     pub fn sweep(&self, t: &mut [f64]) {
         let mut images: Vec<Vec<f64>> = self.blocks.iter().map(|b| b.image(t)).collect();
         for v in self.vars {
             let s = v.source;
             let now = t[s];
+            // ∂L/∂t_s and ∂²L/∂t_s² at t_s = x.
             let slope = |x: f64| {
-                cost::derivative(&v.cost, x)
-                    + self
-                        .blocks
-                        .iter()
-                        .zip(&images)
-                        .map(|(b, image)| {
-                            // A chain's images have 3 entries: copied on the stack, not the
-                            // heap, in this innermost loop of the certificate.
-                            let (mut stack, mut heap) = ([0.0; 8], Vec::new());
-                            let moved: &mut [f64] = if image.len() <= stack.len() {
-                                let m = &mut stack[..image.len()];
-                                m.copy_from_slice(image);
-                                m
-                            } else {
-                                heap.extend_from_slice(image);
-                                &mut heap
-                            };
-                            b.moved(moved, s, now, x);
-                            b.dual() * b.partial(moved, b.value(moved), s, x)
-                        })
-                        .sum::<f64>()
+                let (mut first, mut second) = (
+                    cost::derivative(&v.cost, x),
+                    cost::second_derivative(&v.cost, x),
+                );
+                self.blocks.iter().zip(&images).for_each(|(b, image)| {
+                    // A chain's images have 3 entries: copied on the stack, not the
+                    // heap, in this innermost loop of the certificate.
+                    let (mut stack, mut heap) = ([0.0; 8], Vec::new());
+                    let moved: &mut [f64] = if image.len() <= stack.len() {
+                        let m = &mut stack[..image.len()];
+                        m.copy_from_slice(image);
+                        m
+                    } else {
+                        heap.extend_from_slice(image);
+                        &mut heap
+                    };
+                    b.moved(moved, s, now, x);
+                    let g = b.value(moved);
+                    let partial = b.partial(moved, g, s, x);
+                    first += b.dual() * partial;
+                    second += b.dual() * b.second_partial(g, s, partial);
+                });
+                (first, second)
             };
-            let x = increasing_root(v.bounds, slope);
+            let x = increasing_root_newton(v.bounds, now, slope);
             for (b, image) in self.blocks.iter().zip(images.iter_mut()) {
                 b.moved(image, s, now, x);
             }
