@@ -80,15 +80,35 @@ struct LinkTable {
     offset: [[f64; 3]; 3],
 }
 
+/// What one link of a worst-case vertex is, as sums over the signs `σ` of its sources: with
+/// `σ ∈ {−1, +1}` where a source varies and 0 where it does not (its `h` is then 0),
+/// `sin(α + σh) = sin α cos h + σ cos α sin h`, and the angle error `σ_θ x + σ_q y` has sine
+/// `σ_θ sin x cos y + σ_q cos x sin y` and cosine `cos x cos y − σ_θ σ_q sin x sin y`. The worst
+/// case's signs change from pose to pose, and these sums fill its lanes without a table look-up.
+struct SignedLink {
+    /// `sin α cos h_α`, `cos α sin h_α`, `cos α cos h_α`, `sin α sin h_α`.
+    twist: [f64; 4],
+    /// `a` and `h_a`.
+    a: (f64, f64),
+    /// With `x = h_θ` and `y` the resolution's angle: `sin x cos y`, `cos x sin y`, `cos x cos y`,
+    /// `sin x sin y`.
+    angle: [f64; 4],
+    /// `h_d` and the resolution's offset.
+    offset: (f64, f64),
+}
+
+/// Lanes per block of the worst-case fill: every lane implementation's width is a multiple.
+const BLOCK: usize = 4;
+
 /// One tolerance set, tabulated for a chain.
 struct SetTable {
     /// Per source the amplitude `h` (0 where the source does not vary).
     h: Vec<f64>,
     /// Sources with `h > 0`, ascending.
     varied: Vec<usize>,
-    /// Per source all bits set (−1) where `h > 0`, else 0: a mask.
-    varies: Vec<isize>,
     links: Vec<LinkTable>,
+    /// The same links for the worst-case fill.
+    signed: Vec<SignedLink>,
     /// The tool offset per axis, by the sign of its source.
     tool: [[f64; 3]; 3],
 }
@@ -97,7 +117,7 @@ impl SetTable {
     fn new(chain: &Chain, h: Vec<f64>) -> Self {
         let n = chain.dof();
         let signs = [-1.0, 0.0, 1.0];
-        let links = chain
+        let (links, signed): (Vec<_>, Vec<_>) = chain
             .links
             .iter()
             .enumerate()
@@ -113,22 +133,32 @@ impl SetTable {
                     JointKind::Revolute => (hq, 0.0),
                     JointKind::Prismatic => (0.0, hq),
                 };
-                LinkTable {
+                let (sa, ca) = link.alpha.sin_cos();
+                let (sh, ch) = ha.sin_cos();
+                let (sx, cx) = ht.sin_cos();
+                let (sy, cy) = angle_q.sin_cos();
+                let signed = SignedLink {
+                    twist: [sa * ch, ca * sh, ca * ch, sa * sh],
+                    a: (link.a, hl),
+                    angle: [sx * cy, cx * sy, cx * cy, sx * sy],
+                    offset: (hd, offset_q),
+                };
+                let table = LinkTable {
                     twist: signs.map(|s| (link.alpha + s * ha).sin_cos()),
                     a: signs.map(|s| link.a + s * hl),
                     angle: signs.map(|st| signs.map(|sq| (st * ht + sq * angle_q).sin_cos())),
                     offset: signs.map(|sd| signs.map(|sq| sd * hd + sq * offset_q)),
-                }
+                };
+                (table, signed)
             })
-            .collect();
+            .unzip();
         let tool = [0, 1, 2].map(|axis| signs.map(|s| chain.tool.p[axis] + s * h[4 * n + axis]));
         let varied = (0..h.len()).filter(|&s| h[s] > 0.0).collect();
-        let varies = h.iter().map(|&h| -isize::from(h > 0.0)).collect();
         SetTable {
             h,
             varied,
-            varies,
             links,
+            signed,
             tool,
         }
     }
@@ -169,58 +199,66 @@ impl SetTable {
         }
     }
 
-    /// Sets lane `lane` to the chain perturbed by the signs of `slots` (as in [`Self::fill`]) and
-    /// lane `lane + 1` to its mirror, every sign flipped; `links` and `tools` are all the groups.
-    #[inline]
-    fn fill_pair<const N: usize>(
+    /// Sets the 12 worst-case lanes of this set, from lane `offset` (a multiple of [`BLOCK`]):
+    /// lane `offset + i` is the chain perturbed by `sign[s][i] hₛ` (0 where the source does not
+    /// vary). `links` and `tools` are all the groups.
+    #[inline(always)]
+    fn fill_signed<const N: usize>(
         &self,
-        slots: &[usize],
-        lane: usize,
+        sign: &[[f64; 12]],
+        offset: usize,
         links: &mut [LaneLink<N>],
         tools: &mut [LaneTool<N>],
     ) {
+        debug_assert!(offset.is_multiple_of(BLOCK) && N.is_multiple_of(BLOCK));
         let n = self.links.len();
-        let (g, l, m) = (lane / N, lane % N, lane % N + 1);
-        if m == N {
-            // The mirror starts the next group.
-            let (first, second) = links.split_at_mut((g + 1) * n);
-            let (t0, t1) = tools.split_at_mut(g + 1);
-            self.fill(|s| slots[s], l, &mut first[g * n..], &mut t0[g]);
-            self.fill(|s| 2 - slots[s], 0, &mut second[..n], &mut t1[0]);
-            return;
-        }
-        let at = |s: usize| slots[s];
-        for (j, (table, out)) in self
-            .links
-            .iter()
-            .zip(&mut links[g * n..(g + 1) * n])
-            .enumerate()
-        {
-            let (a, len, d, th, q) = (
-                at(4 * j),
-                at(4 * j + 1),
-                at(4 * j + 2),
-                at(4 * j + 3),
-                at(4 * n + 3 + j),
+        let sigma = |s: usize| -> [f64; 12] {
+            let v = if self.h[s] > 0.0 { 1.0 } else { 0.0 };
+            sign[s].map(|x| x * v)
+        };
+        // Lanes `offset + b·BLOCK ..` of the group that holds them, as a block index.
+        let at = |b: usize| ((offset + b * BLOCK) / N, (offset + b * BLOCK) % N);
+        for (j, link) in self.signed.iter().enumerate() {
+            let (sa, sl, sd, st, sq) = (
+                sigma(4 * j),
+                sigma(4 * j + 1),
+                sigma(4 * j + 2),
+                sigma(4 * j + 3),
+                sigma(4 * n + 3 + j),
             );
-            for (lane, (a, len, d, th, q)) in [
-                (l, (a, len, d, th, q)),
-                (m, (2 - a, 2 - len, 2 - d, 2 - th, 2 - q)),
-            ] {
-                let (sa, ca) = table.twist[a];
-                let (sdt, cdt) = table.angle[th][q];
-                out.sa[lane] = sa;
-                out.ca[lane] = ca;
-                out.a[lane] = table.a[len];
-                out.sdt[lane] = sdt;
-                out.cdt[lane] = cdt;
-                out.dd[lane] = table.offset[d][q];
+            let [t0, t1, t2, t3] = link.twist;
+            let [g0, g1, g2, g3] = link.angle;
+            let mut v = [[0.0f64; 12]; 6];
+            for i in 0..12 {
+                v[0][i] = t0 + sa[i] * t1;
+                v[1][i] = t2 - sa[i] * t3;
+                v[2][i] = link.a.0 + sl[i] * link.a.1;
+                v[3][i] = st[i] * g0 + sq[i] * g1;
+                v[4][i] = g2 - st[i] * sq[i] * g3;
+                v[5][i] = sd[i] * link.offset.0 + sq[i] * link.offset.1;
+            }
+            for b in 0..12 / BLOCK {
+                let (g, l) = at(b);
+                let out = &mut links[g * n + j];
+                let lanes = l..l + BLOCK;
+                let from = b * BLOCK..(b + 1) * BLOCK;
+                out.sa[lanes.clone()].copy_from_slice(&v[0][from.clone()]);
+                out.ca[lanes.clone()].copy_from_slice(&v[1][from.clone()]);
+                out.a[lanes.clone()].copy_from_slice(&v[2][from.clone()]);
+                out.sdt[lanes.clone()].copy_from_slice(&v[3][from.clone()]);
+                out.cdt[lanes.clone()].copy_from_slice(&v[4][from.clone()]);
+                out.dd[lanes].copy_from_slice(&v[5][from]);
             }
         }
-        for (axis, t) in tools[g].iter_mut().enumerate() {
-            let s = at(4 * n + axis);
-            t[l] = self.tool[axis][s];
-            t[m] = self.tool[axis][2 - s];
+        for k in 0..3 {
+            let s = 4 * n + k;
+            let (p, h) = (self.tool[k][1], self.h[s]);
+            let sk = sigma(s);
+            let values: [f64; 12] = std::array::from_fn(|i| p + sk[i] * h);
+            for b in 0..12 / BLOCK {
+                let (g, l) = at(b);
+                tools[g][k][l..l + BLOCK].copy_from_slice(&values[b * BLOCK..(b + 1) * BLOCK]);
+            }
         }
     }
 }
@@ -251,7 +289,12 @@ impl<'a> Nonlinear<'a> {
             })
             .collect();
         let mut offsets = Vec::with_capacity(sets.len());
-        let mut lanes = 1;
+        // Lane 0 is the nominal chain. The worst case fills its lanes in blocks, so its vertices
+        // start at the next block, after padding that repeats the nominal chain.
+        let mut lanes = match settings.measure {
+            Measure::WorstCase => BLOCK,
+            Measure::Paper | Measure::Rss => 1,
+        };
         for set in &sets {
             offsets.push(lanes);
             lanes += set.vertices(settings.measure);
@@ -294,13 +337,15 @@ impl<'a> Nonlinear<'a> {
     }
 
     /// Fills every lane whose chain does not depend on the pose: the nominal chain in lane 0 and
-    /// in the padding after the last vertex, and the paper and rss vertices.
+    /// in the padding before the first vertex and after the last, and the paper and rss
+    /// vertices.
     fn fill_fixed<const N: usize>(&self, links: &mut [LaneLink<N>], tools: &mut [LaneTool<N>]) {
         let n = self.chain.dof();
         // There may be no set at all (a problem whose every tolerance is exact has no groups to
         // rank), so the nominal lanes do not go through a set's tables.
         let exact = vec![0.0; source_count(n)];
-        for lane in (0..1).chain(self.lanes..tools.len() * N) {
+        let first = self.offsets.first().copied().unwrap_or(self.lanes);
+        for lane in (0..first).chain(self.lanes..tools.len() * N) {
             let g = lane / N;
             let l = &mut links[g * n..(g + 1) * n];
             as_built_lane(self.chain, &exact, lane % N, l, &mut tools[g]);
@@ -323,31 +368,31 @@ impl<'a> Nonlinear<'a> {
     }
 
     /// Fills the worst-case vertices of a pose: for axis `a` (position x, y, z, then orientation)
-    /// the signs of Jacobian row `a`, and their mirror. `signs` and `slots` are buffers of any
-    /// content, of one entry per source.
+    /// lane `2a` of each set perturbed by the signs of Jacobian row `a`, and lane `2a + 1` by
+    /// their mirror. `sign` is a buffer of any content, of one entry per source. Inlined into
+    /// the lane kernel, so that it is compiled with the kernel's instructions.
+    #[inline(always)]
     fn fill_signed<const N: usize>(
         &self,
         input: &PoseInput<'_>,
-        (signs, slots): (&mut [isize], &mut [usize]),
+        sign: &mut [[f64; 12]],
         links: &mut [LaneLink<N>],
         tools: &mut [LaneTool<N>],
     ) {
-        for axis in 0..6 {
-            let (rows, r) = match axis {
-                0..3 => (input.position, axis),
-                _ => (input.orientation, axis - 3),
-            };
-            // Column-major 3 × S: entry (r, s) at 3s + r. `t.copysign(j)`: a −0.0 entry gives −t.
-            for (sign, column) in signs.iter_mut().zip(rows.as_slice().chunks_exact(3)) {
-                *sign = if column[r].is_sign_negative() { -1 } else { 1 };
+        // Column-major 3 × S: entry (r, s) at 3s + r. `1.0.copysign(j)`: a −0.0 entry gives −1.
+        let rows = input.position.as_slice().chunks_exact(3);
+        let columns = rows.zip(input.orientation.as_slice().chunks_exact(3));
+        for (lanes, (p, o)) in sign.iter_mut().zip(columns) {
+            for r in 0..3 {
+                let (sp, so) = (1.0f64.copysign(p[r]), 1.0f64.copysign(o[r]));
+                lanes[2 * r] = sp;
+                lanes[2 * r + 1] = -sp;
+                lanes[2 * r + 6] = so;
+                lanes[2 * r + 7] = -so;
             }
-            for (set, &offset) in self.sets.iter().zip(&self.offsets) {
-                // The slot of +h·sign where the source varies, else of 0.
-                for ((slot, &sign), &varies) in slots.iter_mut().zip(&*signs).zip(&set.varies) {
-                    *slot = (1 + (sign & varies)) as usize;
-                }
-                set.fill_pair(slots, offset + 2 * axis, links, tools);
-            }
+        }
+        for (set, &offset) in self.sets.iter().zip(&self.offsets) {
+            set.fill_signed(sign, offset, links, tools);
         }
     }
 
@@ -425,14 +470,14 @@ impl Run<'_, '_> {
         let mut tools = vec![[[0.0; N]; 3]; groups];
         plan.fill_fixed(&mut links, &mut tools);
         let mut pose = vec![PoseLink::default(); n];
-        let (mut signs, mut slots) = (vec![0; source_count(n)], vec![1; source_count(n)]);
+        let mut sign = vec![[0.0; 12]; source_count(n)];
         let mut dev = vec![[[0.0; N]; 6]; groups];
         let mut out = vec![(0.0, 0.0); plan.sets.len()];
         let base = chain.base.r;
         while let Some(input) = self.poses.next_pose() {
             pose_links_into(chain, input.q, &mut pose);
             if plan.measure == Measure::WorstCase {
-                plan.fill_signed(&input, (&mut signs, &mut slots), &mut links, &mut tools);
+                plan.fill_signed(&input, &mut sign, &mut links, &mut tools);
             }
             let mut nominal = ToolPose {
                 r: [[0.0; 3]; 3],
