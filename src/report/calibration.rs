@@ -167,64 +167,43 @@ pub fn analysis_text(problem: &Problem, a: &CalibratedAnalysis, out: &mut String
     ) {
         row(out, "accuracy, orientation (residual)", x, y, au, angle);
     }
-    row(
-        out,
-        "static accuracy, position",
-        un.static_accuracy.max_linear.position,
-        ca.static_accuracy.max_linear.position,
-        lu,
-        length,
-    );
-    row(
-        out,
-        "repeatability, position",
-        un.repeatability.max_linear.position,
-        ca.repeatability.max_linear.position,
-        lu,
-        length,
-    );
-    row(
-        out,
-        "measurement noise, position",
-        0.0,
-        a.noise.largest.position,
-        lu,
-        length,
-    );
-    row(
-        out,
-        "  smallest over the poses",
-        0.0,
-        a.noise.smallest.position,
-        lu,
-        length,
-    );
-    row(
-        out,
-        "accuracy with noise, position",
-        un.accuracy.max_linear.position,
-        a.combined.position,
-        lu,
-        length,
-    );
+    for (name, x, y) in [
+        (
+            "static accuracy, position",
+            un.static_accuracy.max_linear.position,
+            ca.static_accuracy.max_linear.position,
+        ),
+        (
+            "repeatability, position",
+            un.repeatability.max_linear.position,
+            ca.repeatability.max_linear.position,
+        ),
+        ("measurement noise, position", 0.0, a.noise.largest.position),
+        ("  smallest over the poses", 0.0, a.noise.smallest.position),
+        (
+            "accuracy with noise, position",
+            un.accuracy.max_linear.position,
+            a.combined.position,
+        ),
+    ] {
+        row(out, name, x, y, lu, length);
+    }
     if let (Some(x), Some(y)) = (un.accuracy.max_linear.orientation, a.combined.orientation) {
-        row(
-            out,
-            "measurement noise, orientation",
-            0.0,
-            a.noise.largest.orientation,
-            au,
-            angle,
-        );
-        row(
-            out,
-            "  smallest over the poses",
-            0.0,
-            a.noise.smallest.orientation,
-            au,
-            angle,
-        );
-        row(out, "accuracy with noise, orientation", x, y, au, angle);
+        for (name, x, y) in [
+            (
+                "measurement noise, orientation",
+                0.0,
+                a.noise.largest.orientation,
+            ),
+            (
+                "  smallest over the poses",
+                0.0,
+                a.noise.smallest.orientation,
+            ),
+            ("accuracy with noise, orientation", x, y),
+        ] {
+            row(out, name, x, y, au, angle);
+        }
     }
     out.push_str(&format!(
         "  (measurement noise: the largest over the poses; with noise: each pose's residual and its own noise combined as the measure combines independent parts, summed for paper and worst-case, root-sum-square for rss, the largest over the poses; σ noise counts {NOISE_COVERAGE}σ in paper and worst-case)\n"
