@@ -13,13 +13,22 @@ fn sig(x: f64) -> String {
     format_sig(x, Sig::PERCENTILE)
 }
 
+/// What `write` writes of `report` in `units`, as one string.
+fn written(
+    write: fn(&MonteCarloReport, DisplayUnits, &mut dyn Write),
+    report: &MonteCarloReport,
+    units: DisplayUnits,
+) -> String {
+    let mut out = String::new();
+    write(report, units, &mut out);
+    out
+}
+
 /// The report as two tables (position, orientation) with one row per pose and one for all poses,
 /// each beside the linear worst-case bound and RSS prediction, then the within-target fraction.
 /// Values are in `units`.
 pub fn format_table(report: &MonteCarloReport, units: DisplayUnits) -> String {
-    let mut out = String::new();
-    write_table(report, units, &mut out);
-    out
+    written(write_table, report, units)
 }
 
 /// [`format_table`] written to `out` line by line (a report of a million poses need not be held
@@ -179,9 +188,7 @@ pub struct MonteCarloDocument {
 
 /// The report as JSON text (keys in alphabetical order, as every document of the command line).
 pub fn json(report: &MonteCarloReport, units: DisplayUnits) -> String {
-    let mut out = String::new();
-    write_json(report, units, &mut out);
-    out
+    written(write_json, report, units)
 }
 
 /// [`json`] written to `out` pose by pose: the same text, without the document of every pose
@@ -266,9 +273,7 @@ pub fn document(report: &MonteCarloReport, units: DisplayUnits) -> MonteCarloDoc
 /// One CSV row per pose: position and orientation statistics in display units, the linear
 /// predictions beside them, and the within-target fraction.
 pub fn csv(report: &MonteCarloReport, units: DisplayUnits) -> String {
-    let mut out = String::new();
-    write_csv(report, units, &mut out);
-    out
+    written(write_csv, report, units)
 }
 
 /// [`csv`] written to `out` row by row.
