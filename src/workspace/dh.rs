@@ -126,16 +126,7 @@ impl ChainModel for Chain {
                 column: 4 * n + 3 + j,
             })
             .collect();
-        for joint in &joints {
-            sources.push(at(
-                joint.stage,
-                match joint.kind {
-                    JointKind::Revolute => MotionKind::Rotation,
-                    JointKind::Prismatic => MotionKind::Translation,
-                },
-            ));
-        }
-        MotionTable { sources, joints }
+        MotionTable::with_resolutions(sources, joints)
     }
 
     fn jacobian_enclosure(&self, lo: &[f64], hi: &[f64]) -> IntervalJacobian {

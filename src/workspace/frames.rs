@@ -116,13 +116,7 @@ impl ChainModel for FrameChain {
             }
             if joint.motion.is_moving() {
                 let k = kind(&joint.motion);
-                sources.push(at(
-                    3 * j + 2,
-                    match k {
-                        JointKind::Revolute => MotionKind::Rotation,
-                        JointKind::Prismatic => MotionKind::Translation,
-                    },
-                ));
+                sources.push(at(3 * j + 2, MotionKind::of_joint(k)));
                 joints.push(JointMotion {
                     stage: 3 * j + 2,
                     kind: k,
@@ -137,16 +131,7 @@ impl ChainModel for FrameChain {
         for (k, joint) in joints.iter_mut().enumerate() {
             joint.column = first_resolution + k;
         }
-        for joint in &joints {
-            sources.push(at(
-                joint.stage,
-                match joint.kind {
-                    JointKind::Revolute => MotionKind::Rotation,
-                    JointKind::Prismatic => MotionKind::Translation,
-                },
-            ));
-        }
-        MotionTable { sources, joints }
+        MotionTable::with_resolutions(sources, joints)
     }
 
     fn jacobian_enclosure(&self, lo: &[f64], hi: &[f64]) -> IntervalJacobian {

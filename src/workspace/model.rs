@@ -24,6 +24,16 @@ pub enum MotionKind {
     Translation,
 }
 
+impl MotionKind {
+    /// The motion of a joint of `kind`: a revolute joint rotates, a prismatic one translates.
+    pub fn of_joint(kind: JointKind) -> MotionKind {
+        match kind {
+            JointKind::Revolute => MotionKind::Rotation,
+            JointKind::Prismatic => MotionKind::Translation,
+        }
+    }
+}
+
 /// One source's elementary motion and where in the transform product it acts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct SourceMotion {
@@ -54,6 +64,18 @@ pub struct MotionTable {
     pub sources: Vec<SourceMotion>,
     /// One per joint, base to tool.
     pub joints: Vec<JointMotion>,
+}
+
+impl MotionTable {
+    /// The table of `sources`, every source before the joint resolutions, then one resolution
+    /// per joint of `joints`: the joint's own motion at its stage.
+    pub fn with_resolutions(mut sources: Vec<SourceMotion>, joints: Vec<JointMotion>) -> Self {
+        sources.extend(joints.iter().map(|joint| SourceMotion {
+            stage: joint.stage,
+            kind: MotionKind::of_joint(joint.kind),
+        }));
+        MotionTable { sources, joints }
+    }
 }
 
 /// A 6 × S interval matrix: an enclosure of the parameter Jacobian over a set of poses, column by
