@@ -46,13 +46,10 @@ pub(crate) struct BoxDomain<'a> {
 
 impl<'a> BoxDomain<'a> {
     pub(crate) fn new(region: &'a JointBox) -> Self {
-        let widths = region
-            .lo()
-            .iter()
-            .zip(region.hi())
-            .map(|(a, b)| b - a)
-            .collect();
-        BoxDomain { region, widths }
+        BoxDomain {
+            region,
+            widths: region.widths(),
+        }
     }
 }
 

@@ -252,17 +252,11 @@ impl<'a, M: ChainModel> BranchAndBound<'a, M> {
         best_pose: Vec<f64>,
         started: Instant,
     ) -> Self {
-        let root_widths = root
-            .lo()
-            .iter()
-            .zip(root.hi())
-            .map(|(a, b)| b - a)
-            .collect();
         let mut bb = BranchAndBound {
             model,
             objective,
             root,
-            root_widths,
+            root_widths: root.widths(),
             table: model.motions(),
             options,
             queue: BinaryHeap::new(),

@@ -96,6 +96,11 @@ impl JointBox {
             .collect()
     }
 
+    /// The width `hi − lo` of each joint's range.
+    pub fn widths(&self) -> Vec<f64> {
+        self.lo.iter().zip(&self.hi).map(|(a, b)| b - a).collect()
+    }
+
     /// Whether `q` lies in the box.
     pub fn contains(&self, q: &[f64]) -> bool {
         q.iter()
