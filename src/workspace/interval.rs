@@ -182,40 +182,31 @@ impl Interval {
 
     /// `{sin x}`.
     pub fn sin(self) -> Interval {
-        use std::f64::consts::{FRAC_PI_2, TAU};
-        // A width of a turn or more (or NaN) reaches every value.
-        if (self.hi - self.lo).partial_cmp(&TAU) != Some(std::cmp::Ordering::Less) {
-            return Interval { lo: -1.0, hi: 1.0 };
-        }
-        let (a, b) = (self.lo.sin(), self.hi.sin());
-        let mut lo = down(down(a.min(b)));
-        let mut hi = up(up(a.max(b)));
-        if hits_grid(self.lo, self.hi, FRAC_PI_2, TAU) {
-            hi = 1.0;
-        }
-        if hits_grid(self.lo, self.hi, -FRAC_PI_2, TAU) {
-            lo = -1.0;
-        }
-        Interval {
-            lo: lo.max(-1.0),
-            hi: hi.min(1.0),
-        }
+        use std::f64::consts::FRAC_PI_2;
+        self.periodic(f64::sin, FRAC_PI_2, -FRAC_PI_2)
     }
 
     /// `{cos x}`.
     pub fn cos(self) -> Interval {
-        use std::f64::consts::{PI, TAU};
+        self.periodic(f64::cos, 0.0, std::f64::consts::PI)
+    }
+
+    /// `{f x}` for `f` of period 2π with values in `[−1, 1]`, its maxima of 1 at `peak + 2πk`
+    /// and its minima of −1 at `trough + 2πk`, monotone between them (sine and cosine).
+    #[inline]
+    fn periodic(self, f: fn(f64) -> f64, peak: f64, trough: f64) -> Interval {
+        use std::f64::consts::TAU;
         // A width of a turn or more (or NaN) reaches every value.
         if (self.hi - self.lo).partial_cmp(&TAU) != Some(std::cmp::Ordering::Less) {
             return Interval { lo: -1.0, hi: 1.0 };
         }
-        let (a, b) = (self.lo.cos(), self.hi.cos());
+        let (a, b) = (f(self.lo), f(self.hi));
         let mut lo = down(down(a.min(b)));
         let mut hi = up(up(a.max(b)));
-        if hits_grid(self.lo, self.hi, 0.0, TAU) {
+        if hits_grid(self.lo, self.hi, peak, TAU) {
             hi = 1.0;
         }
-        if hits_grid(self.lo, self.hi, PI, TAU) {
+        if hits_grid(self.lo, self.hi, trough, TAU) {
             lo = -1.0;
         }
         Interval {
