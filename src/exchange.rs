@@ -323,7 +323,7 @@ pub fn allocate(problem: &Problem, options: &AllocateOptions) -> Result<RegionAl
     let mut seeds: Vec<Vec<f64>> = Vec::new();
     let mut rounds = Vec::new();
     let mut pose_set_cost = None;
-    loop {
+    let (allocation, survey, converged) = loop {
         let allocation = allocate::solve(&current, options)?;
         if rounds.is_empty() {
             pose_set_cost = allocation.total_cost;
@@ -336,17 +336,7 @@ pub fn allocate(problem: &Problem, options: &AllocateOptions) -> Result<RegionAl
                 worst_ratio: None,
                 added: 0,
             });
-            return Ok(RegionAllocation {
-                allocation,
-                region: RegionOutcome {
-                    problem: current,
-                    pose_set_cost,
-                    rounds,
-                    survey: None,
-                    converged: false,
-                    tolerance: spec.tolerance,
-                },
-            });
+            break (allocation, None, false);
         }
         let survey_with = |certificate: bool| {
             survey_prepared(
@@ -391,19 +381,20 @@ pub fn allocate(problem: &Problem, options: &AllocateOptions) -> Result<RegionAl
             } else {
                 survey
             };
-            return Ok(RegionAllocation {
-                allocation,
-                region: RegionOutcome {
-                    problem: current,
-                    pose_set_cost,
-                    rounds,
-                    survey: Some(survey),
-                    converged,
-                    tolerance: spec.tolerance,
-                },
-            });
+            break (allocation, Some(survey), converged);
         }
         current = current.with_poses_added(&found);
         seeds.extend(found);
-    }
+    };
+    Ok(RegionAllocation {
+        allocation,
+        region: RegionOutcome {
+            problem: current,
+            pose_set_cost,
+            rounds,
+            survey,
+            converged,
+            tolerance: spec.tolerance,
+        },
+    })
 }
