@@ -55,17 +55,13 @@ pub(super) fn workspace(
         (joints, None) => Region::Joints(joint_box(ctx, joints.as_ref(), raw.span(), chain)?),
     };
     let tolerance = match &w.tolerance {
-        Some(t) => {
-            let v = *t.get_ref();
-            if !(0.0..=0.1).contains(&v) {
-                return Err(ctx.at(
-                    t.span(),
-                    "workspace.tolerance",
-                    format!("expected a relative margin from 0 to 0.1, found {v}"),
-                ));
-            }
-            v
-        }
+        Some(t) => number(
+            ctx,
+            t,
+            "workspace.tolerance",
+            |v| (0.0..=0.1).contains(&v),
+            "a relative margin from 0 to 0.1",
+        )?,
         None => DEFAULT_TOLERANCE,
     };
     let max_rounds = match &w.max_rounds {
@@ -118,28 +114,25 @@ pub(super) fn workspace(
                 ..BoundOptions::default()
             };
             if let Some(g) = &c.gap {
-                let v = *g.get_ref();
-                if !(v > 0.0 && v <= 1.0) {
-                    return Err(ctx.at(
-                        g.span(),
-                        "workspace.certify.gap",
-                        format!("expected a relative gap above 0 and at most 1, found {v}"),
-                    ));
-                }
-                o.gap = v;
+                o.gap = number(
+                    ctx,
+                    g,
+                    "workspace.certify.gap",
+                    |v| v > 0.0 && v <= 1.0,
+                    "a relative gap above 0 and at most 1",
+                )?;
             }
             if let Some(b) = &c.max_boxes {
                 o.max_boxes = count(ctx, b, "workspace.certify.max_boxes", 1..=100_000_000)?;
             }
             if let Some(t) = &c.max_seconds {
-                let v = *t.get_ref();
-                if !(v > 0.0 && v <= 86_400.0) {
-                    return Err(ctx.at(
-                        t.span(),
-                        "workspace.certify.max_seconds",
-                        format!("expected a time above 0 and at most 86400 s, found {v}"),
-                    ));
-                }
+                let v = number(
+                    ctx,
+                    t,
+                    "workspace.certify.max_seconds",
+                    |v| v > 0.0 && v <= 86_400.0,
+                    "a time above 0 and at most 86400 s",
+                )?;
                 o.max_time = Duration::from_secs_f64(v);
             }
             Some(o)
@@ -175,6 +168,22 @@ fn count(
                 range.end()
             ),
         )),
+    }
+}
+
+/// A number option that `valid` accepts; else an error that expected `what`.
+fn number(
+    ctx: &Ctx<'_>,
+    v: &Spanned<f64>,
+    key: &str,
+    valid: impl Fn(f64) -> bool,
+    what: &str,
+) -> Result<f64, Error> {
+    let x = *v.get_ref();
+    if valid(x) {
+        Ok(x)
+    } else {
+        Err(ctx.at(v.span(), key, format!("expected {what}, found {x}")))
     }
 }
 
