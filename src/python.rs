@@ -389,6 +389,19 @@ fn resolve_distribution(
     Distribution::resolve(kind, k, file).map_err(PyValueError::new_err)
 }
 
+/// The measure of `measure` and the distribution of `dist` and `k`, each else the file's.
+fn resolve_settings(
+    problem: &Problem,
+    measure: Option<&str>,
+    dist: Option<&str>,
+    k: Option<f64>,
+) -> PyResult<Settings> {
+    Ok(Settings {
+        measure: measure.map_or(Ok(problem.analysis().measure), parse_measure)?,
+        distribution: resolve_distribution(dist, k, problem.analysis().distribution)?,
+    })
+}
+
 /// A document as the CLI writes it, on one line (keys in alphabetical order).
 fn compact(document: &impl serde::Serialize) -> String {
     serde_json::to_value(document)
@@ -408,10 +421,7 @@ fn py_analyze(
     workspace: bool,
 ) -> PyResult<String> {
     let p = &problem.inner;
-    let settings = Settings {
-        measure: measure.map_or(Ok(p.analysis().measure), parse_measure)?,
-        distribution: resolve_distribution(dist, k, p.analysis().distribution)?,
-    };
+    let settings = resolve_settings(p, measure, dist, k)?;
     run(py, || {
         let survey = workspace
             .then(|| exchange::survey(p, settings))
@@ -701,10 +711,7 @@ fn py_errors(
     k: Option<f64>,
 ) -> PyResult<Vec<f64>> {
     let p = &problem.inner;
-    let settings = Settings {
-        measure: measure.map_or(Ok(p.analysis().measure), parse_measure)?,
-        distribution: resolve_distribution(dist, k, p.analysis().distribution)?,
-    };
+    let settings = resolve_settings(p, measure, dist, k)?;
     let q = joints_to_si(p, &q);
     let units = p.units();
     run(py, || {
@@ -833,10 +840,7 @@ fn py_worst_pose(
     seed: u32,
 ) -> PyResult<(f64, Vec<f64>, Vec<(f64, Vec<f64>)>, usize, usize)> {
     let p = &problem.inner;
-    let settings = Settings {
-        measure: measure.map_or(Ok(p.analysis().measure), parse_measure)?,
-        distribution: resolve_distribution(dist, k, p.analysis().distribution)?,
-    };
+    let settings = resolve_settings(p, measure, dist, k)?;
     let target = match target {
         "position" => Target::Position,
         "orientation" => Target::Orientation,
