@@ -35,6 +35,19 @@ fn statics(chain: &Chain) -> Vec<usize> {
         .collect()
 }
 
+/// The linear calibration of the `calibrated` sources of `chain` from exact tool positions at
+/// `poses`.
+fn from_positions(chain: &Chain, poses: &[Vec<f64>], calibrated: &[usize]) -> LinearCalibration {
+    LinearCalibration::new(
+        chain,
+        &refs(poses),
+        calibrated,
+        Measured::Position,
+        Noise::NONE,
+        DEFAULT_RANK_TOLERANCE,
+    )
+}
+
 fn group(chain: &Chain, g: Group) -> Vec<usize> {
     sources(chain)
         .iter()
@@ -96,14 +109,7 @@ fn calibrating_offsets_leaves_the_part_outside_their_span() {
     let chain = arm();
     let cal_poses = random_poses(12, 3);
     let theta = group(&chain, Group::Theta);
-    let cal = LinearCalibration::new(
-        &chain,
-        &refs(&cal_poses),
-        &theta,
-        Measured::Position,
-        Noise::NONE,
-        DEFAULT_RANK_TOLERANCE,
-    );
+    let cal = from_positions(&chain, &cal_poses, &theta);
     assert_eq!(cal.identification.rank, 6);
     let s = cal.gain().ncols();
     let m = 3 * cal_poses.len();
@@ -226,14 +232,7 @@ fn dependent_calibrated_sources_are_reported() {
     let names: Vec<String> = sources(&chain).into_iter().map(|s| s.name).collect();
     let d6 = names.iter().position(|n| n == "d6").unwrap();
     let tz = names.iter().position(|n| n == "tool_z").unwrap();
-    let cal = LinearCalibration::new(
-        &chain,
-        &refs(&random_poses(10, 8)),
-        &[d6, tz],
-        Measured::Position,
-        Noise::NONE,
-        DEFAULT_RANK_TOLERANCE,
-    );
+    let cal = from_positions(&chain, &random_poses(10, 8), &[d6, tz]);
     let id = &cal.identification;
     assert_eq!((id.rank, id.calibrated), (1, 2));
     assert_eq!(id.unidentifiable.len(), 1);
@@ -274,26 +273,12 @@ fn nonlinear_identification_matches_the_linear_model_for_small_errors() {
     let chain = arm();
     let cal_poses = random_poses(30, 12);
     let calibrated = statics(&chain);
-    let cal = LinearCalibration::new(
-        &chain,
-        &refs(&cal_poses),
-        &calibrated,
-        Measured::Position,
-        Noise::NONE,
-        DEFAULT_RANK_TOLERANCE,
-    );
+    let cal = from_positions(&chain, &cal_poses, &calibrated);
     let ident = Identifier::new(&chain, &cal, &refs(&cal_poses));
     let s = crate::error_model::source_count(6);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(13);
     let theta = group(&chain, Group::Theta);
-    let only_theta = LinearCalibration::new(
-        &chain,
-        &refs(&cal_poses),
-        &theta,
-        Measured::Position,
-        Noise::NONE,
-        DEFAULT_RANK_TOLERANCE,
-    );
+    let only_theta = from_positions(&chain, &cal_poses, &theta);
     let ident_theta = Identifier::new(&chain, &only_theta, &refs(&cal_poses));
     for (c, id) in [(&cal, &ident), (&only_theta, &ident_theta)] {
         for _ in 0..3 {
@@ -340,14 +325,7 @@ fn a_source_the_measurements_cannot_see_is_unidentifiable() {
     let mut chain = puma560();
     chain.tool.p = Vector3::new(0.0, 0.0, 0.1);
     let theta = group(&chain, Group::Theta);
-    let cal = LinearCalibration::new(
-        &chain,
-        &refs(&random_poses(20, 15)),
-        &theta,
-        Measured::Position,
-        Noise::NONE,
-        DEFAULT_RANK_TOLERANCE,
-    );
+    let cal = from_positions(&chain, &random_poses(20, 15), &theta);
     let id = &cal.identification;
     assert_eq!(id.rank, 5);
     assert_eq!(id.unidentifiable.len(), 1);
