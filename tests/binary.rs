@@ -25,6 +25,13 @@ pub fn stderr(out: &Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
+/// Asserts the run was refused with exit code 2 (bad input or I/O) and said `words` on standard
+/// error.
+pub fn assert_refused(out: &Output, words: &str) {
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(out));
+    assert!(stderr(out).contains(words), "{}", stderr(out));
+}
+
 /// The text of [`STACKUP`] with a target of 0.001 mm, which the fixed bearing tolerance alone
 /// (0.012 mm, sensitivity 1) exceeds: infeasible.
 pub fn infeasible_stackup() -> String {
@@ -48,6 +55,12 @@ impl Folder {
     }
     pub fn file(&self, name: &str) -> PathBuf {
         self.0.join(name)
+    }
+    /// The file `name` written with `contents`.
+    pub fn write(&self, name: &str, contents: impl AsRef<[u8]>) -> PathBuf {
+        let path = self.file(name);
+        std::fs::write(&path, contents).unwrap();
+        path
     }
     /// Every file in the folder, sorted.
     pub fn listing(&self) -> Vec<String> {

@@ -1,7 +1,8 @@
 //! `[calibration]`: every bad key an input error at its line, the calibrated workflows through
 //! the library and the binary, and the nonlinear simulation against the linear model.
 
-use crate::binary::{Folder, stderr, tolalloc};
+use crate::binary::{Folder, assert_refused, stderr, tolalloc};
+use crate::problem_files::{self, line_of};
 use tolalloc::calibrated::{self, CandidateSource};
 use tolalloc::calibration::poses::Criterion;
 use tolalloc::measures::{Distribution, Measure, Settings};
@@ -65,34 +66,12 @@ fn problem(text: &str) -> Result<Problem, Error> {
     Problem::from_toml_str(text, "test.toml")
 }
 
-fn line_of(text: &str, needle: &str) -> usize {
-    1 + text
-        .lines()
-        .position(|l| l.contains(needle))
-        .unwrap_or_else(|| panic!("{needle:?} not in the text"))
-}
-
 /// `ARM` + `CALIBRATION` with `from` replaced by `to` must fail at the line of `needle`, under
 /// `key`, with every one of `words`, exit code 2.
 fn assert_error(from: &str, to: &str, needle: &str, key: &str, words: &[&str]) {
     assert!(CALIBRATION.contains(from), "{from:?}");
     let text = format!("{ARM}{}", CALIBRATION.replacen(from, to, 1));
-    let e = match problem(&text) {
-        Err(Error::Input(e)) => e,
-        Err(e) => panic!("not an input error: {e}"),
-        Ok(_) => panic!("accepted:\n{text}"),
-    };
-    let line = line_of(&text, needle);
-    assert_eq!(e.line, Some(line), "{key}: {e}");
-    assert_eq!(e.key.as_deref(), Some(key), "{e}");
-    assert!(
-        e.to_string().starts_with(&format!("test.toml:{line}:")),
-        "{e}"
-    );
-    for w in words {
-        assert!(e.message.contains(w), "{w:?} not in {e}");
-    }
-    assert_eq!(Error::Input(e).exit_code(), 2);
+    problem_files::assert_error(&text, needle, key, words);
 }
 
 #[test]
@@ -351,18 +330,24 @@ fn simulated_calibration_agrees_with_the_linear_model_at_small_tolerances() {
     assert!(r.position.max < 1e-2 * one.position.max);
 }
 
+/// A request to allocate and confirm the design by a simulation of `samples` robots (seed
+/// `seed`, the problem's distribution).
+fn simulated(samples: u64, seed: u64) -> tolalloc::workflow::Request {
+    tolalloc::workflow::Request {
+        simulation: Some(tolalloc::workflow::Simulation {
+            samples,
+            seed,
+            distribution: None,
+        }),
+        ..Default::default()
+    }
+}
+
 /// The bundled files: the same target, cheaper with each calibration, each confirmed by the
 /// simulated calibration within its target.
 #[test]
 fn bundled_calibrations_save_cost_and_pass_their_simulation() {
-    let request = tolalloc::workflow::Request {
-        simulation: Some(tolalloc::workflow::Simulation {
-            samples: 300,
-            seed: 1,
-            distribution: None,
-        }),
-        ..Default::default()
-    };
+    let request = simulated(300, 1);
     let none = Problem::from_path(NONE).unwrap();
     let reference =
         tolalloc::workflow::allocate(&none, &Default::default(), Default::default()).unwrap();
@@ -407,14 +392,7 @@ fn the_simulated_check_never_passes_a_design_that_misses() {
         )
         .replace("target = \"0.5 mm\"", "target = \"0.35 mm\"");
     let wide = Problem::from_toml_str(&text, "wide.toml").unwrap();
-    let request = tolalloc::workflow::Request {
-        simulation: Some(tolalloc::workflow::Simulation {
-            samples: 200,
-            seed: 2,
-            distribution: None,
-        }),
-        ..Default::default()
-    };
+    let request = simulated(200, 2);
     let o = calibrated::allocate(&wide, &request).unwrap();
     let last = o.rounds.last().unwrap();
     match o.exit_code() {
@@ -545,14 +523,12 @@ fn binary_exit_codes_and_outputs() {
     let out = tolalloc(&["calibration-poses", THETA, "--count", "500"]);
     assert_eq!(out.status.code(), Some(64), "{}", stderr(&out));
     let out = tolalloc(&["calibration-poses", NONE, "--count", "5"]);
-    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
-    assert!(stderr(&out).contains("calibration"));
+    assert_refused(&out, "calibration");
 
     // Noise that alone exceeds the target: the target is infeasible (exit 3), and the report
     // names the pose, its index and the figures in display units.
     let loud = original.replace("position = \"0.01 mm\"", "position = \"1 mm\"");
-    let file = dir.file("loud.toml");
-    std::fs::write(&file, loud).unwrap();
+    let file = dir.write("loud.toml", loud);
     let out = tolalloc(&["allocate", file.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(3), "{}", stderr(&out));
     let text = String::from_utf8_lossy(&out.stdout);

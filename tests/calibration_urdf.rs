@@ -316,8 +316,7 @@ fn the_bundled_urdf_calibration_allocates_and_passes_its_simulation() {
     assert_eq!(cal["monte_carlo"]["within_target"], 1.0);
 
     let dir = Folder::new("ur5e-calibrated");
-    let allocation = dir.file("allocation.json");
-    std::fs::write(&allocation, text).unwrap();
+    let allocation = dir.write("allocation.json", text);
     let (mc, _) = json(&[
         "verify",
         BUNDLED,

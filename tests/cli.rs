@@ -1,6 +1,8 @@
 //! The real binary on the bundled problem files, compared with the paper's numbers.
 
-use crate::binary::{PUMA560, PUMA560_ALLOC, STACKUP, infeasible_stackup, tolalloc};
+use crate::binary::{
+    PUMA560, PUMA560_ALLOC, STACKUP, assert_refused, infeasible_stackup, tolalloc,
+};
 use serde_json::Value;
 
 fn json(args: &[&str]) -> Value {
@@ -104,8 +106,7 @@ fn usage_errors_exit_64_and_missing_files_exit_2() {
         Some(64)
     );
     let out = tolalloc(&["analyze", "problems/no_such_file.toml"]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("no_such_file.toml"));
+    assert_refused(&out, "no_such_file.toml");
     assert_eq!(tolalloc(&["--help"]).status.code(), Some(0));
     // A coverage factor must be positive: a usage error, named.
     let out = tolalloc(&["analyze", PUMA560, "--measure", "rss", "--k=0"]);
@@ -189,8 +190,7 @@ fn allocate_meets_the_target_and_feeds_back_into_analyze() {
 fn allocate_with_verify_adds_the_monte_carlo() {
     // A linear model has no kinematics to simulate: said before anything is solved.
     let out = tolalloc(&["allocate", STACKUP, "--verify", "1000"]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("kinematic chain"));
+    assert_refused(&out, "kinematic chain");
     let doc = json(&[
         "allocate",
         "problems/ur5_alloc.toml",
@@ -214,8 +214,7 @@ fn infeasible_target_exits_3_with_a_diagnosis() {
 #[test]
 fn allocate_without_an_allocation_section_is_bad_input() {
     let out = tolalloc(&["allocate", PUMA560]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("[allocation]"));
+    assert_refused(&out, "[allocation]");
 }
 
 #[test]

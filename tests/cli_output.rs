@@ -2,7 +2,7 @@
 //! failed run that keeps an earlier result, counts that must be positive, a closed stderr.
 
 use crate::binary::{
-    Folder, PUMA560, PUMA560_ALLOC, STACKUP, infeasible_stackup, stderr, tolalloc,
+    Folder, PUMA560, PUMA560_ALLOC, STACKUP, assert_refused, infeasible_stackup, stderr, tolalloc,
 };
 use std::process::{Command, Stdio};
 
@@ -29,8 +29,7 @@ fn an_infeasible_run_keeps_the_earlier_result() {
     let out_path = dir.file("alloc.json");
     let o = out_path.to_str().unwrap();
     std::fs::write(&out_path, "earlier good result\n").unwrap();
-    let tight = dir.file("tight.toml");
-    std::fs::write(&tight, infeasible_stackup()).unwrap();
+    let tight = dir.write("tight.toml", infeasible_stackup());
     let run = tolalloc(&["allocate", tight.to_str().unwrap(), "--out", o]);
     assert_eq!(run.status.code(), Some(3));
     assert_eq!(
@@ -65,8 +64,7 @@ fn an_unwritable_destination_fails_before_the_solve() {
         "--out",
         "no/such/folder/alloc.json",
     ]);
-    assert_eq!(run.status.code(), Some(2));
-    assert!(stderr(&run).contains("no/such/folder"), "{}", stderr(&run));
+    assert_refused(&run, "no/such/folder");
     assert!(run.stdout.is_empty(), "nothing was solved");
 }
 
@@ -75,8 +73,7 @@ fn an_unwritable_destination_fails_before_the_solve() {
 fn out_keeps_the_permissions_of_the_file_and_follows_a_link() {
     use std::os::unix::fs::{PermissionsExt, symlink};
     let dir = Folder::new("out-mode");
-    let real = dir.file("real.txt");
-    std::fs::write(&real, "earlier\n").unwrap();
+    let real = dir.write("real.txt", "earlier\n");
     std::fs::set_permissions(&real, std::fs::Permissions::from_mode(0o640)).unwrap();
     let link = dir.file("link.txt");
     symlink("real.txt", &link).unwrap();
@@ -136,12 +133,7 @@ fn unreadable_files_are_named_in_words() {
     assert!(e.contains("missing.toml: no such file or folder"), "{e}");
     assert!(!e.contains("os error"), "{e}");
     let run = tolalloc(&["analyze", dir.file("").to_str().unwrap()]);
-    assert_eq!(run.status.code(), Some(2));
-    assert!(
-        stderr(&run).contains("it is a folder, not a file"),
-        "{}",
-        stderr(&run)
-    );
+    assert_refused(&run, "it is a folder, not a file");
 }
 
 #[test]
@@ -170,8 +162,7 @@ fn a_tolerance_file_that_is_not_json_is_named_with_its_position() {
         ),
     ];
     for (name, bytes, expected) in cases {
-        let path = dir.file(name);
-        std::fs::write(&path, bytes).unwrap();
+        let path = dir.write(name, bytes);
         let run = tolalloc(&[
             "analyze",
             PUMA560_ALLOC,
@@ -223,8 +214,7 @@ fn a_long_message_to_a_closed_stderr_does_not_panic() {
     // An unknown key 70,000 characters long: the message quotes it, more than a pipe holds, so
     // writing it to a pipe whose reader has gone fails (EPIPE) whatever the timing.
     let dir = Folder::new("closed-stderr");
-    let problem = dir.file("long.toml");
-    std::fs::write(&problem, format!("{} = 1\n", "k".repeat(70_000))).unwrap();
+    let problem = dir.write("long.toml", format!("{} = 1\n", "k".repeat(70_000)));
     let mut child = Command::new(env!("CARGO_BIN_EXE_tolalloc"))
         .arg("analyze")
         .arg(&problem)
@@ -248,20 +238,13 @@ fn pareto_targets_within_the_computable_range() {
 fn tolerances_of_an_unsolved_or_foreign_allocation_are_refused() {
     let dir = Folder::new("readback");
     // An infeasible allocation of the stack-up: its tolerances are the lower bounds, no design.
-    let tight = dir.file("tight.toml");
-    std::fs::write(&tight, infeasible_stackup()).unwrap();
+    let tight = dir.write("tight.toml", infeasible_stackup());
     let run = tolalloc(&["allocate", tight.to_str().unwrap(), "--format", "json"]);
     assert_eq!(run.status.code(), Some(3));
-    let infeasible = dir.file("infeasible.json");
-    std::fs::write(&infeasible, &run.stdout).unwrap();
+    let infeasible = dir.write("infeasible.json", &run.stdout);
     let inf = infeasible.to_str().unwrap();
     let refused = tolalloc(&["analyze", tight.to_str().unwrap(), "--tolerances", inf]);
-    assert_eq!(refused.status.code(), Some(2));
-    assert!(
-        stderr(&refused).contains("infeasible, not solved"),
-        "{}",
-        stderr(&refused)
-    );
+    assert_refused(&refused, "infeasible, not solved");
     let forced = tolalloc(&[
         "analyze",
         tight.to_str().unwrap(),
@@ -274,8 +257,7 @@ fn tolerances_of_an_unsolved_or_foreign_allocation_are_refused() {
     // A solved allocation of the PUMA given to another robot's file with the same sources.
     let run = tolalloc(&["allocate", PUMA560_ALLOC, "--format", "json"]);
     assert_eq!(run.status.code(), Some(0));
-    let puma = dir.file("puma.json");
-    std::fs::write(&puma, &run.stdout).unwrap();
+    let puma = dir.write("puma.json", &run.stdout);
     let other = dir.file("other.toml");
     let text = std::fs::read_to_string(PUMA560_ALLOC)
         .unwrap()
@@ -289,33 +271,18 @@ fn tolerances_of_an_unsolved_or_foreign_allocation_are_refused() {
         "--samples",
         "10",
     ]);
-    assert_eq!(refused.status.code(), Some(2));
-    assert!(
-        stderr(&refused).contains("made for problem"),
-        "{}",
-        stderr(&refused)
-    );
+    assert_refused(&refused, "made for problem");
 }
 
 #[test]
 fn messages_about_the_wrong_kind_of_problem_name_the_file() {
     let run = tolalloc(&["allocate", PUMA560]);
-    assert_eq!(run.status.code(), Some(2));
-    assert!(
-        stderr(&run).contains("problems/puma560.toml: allocation: "),
-        "{}",
-        stderr(&run)
-    );
+    assert_refused(&run, "problems/puma560.toml: allocation: ");
     for args in [
         &["verify", STACKUP, "--samples", "10"][..],
         &["allocate", STACKUP, "--verify", "10"],
     ] {
         let run = tolalloc(args);
-        assert_eq!(run.status.code(), Some(2), "{args:?}");
-        assert!(
-            stderr(&run).contains("problems/stackup.toml: linear: "),
-            "{}",
-            stderr(&run)
-        );
+        assert_refused(&run, "problems/stackup.toml: linear: ");
     }
 }

@@ -142,7 +142,7 @@ joint_resolution = "0.005 deg"
 "#;
 
 /// 1-based number of the first line of `text` that contains `needle`.
-fn line_of(text: &str, needle: &str) -> usize {
+pub fn line_of(text: &str, needle: &str) -> usize {
     1 + text
         .lines()
         .position(|l| l.contains(needle))
@@ -163,7 +163,7 @@ fn input_error(text: &str) -> tolalloc::InputError {
 
 /// Asserts the error of `text` is at the line containing `needle`, under `key`, and that its
 /// message contains every one of `words`.
-fn assert_error(text: &str, needle: &str, key: &str, words: &[&str]) {
+pub fn assert_error(text: &str, needle: &str, key: &str, words: &[&str]) {
     let e = input_error(text);
     let line = line_of(text, needle);
     assert_eq!(e.line, Some(line), "{key} at {needle:?}: {e}");

@@ -54,8 +54,7 @@ fn json_of(out: &std::process::Output) -> Value {
 
 /// The worst-case position accuracy (mm) of `tolerances` at 20,000 random poses.
 fn dense_accuracy(dir: &Folder, tolerances: &str) -> f64 {
-    let file = dir.file("dense.toml");
-    std::fs::write(&file, dense(20_000)).unwrap();
+    let file = dir.write("dense.toml", dense(20_000));
     let out = tolalloc(&[
         "analyze",
         file.to_str().unwrap(),
@@ -72,8 +71,7 @@ fn dense_accuracy(dir: &Folder, tolerances: &str) -> f64 {
 #[test]
 fn an_allocation_over_the_joint_box_holds_at_poses_it_never_saw() {
     let dir = Folder::new("workspace-joint-box");
-    let problem = dir.file("planar.toml");
-    std::fs::write(&problem, PLANAR).unwrap();
+    let problem = dir.write("planar.toml", PLANAR);
     let problem = problem.to_str().unwrap();
     let (region, alone) = (dir.file("region.json"), dir.file("alone.json"));
     let (region, alone) = (region.to_str().unwrap(), alone.to_str().unwrap());
@@ -120,8 +118,7 @@ fn an_allocation_over_the_joint_box_holds_at_poses_it_never_saw() {
 #[test]
 fn analyze_workspace_reports_the_region_and_its_coverage() {
     let dir = Folder::new("workspace-analyze");
-    let problem = dir.file("planar.toml");
-    std::fs::write(&problem, PLANAR).unwrap();
+    let problem = dir.write("planar.toml", PLANAR);
     let problem = problem.to_str().unwrap();
     let out = tolalloc(&[
         "analyze",
@@ -158,8 +155,7 @@ fn analyze_workspace_reports_the_region_and_its_coverage() {
         "[poses.random]\ncount = 1\nseed = 3\n",
         &format!("[poses.named]\nworst = [{q1}, {q2}]\n"),
     );
-    let one_file = dir.file("one.toml");
-    std::fs::write(&one_file, one).unwrap();
+    let one_file = dir.write("one.toml", one);
     let out = tolalloc(&[
         "analyze",
         one_file.to_str().unwrap(),
