@@ -197,58 +197,51 @@ fn poses_limits_and_joint_tables_by_urdf_names() {
 #[test]
 fn bad_urdf_input_is_an_input_error_naming_both_files() {
     let problem = arm_problem("[poses]\nlist = [[0, 0]]\n");
-    let cases: Vec<(String, &str, &str)> = vec![
+    // Each case: the edit of ARM, the key the error names and words of its message.
+    let cases = [
+        ("</robot>", "<joint", "chain.urdf", "not well-formed XML"),
         (
-            ARM.replace("</robot>", "<joint"),
-            "chain.urdf",
-            "not well-formed XML",
-        ),
-        (
-            ARM.replace("type=\"revolute\"", "type=\"floating\""),
+            "type=\"revolute\"",
+            "type=\"floating\"",
             "chain.urdf",
             "joint type \"floating\"",
         ),
         (
-            ARM.replace("type=\"revolute\"", "type=\"planar\""),
+            "type=\"revolute\"",
+            "type=\"planar\"",
             "chain.urdf",
             "joint type \"planar\"",
         ),
         (
-            ARM.replace(
-                "<axis xyz=\"1 0 0\"/>",
-                "<axis xyz=\"1 0 0\"/><mimic joint=\"turn\"/>",
-            ),
+            "<axis xyz=\"1 0 0\"/>",
+            "<axis xyz=\"1 0 0\"/><mimic joint=\"turn\"/>",
             "chain.urdf",
             "mimics joint \"turn\"",
         ),
+        ("0 0.6 0.8", "0 0 0", "chain.urdf", "the axis is zero"),
         (
-            ARM.replace("0 0.6 0.8", "0 0 0"),
-            "chain.urdf",
-            "the axis is zero",
-        ),
-        (
-            ARM.replace("0 0.6 0.8", "0 nan 0.8"),
+            "0 0.6 0.8",
+            "0 nan 0.8",
             "chain.urdf",
             "not a finite number",
         ),
         (
-            ARM.replace("<link name=\"slider\"/>", ""),
+            "<link name=\"slider\"/>",
+            "",
             "chain.tip_link",
             "no link named \"slider\"",
         ),
         (
-            ARM.replace(
-                "<robot name=\"arm\">",
-                "<robot name=\"arm\" xmlns:xacro=\"http://www.ros.org/wiki/xacro\">",
-            ),
+            "<robot name=\"arm\">",
+            "<robot name=\"arm\" xmlns:xacro=\"http://www.ros.org/wiki/xacro\">",
             "chain.urdf",
             "xacro",
         ),
     ];
-    for (urdf, key, words) in &cases {
-        let e = input_error(urdf, &problem);
+    for (from, to, key, words) in cases {
+        let e = input_error(&ARM.replace(from, to), &problem);
         let shown = e.to_string();
-        assert_eq!(e.key.as_deref(), Some(*key), "{shown}");
+        assert_eq!(e.key.as_deref(), Some(key), "{shown}");
         assert!(e.file.ends_with("p.toml"), "{shown}");
         assert!(e.line.is_some(), "{shown}");
         assert!(shown.contains("arm.urdf"), "{shown}");
