@@ -3,6 +3,7 @@
 //! recovers it, and the bundled file allocates and passes its simulated check.
 
 use crate::binary::{Folder, stderr, tolalloc};
+use crate::urdf::{close_linear, uniform_settings};
 use tolalloc::Problem;
 use tolalloc::analysis::PerCase;
 use tolalloc::calibrated;
@@ -87,16 +88,12 @@ fn a_dh_chain_and_its_urdf_conversion_calibrate_alike() {
         close(*x, *y, "singular value");
     }
 
-    for measure in [Measure::Paper, Measure::WorstCase, Measure::Rss] {
-        let settings = Settings {
-            measure,
-            distribution: Distribution::Uniform,
-        };
+    for settings in uniform_settings() {
         let (a, b) = (
             calibrated::analyze(&dh, &settings, PerCase::Drop).unwrap(),
             calibrated::analyze(&urdf, &settings, PerCase::Drop).unwrap(),
         );
-        let m = measure.name();
+        let m = settings.measure.name();
         for (x, y, what) in [
             (
                 &a.uncalibrated.accuracy,
@@ -110,16 +107,7 @@ fn a_dh_chain_and_its_urdf_conversion_calibrate_alike() {
                 "repeatability",
             ),
         ] {
-            close(
-                x.max_linear.position,
-                y.max_linear.position,
-                &format!("{m} {what}"),
-            );
-            close(
-                x.max_linear.orientation.unwrap(),
-                y.max_linear.orientation.unwrap(),
-                &format!("{m} {what} orientation"),
-            );
+            close_linear(close, x, y, &format!("{m} {what}"));
         }
         close(
             a.noise.largest.position,

@@ -2,7 +2,7 @@
 //! URDF input, and a DH chain against its URDF conversion.
 
 use crate::binary::tolalloc;
-use tolalloc::analysis::{PerCase, analyze};
+use tolalloc::analysis::{PerCase, SetSummary, analyze};
 use tolalloc::kinematics::convert::{dh_to_frames, frames_to_dh};
 use tolalloc::kinematics::{Convention, Frame, fk, frames};
 use tolalloc::measures::{Distribution, Measure, Settings};
@@ -12,6 +12,25 @@ use tolalloc::{Error, InputError, Problem};
 
 fn root() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).to_path_buf()
+}
+
+/// The three measures with uniform source errors: the settings a DH chain and its URDF
+/// conversion are compared under.
+pub fn uniform_settings() -> [Settings; 3] {
+    [Measure::Paper, Measure::WorstCase, Measure::Rss].map(|measure| Settings {
+        measure,
+        distribution: Distribution::Uniform,
+    })
+}
+
+/// `close` on the largest linear position and orientation errors of `x` and `y`, named `what`.
+pub fn close_linear(close: impl Fn(f64, f64, &str), x: &SetSummary, y: &SetSummary, what: &str) {
+    close(x.max_linear.position, y.max_linear.position, what);
+    close(
+        x.max_linear.orientation.unwrap(),
+        y.max_linear.orientation.unwrap(),
+        &format!("{what} orientation"),
+    );
 }
 
 /// A folder with `files` written into it, removed when dropped.
@@ -408,11 +427,7 @@ fn a_dh_chain_and_its_urdf_conversion_give_the_same_accuracy() {
                 "{file}: {what}: DH {x:e}, URDF {y:e}"
             );
         };
-        for measure in [Measure::Paper, Measure::WorstCase, Measure::Rss] {
-            let settings = Settings {
-                measure,
-                distribution: Distribution::Uniform,
-            };
+        for settings in uniform_settings() {
             let (x, y) = (
                 analyze(&a, &settings, PerCase::Keep),
                 analyze(&b, &settings, PerCase::Keep),
@@ -421,17 +436,8 @@ fn a_dh_chain_and_its_urdf_conversion_give_the_same_accuracy() {
                 (&x.accuracy, &y.accuracy, "accuracy"),
                 (&x.repeatability, &y.repeatability, "repeatability"),
             ] {
-                let m = measure.name();
-                close(
-                    sx.max_linear.position,
-                    sy.max_linear.position,
-                    &format!("{m} {what}"),
-                );
-                close(
-                    sx.max_linear.orientation.unwrap(),
-                    sy.max_linear.orientation.unwrap(),
-                    &format!("{m} {what} orientation"),
-                );
+                let m = settings.measure.name();
+                close_linear(close, sx, sy, &format!("{m} {what}"));
                 let (nx, ny) = (sx.max_nonlinear.unwrap(), sy.max_nonlinear.unwrap());
                 close(nx.position, ny.position, &format!("{m} {what} nonlinear"));
             }
