@@ -3,6 +3,8 @@
 
 use crate::binary::{Folder, assert_refused, stderr, tolalloc};
 use crate::problem_files::{self, line_of};
+use std::path::Path;
+use std::process::Output;
 use tolalloc::calibrated::{self, CandidateSource};
 use tolalloc::calibration::poses::Criterion;
 use tolalloc::measures::{Distribution, Measure, Settings};
@@ -330,6 +332,43 @@ fn simulated_calibration_agrees_with_the_linear_model_at_small_tolerances() {
     assert!(r.position.max < 1e-2 * one.position.max);
 }
 
+/// Runs `tolalloc calibration-poses file --count count --candidates candidates --toml` into
+/// `dir` (exit 0) and reads `file` back with the snippet written in place of its
+/// `[calibration.poses.random]`: the run and that problem.
+pub fn calibration_poses_snippet(
+    dir: &Folder,
+    file: &str,
+    count: &str,
+    candidates: &str,
+) -> (Output, Problem) {
+    let snippet = dir.file("poses.toml");
+    let out = tolalloc(&[
+        "calibration-poses",
+        file,
+        "--count",
+        count,
+        "--candidates",
+        candidates,
+        "--toml",
+        snippet.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let original = std::fs::read_to_string(file).unwrap();
+    let start = original.find("[calibration.poses.random]").unwrap();
+    let end = original[start..].find("[calibration.noise]").unwrap() + start;
+    let replaced = format!(
+        "{}{}\n{}",
+        &original[..start],
+        std::fs::read_to_string(&snippet).unwrap(),
+        &original[end..]
+    );
+    // Beside `file`, so that what it names relative to itself is found.
+    let name = Path::new(file).with_file_name("snippet.toml");
+    let p =
+        Problem::from_toml_str(&replaced, name.to_str().unwrap()).unwrap_or_else(|e| panic!("{e}"));
+    (out, p)
+}
+
 /// A request to allocate and confirm the design by a simulation of `samples` robots (seed
 /// `seed`, the problem's distribution).
 fn simulated(samples: u64, seed: u64) -> tolalloc::workflow::Request {
@@ -497,26 +536,9 @@ fn binary_exit_codes_and_outputs() {
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(doc["calibration_poses"], 50);
 
-    let dir = Folder::new("calibration-poses");
-    let snippet = dir.file("poses.toml");
-    let out = tolalloc(&[
-        "calibration-poses",
-        THETA,
-        "--count",
-        "6",
-        "--candidates",
-        "60",
-        "--toml",
-        snippet.to_str().unwrap(),
-    ]);
-    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
-    let toml_text = std::fs::read_to_string(&snippet).unwrap();
     // The snippet is a valid [calibration.poses] of the file.
-    let original = std::fs::read_to_string(THETA).unwrap();
-    let start = original.find("[calibration.poses.random]").unwrap();
-    let end = original[start..].find("[calibration.noise]").unwrap() + start;
-    let replaced = format!("{}{}\n{}", &original[..start], toml_text, &original[end..]);
-    let p = Problem::from_toml_str(&replaced, "snippet.toml").unwrap_or_else(|e| panic!("{e}"));
+    let dir = Folder::new("calibration-poses");
+    let (_, p) = calibration_poses_snippet(&dir, THETA, "6", "60");
     assert_eq!(p.calibration().unwrap().poses().len(), 6);
 
     // Too many poses asked: usage error; no [calibration]: input error.
@@ -527,6 +549,7 @@ fn binary_exit_codes_and_outputs() {
 
     // Noise that alone exceeds the target: the target is infeasible (exit 3), and the report
     // names the pose, its index and the figures in display units.
+    let original = std::fs::read_to_string(THETA).unwrap();
     let loud = original.replace("position = \"0.01 mm\"", "position = \"1 mm\"");
     let file = dir.write("loud.toml", loud);
     let out = tolalloc(&["allocate", file.to_str().unwrap()]);

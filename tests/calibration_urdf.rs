@@ -3,6 +3,7 @@
 //! recovers it, and the bundled file allocates and passes its simulated check.
 
 use crate::binary::{Folder, stderr, tolalloc};
+use crate::calibration::calibration_poses_snippet;
 use crate::urdf::{close_linear, uniform_settings};
 use tolalloc::Problem;
 use tolalloc::analysis::PerCase;
@@ -390,33 +391,11 @@ fn calibrated_sources_of_a_urdf_chain_by_group_joint_and_name() {
 #[test]
 fn calibration_poses_of_a_urdf_problem() {
     let dir = Folder::new("urdf-calibration-poses");
-    let snippet = dir.file("poses.toml");
-    let out = tolalloc(&[
-        "calibration-poses",
-        BUNDLED,
-        "--count",
-        "12",
-        "--candidates",
-        "80",
-        "--toml",
-        snippet.to_str().unwrap(),
-    ]);
-    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let (out, p) = calibration_poses_snippet(&dir, BUNDLED, "12", "80");
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(
         text.contains("12 calibration poses chosen from 80 candidates"),
         "{text}"
     );
-    let original = std::fs::read_to_string(BUNDLED).unwrap();
-    let start = original.find("[calibration.poses.random]").unwrap();
-    let end = original[start..].find("[calibration.noise]").unwrap() + start;
-    let replaced = format!(
-        "{}{}\n{}",
-        &original[..start],
-        std::fs::read_to_string(&snippet).unwrap(),
-        &original[end..]
-    );
-    let p = Problem::from_toml_str(&replaced, "problems/snippet.toml")
-        .unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(p.calibration().unwrap().poses().len(), 12);
 }
