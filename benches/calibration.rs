@@ -8,7 +8,7 @@
 use std::time::Instant;
 use tolalloc::Problem;
 use tolalloc::measures::Distribution;
-use tolalloc::verify::calibrated::{CalibratedOptions, calibrated_monte_carlo};
+use tolalloc::verify::calibrated::{calibrated_monte_carlo, options_for};
 
 fn main() {
     let path = concat!(
@@ -24,14 +24,9 @@ fn main() {
     let spec = problem.calibration().expect("calibrated");
     assert_eq!(spec.poses().len(), 50);
     assert_eq!(problem.poses().map(|p| p.len()), Some(10));
-    let options = CalibratedOptions {
-        samples: 50_000,
-        seed: 1,
-        distribution: Distribution::Uniform,
-        iterations: 3,
-        target_position: Some(5e-4),
-        target_orientation: None,
-    };
+    // The file's target (0.5 mm), 3 Gauss–Newton steps.
+    let options = options_for(&problem, 50_000, 1, Distribution::Uniform);
+    assert_eq!(options.iterations, 3);
     for threads in [1, 2] {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
