@@ -3,6 +3,8 @@
 //! recovers it, and the bundled file allocates and passes its simulated check.
 
 use crate::binary::{Folder, stderr, tolalloc};
+use crate::calibration::calibration_poses_snippet;
+use crate::urdf::{close_linear, uniform_settings};
 use tolalloc::Problem;
 use tolalloc::analysis::PerCase;
 use tolalloc::calibrated;
@@ -87,16 +89,12 @@ fn a_dh_chain_and_its_urdf_conversion_calibrate_alike() {
         close(*x, *y, "singular value");
     }
 
-    for measure in [Measure::Paper, Measure::WorstCase, Measure::Rss] {
-        let settings = Settings {
-            measure,
-            distribution: Distribution::Uniform,
-        };
+    for settings in uniform_settings() {
         let (a, b) = (
             calibrated::analyze(&dh, &settings, PerCase::Drop).unwrap(),
             calibrated::analyze(&urdf, &settings, PerCase::Drop).unwrap(),
         );
-        let m = measure.name();
+        let m = settings.measure.name();
         for (x, y, what) in [
             (
                 &a.uncalibrated.accuracy,
@@ -110,16 +108,7 @@ fn a_dh_chain_and_its_urdf_conversion_calibrate_alike() {
                 "repeatability",
             ),
         ] {
-            close(
-                x.max_linear.position,
-                y.max_linear.position,
-                &format!("{m} {what}"),
-            );
-            close(
-                x.max_linear.orientation.unwrap(),
-                y.max_linear.orientation.unwrap(),
-                &format!("{m} {what} orientation"),
-            );
+            close_linear(close, x, y, &format!("{m} {what}"));
         }
         close(
             a.noise.largest.position,
@@ -316,8 +305,7 @@ fn the_bundled_urdf_calibration_allocates_and_passes_its_simulation() {
     assert_eq!(cal["monte_carlo"]["within_target"], 1.0);
 
     let dir = Folder::new("ur5e-calibrated");
-    let allocation = dir.file("allocation.json");
-    std::fs::write(&allocation, text).unwrap();
+    let allocation = dir.write("allocation.json", text);
     let (mc, _) = json(&[
         "verify",
         BUNDLED,
@@ -403,33 +391,11 @@ fn calibrated_sources_of_a_urdf_chain_by_group_joint_and_name() {
 #[test]
 fn calibration_poses_of_a_urdf_problem() {
     let dir = Folder::new("urdf-calibration-poses");
-    let snippet = dir.file("poses.toml");
-    let out = tolalloc(&[
-        "calibration-poses",
-        BUNDLED,
-        "--count",
-        "12",
-        "--candidates",
-        "80",
-        "--toml",
-        snippet.to_str().unwrap(),
-    ]);
-    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let (out, p) = calibration_poses_snippet(&dir, BUNDLED, "12", "80");
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(
         text.contains("12 calibration poses chosen from 80 candidates"),
         "{text}"
     );
-    let original = std::fs::read_to_string(BUNDLED).unwrap();
-    let start = original.find("[calibration.poses.random]").unwrap();
-    let end = original[start..].find("[calibration.noise]").unwrap() + start;
-    let replaced = format!(
-        "{}{}\n{}",
-        &original[..start],
-        std::fs::read_to_string(&snippet).unwrap(),
-        &original[end..]
-    );
-    let p = Problem::from_toml_str(&replaced, "problems/snippet.toml")
-        .unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(p.calibration().unwrap().poses().len(), 12);
 }

@@ -2,7 +2,7 @@
 //! URDF input, and a DH chain against its URDF conversion.
 
 use crate::binary::tolalloc;
-use tolalloc::analysis::{PerCase, analyze};
+use tolalloc::analysis::{PerCase, SetSummary, analyze};
 use tolalloc::kinematics::convert::{dh_to_frames, frames_to_dh};
 use tolalloc::kinematics::{Convention, Frame, fk, frames};
 use tolalloc::measures::{Distribution, Measure, Settings};
@@ -12,6 +12,25 @@ use tolalloc::{Error, InputError, Problem};
 
 fn root() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).to_path_buf()
+}
+
+/// The three measures with uniform source errors: the settings a DH chain and its URDF
+/// conversion are compared under.
+pub fn uniform_settings() -> [Settings; 3] {
+    [Measure::Paper, Measure::WorstCase, Measure::Rss].map(|measure| Settings {
+        measure,
+        distribution: Distribution::Uniform,
+    })
+}
+
+/// `close` on the largest linear position and orientation errors of `x` and `y`, named `what`.
+pub fn close_linear(close: impl Fn(f64, f64, &str), x: &SetSummary, y: &SetSummary, what: &str) {
+    close(x.max_linear.position, y.max_linear.position, what);
+    close(
+        x.max_linear.orientation.unwrap(),
+        y.max_linear.orientation.unwrap(),
+        &format!("{what} orientation"),
+    );
 }
 
 /// A folder with `files` written into it, removed when dropped.
@@ -197,58 +216,51 @@ fn poses_limits_and_joint_tables_by_urdf_names() {
 #[test]
 fn bad_urdf_input_is_an_input_error_naming_both_files() {
     let problem = arm_problem("[poses]\nlist = [[0, 0]]\n");
-    let cases: Vec<(String, &str, &str)> = vec![
+    // Each case: the edit of ARM, the key the error names and words of its message.
+    let cases = [
+        ("</robot>", "<joint", "chain.urdf", "not well-formed XML"),
         (
-            ARM.replace("</robot>", "<joint"),
-            "chain.urdf",
-            "not well-formed XML",
-        ),
-        (
-            ARM.replace("type=\"revolute\"", "type=\"floating\""),
+            "type=\"revolute\"",
+            "type=\"floating\"",
             "chain.urdf",
             "joint type \"floating\"",
         ),
         (
-            ARM.replace("type=\"revolute\"", "type=\"planar\""),
+            "type=\"revolute\"",
+            "type=\"planar\"",
             "chain.urdf",
             "joint type \"planar\"",
         ),
         (
-            ARM.replace(
-                "<axis xyz=\"1 0 0\"/>",
-                "<axis xyz=\"1 0 0\"/><mimic joint=\"turn\"/>",
-            ),
+            "<axis xyz=\"1 0 0\"/>",
+            "<axis xyz=\"1 0 0\"/><mimic joint=\"turn\"/>",
             "chain.urdf",
             "mimics joint \"turn\"",
         ),
+        ("0 0.6 0.8", "0 0 0", "chain.urdf", "the axis is zero"),
         (
-            ARM.replace("0 0.6 0.8", "0 0 0"),
-            "chain.urdf",
-            "the axis is zero",
-        ),
-        (
-            ARM.replace("0 0.6 0.8", "0 nan 0.8"),
+            "0 0.6 0.8",
+            "0 nan 0.8",
             "chain.urdf",
             "not a finite number",
         ),
         (
-            ARM.replace("<link name=\"slider\"/>", ""),
+            "<link name=\"slider\"/>",
+            "",
             "chain.tip_link",
             "no link named \"slider\"",
         ),
         (
-            ARM.replace(
-                "<robot name=\"arm\">",
-                "<robot name=\"arm\" xmlns:xacro=\"http://www.ros.org/wiki/xacro\">",
-            ),
+            "<robot name=\"arm\">",
+            "<robot name=\"arm\" xmlns:xacro=\"http://www.ros.org/wiki/xacro\">",
             "chain.urdf",
             "xacro",
         ),
     ];
-    for (urdf, key, words) in &cases {
-        let e = input_error(urdf, &problem);
+    for (from, to, key, words) in cases {
+        let e = input_error(&ARM.replace(from, to), &problem);
         let shown = e.to_string();
-        assert_eq!(e.key.as_deref(), Some(*key), "{shown}");
+        assert_eq!(e.key.as_deref(), Some(key), "{shown}");
         assert!(e.file.ends_with("p.toml"), "{shown}");
         assert!(e.line.is_some(), "{shown}");
         assert!(shown.contains("arm.urdf"), "{shown}");
@@ -415,11 +427,7 @@ fn a_dh_chain_and_its_urdf_conversion_give_the_same_accuracy() {
                 "{file}: {what}: DH {x:e}, URDF {y:e}"
             );
         };
-        for measure in [Measure::Paper, Measure::WorstCase, Measure::Rss] {
-            let settings = Settings {
-                measure,
-                distribution: Distribution::Uniform,
-            };
+        for settings in uniform_settings() {
             let (x, y) = (
                 analyze(&a, &settings, PerCase::Keep),
                 analyze(&b, &settings, PerCase::Keep),
@@ -428,17 +436,8 @@ fn a_dh_chain_and_its_urdf_conversion_give_the_same_accuracy() {
                 (&x.accuracy, &y.accuracy, "accuracy"),
                 (&x.repeatability, &y.repeatability, "repeatability"),
             ] {
-                let m = measure.name();
-                close(
-                    sx.max_linear.position,
-                    sy.max_linear.position,
-                    &format!("{m} {what}"),
-                );
-                close(
-                    sx.max_linear.orientation.unwrap(),
-                    sy.max_linear.orientation.unwrap(),
-                    &format!("{m} {what} orientation"),
-                );
+                let m = settings.measure.name();
+                close_linear(close, sx, sy, &format!("{m} {what}"));
                 let (nx, ny) = (sx.max_nonlinear.unwrap(), sy.max_nonlinear.unwrap());
                 close(nx.position, ny.position, &format!("{m} {what} nonlinear"));
             }
