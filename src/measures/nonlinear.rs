@@ -250,9 +250,9 @@ impl SetTable {
                 out.dd[lanes].copy_from_slice(&v[5][from]);
             }
         }
-        for k in 0..3 {
+        for (k, offsets) in self.tool.iter().enumerate() {
             let s = 4 * n + k;
-            let (p, h) = (self.tool[k][1], self.h[s]);
+            let (p, h) = (offsets[1], self.h[s]);
             let sk = sigma(s);
             let values: [f64; 12] = std::array::from_fn(|i| p + sk[i] * h);
             for b in 0..12 / BLOCK {
