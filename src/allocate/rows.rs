@@ -28,6 +28,32 @@ pub(crate) struct CaseValues {
     pub repeatability: f64,
 }
 
+/// Per row of a 6 × S Jacobian (column-major) `Σₛ J_as tₛ` (`SIGNED`, the paper's measure) or
+/// `Σₛ |J_as| tₛ` (worst case) for rows 0-5, then the position rows at `t_joint`: the sums of
+/// [`Evaluator::values`] before their norms, for each of `K` pairs `(t, t_joint)`. The measure
+/// is a constant of the loop.
+#[inline]
+fn box_sums<const SIGNED: bool, const K: usize>(
+    j: &[f64],
+    at: [(&[f64], &[f64]); K],
+) -> [[f64; 9]; K] {
+    let mut sums = [[0.0f64; 9]; K];
+    let entry = |v: f64| if SIGNED { v } else { v.abs() };
+    for (s, col) in j.chunks_exact(6).enumerate() {
+        let col: [f64; 6] = std::array::from_fn(|a| entry(col[a]));
+        for (acc, (t, t_joint)) in sums.iter_mut().zip(at) {
+            let (ts, tj) = (t[s], t_joint[s]);
+            for a in 0..6 {
+                acc[a] += col[a] * ts;
+            }
+            for a in 0..3 {
+                acc[6 + a] += col[a] * tj;
+            }
+        }
+    }
+    sums
+}
+
 /// Per-thread buffers (none for a linear model).
 pub(crate) struct Buffer(Option<RowBuffer>);
 
@@ -225,43 +251,50 @@ impl<'a> Evaluator<'a> {
     /// [`linear_error`] (which the check uses), without copying rows out: this is the inner loop
     /// of every constraint-generation round.
     fn values_of_jacobian(&self, j: &[f64], t: &[f64], t_joint: &[f64]) -> CaseValues {
-        let mut acc = [0.0f64; 9]; // position xyz, orientation xyz, repeatability xyz
+        let [v] = self.values_of_jacobian_at(j, [(t, t_joint)]);
+        v
+    }
+
+    /// [`Self::values_of_jacobian`] at `K` tolerance vectors (each with its joint part) in one
+    /// pass over the columns: each vector's sums in the same order as alone, so the same bits,
+    /// and the `K` sums independent of each other, so the processor overlaps them.
+    fn values_of_jacobian_at<const K: usize>(
+        &self,
+        j: &[f64],
+        at: [(&[f64], &[f64]); K],
+    ) -> [CaseValues; K] {
         let k = self.settings.distribution.sigma(1.0);
         match self.settings.measure {
             Measure::WorstCase | Measure::Paper => {
-                let signed = self.settings.measure == Measure::Paper;
-                for (s, col) in j.chunks_exact(6).enumerate() {
-                    let (ts, tj) = (t[s], t_joint[s]);
-                    for a in 0..6 {
-                        let v = if signed { col[a] } else { col[a].abs() };
-                        acc[a] += v * ts;
-                    }
-                    for a in 0..3 {
-                        let v = if signed { col[a] } else { col[a].abs() };
-                        acc[6 + a] += v * tj;
-                    }
-                }
+                let sums = if self.settings.measure == Measure::Paper {
+                    box_sums::<true, K>(j, at)
+                } else {
+                    box_sums::<false, K>(j, at)
+                };
                 let norm = |x: &[f64]| x.iter().map(|v| v * v).sum::<f64>().sqrt();
-                CaseValues {
+                sums.map(|acc| CaseValues {
                     position: norm(&acc[0..3]),
                     orientation: norm(&acc[3..6]),
                     repeatability: norm(&acc[6..9]),
-                }
+                })
             }
             Measure::Rss => {
                 // Σ_s ‖J_s‖² σ_s² with σ = k t.
+                let mut sums = [[0.0f64; 3]; K];
                 for (s, col) in j.chunks_exact(6).enumerate() {
                     let p2 = col[0] * col[0] + col[1] * col[1] + col[2] * col[2];
                     let o2 = col[3] * col[3] + col[4] * col[4] + col[5] * col[5];
-                    acc[0] += p2 * t[s] * t[s];
-                    acc[1] += o2 * t[s] * t[s];
-                    acc[2] += p2 * t_joint[s] * t_joint[s];
+                    for (acc, (t, t_joint)) in sums.iter_mut().zip(at) {
+                        acc[0] += p2 * t[s] * t[s];
+                        acc[1] += o2 * t[s] * t[s];
+                        acc[2] += p2 * t_joint[s] * t_joint[s];
+                    }
                 }
-                CaseValues {
+                sums.map(|acc| CaseValues {
                     position: k * acc[0].sqrt(),
                     orientation: k * acc[1].sqrt(),
                     repeatability: k * acc[2].sqrt(),
-                }
+                })
             }
         }
     }
@@ -392,10 +425,9 @@ impl<'a> Evaluator<'a> {
                         for (col, m) in j.chunks_exact(6).zip(influence.iter_mut()) {
                             *m = m.max(col[..rows].iter().map(|v| v * v).sum::<f64>().sqrt());
                         }
-                        (
-                            self.values_of_jacobian(j, t, &t_joint),
-                            self.values_of_jacobian(j, u, &u_joint),
-                        )
+                        let [tv, uv] =
+                            self.values_of_jacobian_at(j, [(t, &t_joint), (u, &u_joint)]);
+                        (tv, uv)
                     }
                     Model::Linear { cases } => {
                         let rows = &cases[i].rows;

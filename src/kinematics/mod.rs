@@ -13,6 +13,7 @@ pub mod convert;
 mod frame;
 pub mod frames;
 pub(crate) mod lanes;
+pub mod trig;
 
 pub use frame::{Frame, rotation_vector};
 
@@ -256,12 +257,26 @@ pub(crate) fn link_frames_with(
     assert_eq!(q.len(), chain.dof(), "one joint value per joint");
     assert_eq!(twists.len(), chain.dof(), "one twist per joint");
     out.clear();
+    // The joint angles' sines and cosines first, several at a time; chains longer than the
+    // buffer take it in pieces.
+    const PIECE: usize = trig::BATCH;
     let mut t = chain.base;
-    for ((link, &qi), &(sa, ca)) in chain.links.iter().zip(q).zip(twists) {
-        let (theta, d) = link.joint_values(qi);
-        let (st, ct) = theta.sin_cos();
-        t = t * link_transform_sc(chain.convention, sa, ca, link.a, st, ct, d);
-        out.push(t);
+    for (links, q) in chain.links.chunks(PIECE).zip(q.chunks(PIECE)) {
+        let mut angles = [0.0; PIECE];
+        let mut offsets = [0.0; PIECE];
+        for ((link, &qi), (angle, offset)) in
+            links.iter().zip(q).zip(angles.iter_mut().zip(&mut offsets))
+        {
+            (*angle, *offset) = link.joint_values(qi);
+        }
+        let sc = trig::sin_cos_batch(&angles[..links.len()]);
+        let at = out.len();
+        for ((link, &(sa, ca)), (&(st, ct), &d)) in
+            links.iter().zip(&twists[at..]).zip(sc.iter().zip(&offsets))
+        {
+            t = t * link_transform_sc(chain.convention, sa, ca, link.a, st, ct, d);
+            out.push(t);
+        }
     }
     out.push(t * chain.tool);
 }
