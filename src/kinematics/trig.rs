@@ -58,9 +58,11 @@ fn kernel(r: f64) -> (f64, f64) {
 }
 
 /// `(sin x, cos x)` of every lane of `x`, each loop over the lanes one vector operation where
-/// the instructions allow; lanes above [`REDUCED`] (or not finite) are the library's.
+/// the instructions allow; lanes above [`REDUCED`] (or not finite) are the library's. Inlined,
+/// so a lane kernel that calls it compiles it with its own instructions; [`sin_cos_batch`]
+/// chooses them elsewhere.
 #[inline(always)]
-fn batch(x: &[f64; BATCH], out: &mut [(f64, f64); BATCH]) {
+pub(crate) fn batch(x: &[f64; BATCH], out: &mut [(f64, f64); BATCH]) {
     let mut r = [0.0; BATCH];
     let mut quadrant = [0u64; BATCH];
     for i in 0..BATCH {

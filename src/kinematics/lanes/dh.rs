@@ -22,7 +22,7 @@
 //! from `R_actual R_nominalᵀ` for the same reason; only the tool offset matters.
 
 use super::Simd;
-use crate::kinematics::{Chain, Link, rotation_vector};
+use crate::kinematics::{Chain, Link, rotation_vector, trig};
 use nalgebra::Matrix3;
 
 /// A 3-vector per lane.
@@ -107,21 +107,24 @@ pub(crate) struct PoseLink {
     d: f64,
 }
 
-impl PoseLink {
-    /// Link `link` at joint value `q`.
-    #[inline]
-    pub fn new(link: &Link, q: f64) -> Self {
-        let (theta, d) = link.joint_values(q);
-        let (st, ct) = theta.sin_cos();
-        PoseLink { st, ct, d }
-    }
-}
-
 /// The nominal per-link data of `chain` at joint values `q`, into `out` (one per link).
+///
+/// The joint angles' sines and cosines are computed several at a time ([`trig::batch`]).
+#[inline(always)]
 pub(crate) fn pose_links_into(chain: &Chain, q: &[f64], out: &mut [PoseLink]) {
     debug_assert_eq!(q.len(), chain.dof());
-    for ((link, &qi), slot) in chain.links.iter().zip(q).zip(out.iter_mut()) {
-        *slot = PoseLink::new(link, qi);
+    let pieces = chain.links.chunks(trig::BATCH).zip(q.chunks(trig::BATCH));
+    for ((links, q), out) in pieces.zip(out.chunks_mut(trig::BATCH)) {
+        let mut angles = [0.0; trig::BATCH];
+        let mut offsets = [0.0; trig::BATCH];
+        for (i, (link, &qi)) in links.iter().zip(q).enumerate() {
+            (angles[i], offsets[i]) = link.joint_values(qi);
+        }
+        let mut sc = [(0.0, 1.0); trig::BATCH];
+        trig::batch(&angles, &mut sc);
+        for (slot, (&(st, ct), &d)) in out.iter_mut().zip(sc.iter().zip(&offsets)) {
+            *slot = PoseLink { st, ct, d };
+        }
     }
 }
 
