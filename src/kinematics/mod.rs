@@ -245,9 +245,24 @@ pub fn link_frames(chain: &Chain, q: &[f64], out: &mut Vec<Frame>) {
     out.push(t * chain.tool);
 }
 
+/// [`Link::joint_values`] of up to [`trig::BATCH`] links at their joint values `q`: the angles
+/// and the offsets, zero past the last link.
+#[inline(always)]
+pub(crate) fn joint_values_of(
+    links: &[Link],
+    q: &[f64],
+) -> ([f64; trig::BATCH], [f64; trig::BATCH]) {
+    let mut angles = [0.0; trig::BATCH];
+    let mut offsets = [0.0; trig::BATCH];
+    for (i, (link, &qi)) in links.iter().zip(q).enumerate() {
+        (angles[i], offsets[i]) = link.joint_values(qi);
+    }
+    (angles, offsets)
+}
+
 /// [`link_frames`] with the sines and cosines of the twists given (`twists[i]` of link `i`'s α,
-/// as `sin_cos` gives them): the same frames, bit for bit, without two of the four sines and
-/// cosines per link.
+/// as `sin_cos` gives them), without two of the four sines and cosines per link, and the joint
+/// angles' by [`trig::sin_cos_batch`]: the same frames to a few units in the last place.
 pub(crate) fn link_frames_with(
     chain: &Chain,
     q: &[f64],
@@ -259,16 +274,9 @@ pub(crate) fn link_frames_with(
     out.clear();
     // The joint angles' sines and cosines first, several at a time; chains longer than the
     // buffer take it in pieces.
-    const PIECE: usize = trig::BATCH;
     let mut t = chain.base;
-    for (links, q) in chain.links.chunks(PIECE).zip(q.chunks(PIECE)) {
-        let mut angles = [0.0; PIECE];
-        let mut offsets = [0.0; PIECE];
-        for ((link, &qi), (angle, offset)) in
-            links.iter().zip(q).zip(angles.iter_mut().zip(&mut offsets))
-        {
-            (*angle, *offset) = link.joint_values(qi);
-        }
+    for (links, q) in chain.links.chunks(trig::BATCH).zip(q.chunks(trig::BATCH)) {
+        let (angles, offsets) = joint_values_of(links, q);
         let sc = trig::sin_cos_batch(&angles[..links.len()]);
         let at = out.len();
         for ((link, &(sa, ca)), (&(st, ct), &d)) in

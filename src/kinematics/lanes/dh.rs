@@ -22,7 +22,7 @@
 //! from `R_actual R_nominalᵀ` for the same reason; only the tool offset matters.
 
 use super::Simd;
-use crate::kinematics::{Chain, Link, rotation_vector, trig};
+use crate::kinematics::{Chain, Link, joint_values_of, rotation_vector, trig};
 use nalgebra::Matrix3;
 
 /// A 3-vector per lane.
@@ -115,11 +115,7 @@ pub(crate) fn pose_links_into(chain: &Chain, q: &[f64], out: &mut [PoseLink]) {
     debug_assert_eq!(q.len(), chain.dof());
     let pieces = chain.links.chunks(trig::BATCH).zip(q.chunks(trig::BATCH));
     for ((links, q), out) in pieces.zip(out.chunks_mut(trig::BATCH)) {
-        let mut angles = [0.0; trig::BATCH];
-        let mut offsets = [0.0; trig::BATCH];
-        for (i, (link, &qi)) in links.iter().zip(q).enumerate() {
-            (angles[i], offsets[i]) = link.joint_values(qi);
-        }
+        let (angles, offsets) = joint_values_of(links, q);
         let mut sc = [(0.0, 1.0); trig::BATCH];
         trig::batch(&angles, &mut sc);
         for (slot, (&(st, ct), &d)) in out.iter_mut().zip(sc.iter().zip(&offsets)) {
