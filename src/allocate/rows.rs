@@ -29,23 +29,32 @@ pub(crate) struct CaseValues {
 }
 
 /// Per row of a 6 × S Jacobian (column-major) `Σₛ J_as tₛ` (`SIGNED`, the paper's measure) or
-/// `Σₛ |J_as| tₛ` (worst case) for rows 0-5, then the position rows at `t_joint`: the sums of
-/// [`Evaluator::values`] before their norms, for each of `K` pairs `(t, t_joint)`. The measure
-/// is a constant of the loop.
+/// `Σₛ |J_as| tₛ` (worst case) for rows `0..R` (3: position; 6: orientation too), then the
+/// position rows at `t_joint` over the sources `joint` (the joint resolutions; `t_joint` is 0
+/// elsewhere, so the others add nothing): the sums of [`Evaluator::values`] before their norms,
+/// for each of `K` pairs `(t, t_joint)`. Rows not summed stay 0. The measure and the rows are
+/// constants of the loops.
 #[inline]
-fn box_sums<const SIGNED: bool, const K: usize>(
+fn box_sums<const SIGNED: bool, const K: usize, const R: usize>(
     j: &[f64],
     at: [(&[f64], &[f64]); K],
+    joint: Option<&[usize]>,
 ) -> [[f64; 9]; K] {
     let mut sums = [[0.0f64; 9]; K];
     let entry = |v: f64| if SIGNED { v } else { v.abs() };
     for (s, col) in j.chunks_exact(6).enumerate() {
-        let col: [f64; 6] = std::array::from_fn(|a| entry(col[a]));
-        for (acc, (t, t_joint)) in sums.iter_mut().zip(at) {
-            let (ts, tj) = (t[s], t_joint[s]);
-            for a in 0..6 {
+        let col: [f64; R] = std::array::from_fn(|a| entry(col[a]));
+        for (acc, (t, _)) in sums.iter_mut().zip(at) {
+            let ts = t[s];
+            for a in 0..R {
                 acc[a] += col[a] * ts;
             }
+        }
+    }
+    for &s in joint.unwrap_or_default() {
+        let col: [f64; 3] = std::array::from_fn(|a| entry(j[6 * s + a]));
+        for (acc, (_, t_joint)) in sums.iter_mut().zip(at) {
+            let tj = t_joint[s];
             for a in 0..3 {
                 acc[6 + a] += col[a] * tj;
             }
@@ -82,6 +91,8 @@ pub(crate) struct Evaluator<'a> {
     pub count: usize,
     /// Per source: true for joint resolutions (the repeatability sources).
     pub joint: Vec<bool>,
+    /// The indices of the joint resolutions among the sources.
+    joint_sources: Vec<usize>,
     /// Per case, the calibration's noise figure; `None` without a noisy calibration.
     noise: Option<Vec<NoiseFigure>>,
 }
@@ -89,17 +100,19 @@ pub(crate) struct Evaluator<'a> {
 impl<'a> Evaluator<'a> {
     pub fn new(problem: &'a Problem, settings: Settings, targets: Targets) -> Self {
         let count = problem.case_count();
-        let joint = problem
+        let joint: Vec<bool> = problem
             .sources()
             .iter()
             .map(|s| s.source().is_joint_resolution())
             .collect();
+        let joint_sources = (0..joint.len()).filter(|&s| joint[s]).collect();
         Evaluator {
             problem,
             settings,
             targets,
             count,
             joint,
+            joint_sources,
             noise: None,
         }
     }
@@ -266,10 +279,18 @@ impl<'a> Evaluator<'a> {
         let k = self.settings.distribution.sigma(1.0);
         match self.settings.measure {
             Measure::WorstCase | Measure::Paper => {
-                let sums = if self.settings.measure == Measure::Paper {
-                    box_sums::<true, K>(j, at)
-                } else {
-                    box_sums::<false, K>(j, at)
+                let joint = self
+                    .targets
+                    .repeatability
+                    .map(|_| self.joint_sources.as_slice());
+                let sums = match (
+                    self.settings.measure == Measure::Paper,
+                    self.orientation_targeted(),
+                ) {
+                    (true, true) => box_sums::<true, K, 6>(j, at, joint),
+                    (true, false) => box_sums::<true, K, 3>(j, at, joint),
+                    (false, true) => box_sums::<false, K, 6>(j, at, joint),
+                    (false, false) => box_sums::<false, K, 3>(j, at, joint),
                 };
                 let norm = |x: &[f64]| x.iter().map(|v| v * v).sum::<f64>().sqrt();
                 sums.map(|acc| CaseValues {
@@ -422,8 +443,10 @@ impl<'a> Evaluator<'a> {
                     } => {
                         let j = buf.jacobian(chain, poses.q(i)).as_slice();
                         let rows = if orientation { 6 } else { 3 };
+                        // Squared norms here, their roots once at the end (the same
+                        // maxima: the square root is monotonic and correctly rounded).
                         for (col, m) in j.chunks_exact(6).zip(influence.iter_mut()) {
-                            *m = m.max(col[..rows].iter().map(|v| v * v).sum::<f64>().sqrt());
+                            *m = m.max(col[..rows].iter().map(|v| v * v).sum::<f64>());
                         }
                         let [tv, uv] =
                             self.values_of_jacobian_at(j, [(t, &t_joint), (u, &u_joint)]);
@@ -432,7 +455,7 @@ impl<'a> Evaluator<'a> {
                     Model::Linear { cases } => {
                         let rows = &cases[i].rows;
                         for (c, m) in influence.iter_mut().enumerate() {
-                            *m = m.max(rows.column(c).norm());
+                            *m = m.max(rows.column(c).norm_squared());
                         }
                         (
                             self.values_of(rows, None, t, &t_joint),
@@ -455,6 +478,6 @@ impl<'a> Evaluator<'a> {
                 *m = m.max(x);
             }
         }
-        (tv, uv, influence)
+        (tv, uv, influence.into_iter().map(f64::sqrt).collect())
     }
 }

@@ -11,6 +11,7 @@ use serde::Deserialize;
 use serde::de::{self, Deserializer, MapAccess, SeqAccess, Visitor};
 use std::fmt;
 use std::marker::PhantomData;
+use std::ops::Range;
 use toml::Spanned;
 
 /// A quantity as written: a bare number or a string such as `"0.005 in"` (or `"exact"`).
@@ -169,10 +170,36 @@ impl<'de, V: Deserialize<'de>> Deserialize<'de> for Entries<V> {
 }
 
 /// A pose as written: joint values in chain order, or a table of them by joint name.
+///
+/// The values of a list carry no span: spans cost more than all the rest of reading a long pose
+/// list, and a message finds its value's place again with [`RawPose::value_span`].
 #[derive(Debug)]
 pub(crate) enum RawPose {
-    List(Vec<Qty>),
+    List(Vec<RawQty>),
     Table(Entries<Qty>),
+}
+
+impl RawPose {
+    /// Where value `j` of a listed pose stands in `text`, given the span of the whole pose: the
+    /// pose's text read again as a TOML array, with spans this time (the whole pose if that
+    /// fails, which it cannot for text that was read as an array before).
+    pub(crate) fn value_span(text: &str, pose: Range<usize>, j: usize) -> Range<usize> {
+        #[derive(Deserialize)]
+        struct Array {
+            v: Vec<Spanned<de::IgnoredAny>>,
+        }
+        const KEY: &str = "v = ";
+        let Some(array) = text.get(pose.clone()) else {
+            return pose;
+        };
+        match toml::from_str::<Array>(&format!("{KEY}{array}")) {
+            Ok(a) => a.v.get(j).map_or(pose.clone(), |value| {
+                let at = value.span();
+                pose.start + at.start - KEY.len()..pose.start + at.end - KEY.len()
+            }),
+            Err(_) => pose,
+        }
+    }
 }
 
 impl<'de> Deserialize<'de> for RawPose {

@@ -236,11 +236,23 @@ impl Ctx<'_> {
 
     /// A finite quantity of dimension `dim`, any sign, in SI.
     pub(super) fn finite(&self, q: &Qty, dim: Dimension, key: &str) -> Result<f64, Error> {
-        let r = match q.get_ref() {
+        self.si(q.get_ref(), dim)
+            .map_err(|e| self.quantity_error(q, dim, key, &e))
+    }
+
+    /// A quantity of dimension `dim` in SI.
+    fn si(&self, q: &RawQty, dim: Dimension) -> Result<f64, QuantityError> {
+        match q {
             RawQty::Number(v) => units::bare_to_si(*v, dim, &self.units),
             RawQty::Text(s) => units::parse_quantity(s, dim, &self.units),
-        };
-        r.map_err(|e| self.quantity_error(q, dim, key, &e))
+        }
+    }
+
+    /// What [`Ctx::quantity`] gives when it gives a value, without making its message.
+    fn geometry_value(&self, q: &RawQty, dim: Dimension) -> Option<f64> {
+        self.si(q, dim)
+            .ok()
+            .filter(|v| v.abs() <= limits::geometry(dim))
     }
 
     /// A length or angle of the geometry (links, base and tool, joint values and limits), any
@@ -725,32 +737,44 @@ pub(super) fn poses_at(
         return Ok(out);
     };
     let p = raw.get_ref();
-    let check = |x: f64, j: usize, v: &Qty, k: String| -> Result<f64, Error> {
-        let dim = joint_dimension(chain.joint_kind(j));
-        if let Some((lo, hi)) = chain.joint_limits(j)
-            && !(lo..=hi).contains(&x)
-        {
-            return Err(ctx.at(
-                v.span(),
-                k,
-                format!(
-                    "expected joint {} within its limits [{}, {}], found {}",
-                    joint_label(chain, j),
-                    ctx.show(lo, dim),
-                    ctx.show(hi, dim),
-                    v.get_ref()
-                ),
-            ));
-        }
-        Ok(x)
-    };
-    let read = |q: &Spanned<RawPose>, key: &str| -> Result<Vec<f64>, Error> {
+    // A joint value in SI within its limits. A message's key and place are found only when there
+    // is a message: a pose list of many thousand values would otherwise format as many keys.
+    let joint =
+        |j: usize, v: &RawQty, place: &dyn Fn() -> (Range<usize>, String)| -> Result<f64, Error> {
+            let dim = joint_dimension(chain.joint_kind(j));
+            let limits = chain.joint_limits(j);
+            let within = |x: f64| limits.is_none_or(|(lo, hi)| (lo..=hi).contains(&x));
+            if let Some(x) = ctx.geometry_value(v, dim)
+                && within(x)
+            {
+                return Ok(x);
+            }
+            let (span, k) = place();
+            let q = Spanned::new(span, v.clone());
+            let x = ctx.quantity(&q, dim, &k)?;
+            match limits {
+                Some((lo, hi)) if !within(x) => Err(ctx.at(
+                    q.span(),
+                    k,
+                    format!(
+                        "expected joint {} within its limits [{}, {}], found {}",
+                        joint_label(chain, j),
+                        ctx.show(lo, dim),
+                        ctx.show(hi, dim),
+                        v
+                    ),
+                )),
+                _ => Ok(x),
+            }
+        };
+    let names: Vec<String> = (0..n).map(|j| chain.joint_name(j)).collect();
+    let read = |q: &Spanned<RawPose>, key: &dyn Fn() -> String| -> Result<Vec<f64>, Error> {
         match q.get_ref() {
             RawPose::List(values) => {
                 if values.len() != n {
                     return Err(ctx.at(
                         q.span(),
-                        key,
+                        key(),
                         format!(
                             "expected {n} joint values (one per joint), found {}",
                             values.len()
@@ -759,35 +783,34 @@ pub(super) fn poses_at(
                 }
                 let mut joints = Vec::with_capacity(n);
                 for (j, v) in values.iter().enumerate() {
-                    let dim = joint_dimension(chain.joint_kind(j));
-                    let k = format!("{key}[{j}]");
-                    let x = ctx.quantity(v, dim, &k)?;
-                    joints.push(check(x, j, v, k)?);
+                    joints.push(joint(j, v, &|| {
+                        let span = RawPose::value_span(ctx.text, q.span(), j);
+                        (span, format!("{}[{j}]", key()))
+                    })?);
                 }
                 Ok(joints)
             }
             RawPose::Table(entries) => {
-                let names: Vec<String> = (0..n).map(|j| chain.joint_name(j)).collect();
                 let mut joints: Vec<Option<f64>> = vec![None; n];
                 for (name, v) in &entries.0 {
-                    let k = format!("{key}.{name}");
                     let Some(j) = names.iter().position(|m| m == name) else {
                         return Err(ctx.at(
                             v.span(),
-                            k,
+                            format!("{}.{name}", key()),
                             format!(
                                 "unknown joint {name:?}; the chain's moving joints are {}",
                                 names.join(", ")
                             ),
                         ));
                     };
-                    let x = ctx.quantity(v, joint_dimension(chain.joint_kind(j)), &k)?;
-                    joints[j] = Some(check(x, j, v, k)?);
+                    joints[j] = Some(joint(j, v.get_ref(), &|| {
+                        (v.span(), format!("{}.{name}", key()))
+                    })?);
                 }
                 if let Some(j) = joints.iter().position(Option::is_none) {
                     return Err(ctx.at(
                         q.span(),
-                        key,
+                        key(),
                         format!(
                             "missing joint `{}`: a pose gives every moving joint",
                             names[j]
@@ -799,10 +822,13 @@ pub(super) fn poses_at(
         }
     };
     for (i, q) in p.list.iter().flatten().enumerate() {
-        out.push_listed(&read(q, &format!("{prefix}.list[{i}]"))?);
+        out.push_listed(&read(q, &|| format!("{prefix}.list[{i}]"))?);
     }
     for (name, q) in p.named.iter().flat_map(|e| &e.0) {
-        out.push_named(name.clone(), &read(q, &format!("{prefix}.named.{name}"))?);
+        out.push_named(
+            name.clone(),
+            &read(q, &|| format!("{prefix}.named.{name}"))?,
+        );
     }
     if let Some(r) = &p.random {
         random_poses(ctx, r, chain, &mut out, prefix)?;
