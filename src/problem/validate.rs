@@ -510,6 +510,7 @@ pub(crate) fn validate(
         allocation,
         workspace: None,
         calibration: None,
+        jacobians: Default::default(),
     })
 }
 
