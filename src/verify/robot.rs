@@ -54,6 +54,114 @@ pub(super) struct Piece {
 
 const _: () = assert!(CHUNK <= u16::MAX as u64, "a chunk's counts fit in 16 bits");
 
+impl Piece {
+    /// Chunk `chunk`'s piece at `poses` poses, nothing counted yet.
+    fn empty(sim: &Simulation<'_>, chunk: u64, poses: usize) -> Piece {
+        Piece {
+            robots: (sim.options.samples - chunk * CHUNK).min(CHUNK),
+            moments: vec![[Moments::default(); 2]; poses],
+            counts: vec![0; 2 * sim.pose_slots * poses],
+            within: vec![0; poses],
+            overall: [sim.overall.0.zeros(), sim.overall.1.zeros()],
+        }
+    }
+
+    /// The histograms over every pose of the block, and the counters of each pose in turn.
+    #[inline(always)]
+    fn split(
+        &mut self,
+        slots: usize,
+    ) -> (&mut [Vec<u32>; 2], impl Iterator<Item = PoseCounts<'_>>) {
+        let per_pose = self
+            .moments
+            .iter_mut()
+            .zip(self.counts.chunks_exact_mut(2 * slots))
+            .zip(&mut self.within)
+            .map(|((moments, counts), within)| PoseCounts {
+                moments,
+                counts,
+                within,
+            });
+        (&mut self.overall, per_pose)
+    }
+}
+
+/// The counters of one pose of a piece.
+struct PoseCounts<'a> {
+    moments: &'a mut [Moments; 2],
+    /// The position histogram's slots, then the orientation histogram's.
+    counts: &'a mut [u16],
+    within: &'a mut u32,
+}
+
+impl PoseCounts<'_> {
+    /// Counts one robot's errors `pos` and `ori` at this pose (histogram `bins`) and in the
+    /// histograms over every pose of the block (`overall`).
+    #[inline(always)]
+    fn push(
+        &mut self,
+        sim: &Simulation<'_>,
+        overall: &mut [Vec<u32>; 2],
+        bins: &(Binning, Binning),
+        targets: Targets,
+        pos: f64,
+        ori: f64,
+    ) {
+        let (pos_counts, ori_counts) = self.counts.split_at_mut(sim.pose_slots);
+        sim.overall.0.push(&mut overall[0], pos);
+        sim.overall.1.push(&mut overall[1], ori);
+        self.moments[0].push(pos);
+        self.moments[1].push(ori);
+        bins.0.push(pos_counts, pos);
+        bins.1.push(ori_counts, ori);
+        *self.within += targets.met(pos, ori);
+    }
+}
+
+/// The simulation's targets, an absent one infinite.
+#[derive(Clone, Copy)]
+struct Targets {
+    /// Whether either target is given: with none, no robot is counted as meeting them.
+    any: bool,
+    position: f64,
+    orientation: f64,
+}
+
+impl Targets {
+    fn of(sim: &Simulation<'_>) -> Targets {
+        let (tp, to) = (sim.options.target_position, sim.options.target_orientation);
+        Targets {
+            any: tp.is_some() || to.is_some(),
+            position: tp.unwrap_or(f64::INFINITY),
+            orientation: to.unwrap_or(f64::INFINITY),
+        }
+    }
+
+    /// 1 if errors `pos` and `ori` meet every target, else 0.
+    #[inline(always)]
+    fn met(self, pos: f64, ori: f64) -> u32 {
+        u32::from(self.any && pos <= self.position && ori <= self.orientation)
+    }
+}
+
+/// The random stream of chunk `chunk`, from which its robots are drawn one after another.
+fn stream(sim: &Simulation<'_>, chunk: u64) -> Xoshiro256PlusPlus {
+    Xoshiro256PlusPlus::seed_from_u64(mix(sim.options.seed) ^ chunk)
+}
+
+/// Draws one robot's sources from `rng` into `delta` (the sources not drawn are left alone).
+#[inline(always)]
+fn draw(sim: &Simulation<'_>, rng: &mut Xoshiro256PlusPlus, delta: &mut [f64]) {
+    let uniform = sim.options.distribution == Distribution::Uniform;
+    for &(i, scale) in &sim.drawn {
+        delta[i] = if uniform {
+            scale * (2.0 * rng.random::<f64>() - 1.0)
+        } else {
+            scale * rng.sample::<f64, _>(StandardNormal)
+        };
+    }
+}
+
 /// The nominal tool poses of a block, from the exact robot in lane 0.
 pub(super) struct NominalKernel<'a> {
     pub chain: &'a Chain,
@@ -114,28 +222,16 @@ impl PieceKernel<'_> {
         let Robot::Dh(chain) = sim.chain else {
             unreachable!("the lane kernel simulates DH chains")
         };
-        let mut rng = Xoshiro256PlusPlus::seed_from_u64(mix(sim.options.seed) ^ self.chunk);
-        let robots = (sim.options.samples - self.chunk * CHUNK).min(CHUNK);
+        let mut rng = stream(sim, self.chunk);
         let n = sim.chain.dof();
-        let poses = block.len();
         let slots = sim.pose_slots;
-        let mut piece = Piece {
-            robots,
-            moments: vec![[Moments::default(); 2]; poses],
-            counts: vec![0; 2 * slots * poses],
-            within: vec![0; poses],
-            overall: [sim.overall.0.zeros(), sim.overall.1.zeros()],
-        };
+        let mut piece = Piece::empty(sim, self.chunk, block.len());
         let mut delta = vec![0.0; source_count(n)];
         let mut links = vec![LaneLink::<N>::default(); n];
         let mut tool = [[0.0; N]; 3];
-        let uniform = sim.options.distribution == Distribution::Uniform;
-        let (tp, to) = (sim.options.target_position, sim.options.target_orientation);
-        let has_target = tp.is_some() || to.is_some();
-        let (tp, to) = (tp.unwrap_or(f64::INFINITY), to.unwrap_or(f64::INFINITY));
-        let (tpv, tov) = (V::splat(tp), V::splat(to));
-        let [overall_position, overall_orientation] = &mut piece.overall;
-        let mut left = robots;
+        let targets = Targets::of(sim);
+        let (tpv, tov) = (V::splat(targets.position), V::splat(targets.orientation));
+        let mut left = piece.robots;
         while left > 0 {
             // Robots are drawn one after another from the chunk's stream, whatever the lanes;
             // unused lanes of the last group hold the exact robot and are not counted.
@@ -143,52 +239,36 @@ impl PieceKernel<'_> {
             left -= live as u64;
             for lane in 0..N {
                 if lane < live {
-                    for &(i, scale) in &sim.drawn {
-                        delta[i] = if uniform {
-                            scale * (2.0 * rng.random::<f64>() - 1.0)
-                        } else {
-                            scale * rng.sample::<f64, _>(StandardNormal)
-                        };
-                    }
+                    draw(sim, &mut rng, &mut delta);
                 } else {
                     delta.fill(0.0);
                 }
                 as_built_lane(chain, &delta, lane, &mut links, &mut tool);
             }
-            let per_pose = piece
-                .moments
-                .iter_mut()
-                .zip(piece.counts.chunks_exact_mut(2 * slots))
-                .zip(&mut piece.within);
-            for (k, ((moments, counts), within)) in per_pose.enumerate() {
+            let (overall, per_pose) = piece.split(slots);
+            for (k, mut here) in per_pose.enumerate() {
                 let pl = &block.pose_links[k * n..k * n + n];
                 let actual = tool_pose::<MODIFIED, N, V>(&links, &tool, pl);
                 let (pos, ori) = pose_error(&actual, &block.nominal[k]);
-                let (pos_bins, ori_bins) = &block.bins[k];
-                let (pos_counts, ori_counts) = counts.split_at_mut(slots);
+                let bins = &block.bins[k];
                 if live == N {
-                    sim.overall.0.push_lanes(overall_position, pos);
-                    sim.overall.1.push_lanes(overall_orientation, ori);
-                    pos_bins.push_lanes(pos_counts, pos);
-                    ori_bins.push_lanes(ori_counts, ori);
+                    let (pos_counts, ori_counts) = here.counts.split_at_mut(slots);
+                    sim.overall.0.push_lanes(&mut overall[0], pos);
+                    sim.overall.1.push_lanes(&mut overall[1], ori);
+                    bins.0.push_lanes(pos_counts, pos);
+                    bins.1.push_lanes(ori_counts, ori);
                     // The moments are sums in robot order, as in the partial group below.
                     for (&pos, &ori) in pos.store().iter().zip(&ori.store()) {
-                        moments[0].push(pos);
-                        moments[1].push(ori);
+                        here.moments[0].push(pos);
+                        here.moments[1].push(ori);
                     }
-                    if has_target {
-                        *within += (pos.le(tpv) & ori.le(tov)).count_ones();
+                    if targets.any {
+                        *here.within += (pos.le(tpv) & ori.le(tov)).count_ones();
                     }
                     continue;
                 }
                 for (&pos, &ori) in pos.store().iter().zip(&ori.store()).take(live) {
-                    sim.overall.0.push(overall_position, pos);
-                    sim.overall.1.push(overall_orientation, ori);
-                    moments[0].push(pos);
-                    moments[1].push(ori);
-                    pos_bins.push(pos_counts, pos);
-                    ori_bins.push(ori_counts, ori);
-                    *within += u32::from(has_target && pos <= tp && ori <= to);
+                    here.push(sim, overall, bins, targets, pos, ori);
                 }
             }
         }
@@ -203,41 +283,18 @@ pub(super) fn frame_piece(sim: &Simulation<'_>, block: &Block, chunk: u64) -> Pi
     let Robot::Frames(chain) = sim.chain else {
         unreachable!("frame_piece simulates frame chains")
     };
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(mix(sim.options.seed) ^ chunk);
-    let robots = (sim.options.samples - chunk * CHUNK).min(CHUNK);
-    let poses = block.len();
-    let slots = sim.pose_slots;
-    let mut piece = Piece {
-        robots,
-        moments: vec![[Moments::default(); 2]; poses],
-        counts: vec![0; 2 * slots * poses],
-        within: vec![0; poses],
-        overall: [sim.overall.0.zeros(), sim.overall.1.zeros()],
-    };
+    let mut rng = stream(sim, chunk);
+    let mut piece = Piece::empty(sim, chunk, block.len());
     let mut delta = vec![0.0; crate::error_model::frames::source_count(chain)];
-    let uniform = sim.options.distribution == Distribution::Uniform;
-    let (tp, to) = (sim.options.target_position, sim.options.target_orientation);
-    let has_target = tp.is_some() || to.is_some();
-    let (tp, to) = (tp.unwrap_or(f64::INFINITY), to.unwrap_or(f64::INFINITY));
-    let [overall_position, overall_orientation] = &mut piece.overall;
+    let targets = Targets::of(sim);
     let q0 = vec![0.0; chain.dof()];
-    for _ in 0..robots {
-        for &(i, scale) in &sim.drawn {
-            delta[i] = if uniform {
-                scale * (2.0 * rng.random::<f64>() - 1.0)
-            } else {
-                scale * rng.sample::<f64, _>(StandardNormal)
-            };
-        }
+    for _ in 0..piece.robots {
+        draw(sim, &mut rng, &mut delta);
         // The static sources go into the chain once per robot; the resolutions are the joint
         // value offsets `qb − 0`.
         let (built, offsets) = crate::error_model::frames::perturb(chain, &q0, &delta);
-        let per_pose = piece
-            .moments
-            .iter_mut()
-            .zip(piece.counts.chunks_exact_mut(2 * slots))
-            .zip(&mut piece.within);
-        for (k, ((moments, counts), within)) in per_pose.enumerate() {
+        let (overall, per_pose) = piece.split(sim.pose_slots);
+        for (k, mut here) in per_pose.enumerate() {
             let q: Vec<f64> = sim
                 .poses
                 .q(block.first + k)
@@ -249,15 +306,7 @@ pub(super) fn frame_piece(sim: &Simulation<'_>, block: &Block, chunk: u64) -> Pi
             let nominal = &block.frames[k];
             let pos = (actual.p - nominal.p).norm();
             let ori = actual.rotation_error(nominal).norm();
-            let (pos_bins, ori_bins) = &block.bins[k];
-            let (pos_counts, ori_counts) = counts.split_at_mut(slots);
-            sim.overall.0.push(overall_position, pos);
-            sim.overall.1.push(overall_orientation, ori);
-            moments[0].push(pos);
-            moments[1].push(ori);
-            pos_bins.push(pos_counts, pos);
-            ori_bins.push(ori_counts, ori);
-            *within += u32::from(has_target && pos <= tp && ori <= to);
+            here.push(sim, overall, &block.bins[k], targets, pos, ori);
         }
     }
     piece
