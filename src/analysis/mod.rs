@@ -562,18 +562,7 @@ impl Running {
         if self.worst.is_none_or(|(_, v)| f.linear.position >= v) {
             self.worst = Some((i, f.linear.position));
         }
-        let max = |m: &mut ErrorValue, v: &ErrorValue| {
-            m.position = m.position.max(v.position);
-            m.orientation = match (m.orientation, v.orientation) {
-                (Some(a), Some(b)) => Some(a.max(b)),
-                _ => None,
-            };
-        };
-        max(&mut self.linear, &f.linear);
-        match (&mut self.nonlinear, &f.nonlinear) {
-            (Some(m), Some(v)) => max(m, v),
-            (m, _) => *m = None,
-        }
+        self.raise(&f.linear, f.nonlinear.as_ref());
         self.orientation &= f.linear.orientation.is_some();
     }
 
@@ -583,6 +572,13 @@ impl Running {
         {
             self.worst = Some((i, v));
         }
+        self.raise(&other.linear, other.nonlinear.as_ref());
+        self.orientation &= other.orientation;
+    }
+
+    /// Raises the maxima to `linear` and `nonlinear`: a missing nonlinear value or orientation
+    /// leaves its maximum missing.
+    fn raise(&mut self, linear: &ErrorValue, nonlinear: Option<&ErrorValue>) {
         let max = |m: &mut ErrorValue, v: &ErrorValue| {
             m.position = m.position.max(v.position);
             m.orientation = match (m.orientation, v.orientation) {
@@ -590,12 +586,11 @@ impl Running {
                 _ => None,
             };
         };
-        max(&mut self.linear, &other.linear);
-        match (&mut self.nonlinear, &other.nonlinear) {
+        max(&mut self.linear, linear);
+        match (&mut self.nonlinear, nonlinear) {
             (Some(m), Some(v)) => max(m, v),
             (m, _) => *m = None,
         }
-        self.orientation &= other.orientation;
     }
 
     fn finish(self) -> SetSummary {
