@@ -11,6 +11,7 @@
 use super::interval::{IFrame, IMat3, IVec3, Interval};
 use super::model::{
     ChainModel, IntervalJacobian, JointMotion, MotionKind, MotionTable, SourceMotion,
+    write_joint_column,
 };
 use crate::error_model::{JacobianWorkspace, parameter_jacobian_into, source_count};
 use crate::kinematics::{Chain, Convention, Frame, JointKind, Link, fk, link_frames};
@@ -78,13 +79,7 @@ impl ChainModel for Chain {
         for (j, link) in self.links.iter().enumerate() {
             let f = joint_frame(self, &buffers.frames, j);
             let z: Vector3<f64> = f.r.column(2).into_owned();
-            let (v, w) = match link.joint {
-                JointKind::Revolute => (z.cross(&(tool.p - f.p)), z),
-                JointKind::Prismatic => (z, Vector3::zeros()),
-            };
-            let mut col = out.column_mut(j);
-            col.fixed_rows_mut::<3>(0).copy_from(&v);
-            col.fixed_rows_mut::<3>(3).copy_from(&w);
+            write_joint_column(out, j, link.joint, z, &f.p, &tool.p);
         }
         tool
     }

@@ -13,6 +13,7 @@
 use super::interval::{IFrame, IMat3, IVec3, Interval};
 use super::model::{
     ChainModel, IntervalJacobian, JointMotion, MotionKind, MotionTable, SourceMotion,
+    write_joint_column,
 };
 use crate::error_model::frames::{FrameJacobianWorkspace, parameter_jacobian_into, source_count};
 use crate::error_model::{JacobianWorkspace, Robot};
@@ -82,13 +83,7 @@ impl ChainModel for FrameChain {
             };
             let frame = parent * joint.origin;
             let u = frame.r * axis.into_inner();
-            let (v, w) = match joint.motion {
-                Motion::Revolute(_) => (u.cross(&(tool.p - frame.p)), u),
-                _ => (u, Vector3::zeros()),
-            };
-            let mut c = out.column_mut(col);
-            c.fixed_rows_mut::<3>(0).copy_from(&v);
-            c.fixed_rows_mut::<3>(3).copy_from(&w);
+            write_joint_column(out, col, kind(&joint.motion), u, &frame.p, &tool.p);
             col += 1;
         }
         tool

@@ -141,6 +141,25 @@ pub trait ChainModel: Sync {
     fn jacobian_enclosure(&self, lo: &[f64], hi: &[f64]) -> IntervalJacobian;
 }
 
+/// Writes column `col` of a geometric joint Jacobian at the tool point `tool` (rows `[v; ω]`,
+/// base frame): the twist of a joint of kind `kind` whose unit axis `u` passes through `p`.
+pub(super) fn write_joint_column(
+    out: &mut Matrix6xX<f64>,
+    col: usize,
+    kind: JointKind,
+    u: Vector3<f64>,
+    p: &Vector3<f64>,
+    tool: &Vector3<f64>,
+) {
+    let (v, w) = match kind {
+        JointKind::Revolute => (u.cross(&(tool - p)), u),
+        JointKind::Prismatic => (u, Vector3::zeros()),
+    };
+    let mut c = out.column_mut(col);
+    c.fixed_rows_mut::<3>(0).copy_from(&v);
+    c.fixed_rows_mut::<3>(3).copy_from(&w);
+}
+
 fn v3(c: &[f64]) -> Vector3<f64> {
     Vector3::new(c[0], c[1], c[2])
 }
