@@ -389,7 +389,8 @@ pub fn analyze(problem: &Problem, settings: &Settings, per_case: PerCase) -> Ana
         .filter(|s| s.tolerance().is_none())
         .map(|s| s.name().to_string())
         .collect();
-    let (no_influence, dependent) = structure(problem, &total.column_max, &all, count);
+    let column_max: Vec<f64> = total.column_max.iter().map(|m| m.sqrt()).collect();
+    let (no_influence, dependent) = structure(problem, &column_max, &all, count);
     let mut joint_influence = Vec::new();
     if let Some(frames) = chain.and_then(Robot::frames) {
         let owners = chain.map(Robot::source_joints).unwrap_or_default();
@@ -608,7 +609,9 @@ struct Chunk {
     /// The worst cases by accuracy position, largest first.
     worst: Vec<(usize, CaseRow)>,
     rows: Option<Vec<CaseRow>>,
-    /// Per source, the largest norm of its column scaled by its tolerance over the cases.
+    /// Per source, the largest squared norm of its column scaled by its tolerance over the
+    /// cases (the square root is taken once, at the end: it is monotonic and correctly rounded,
+    /// so the root of the largest square is the largest root).
     column_max: Vec<f64>,
 }
 
@@ -637,10 +640,10 @@ impl Chunk {
         }
     }
 
-    /// Adds a case's columns, scaled by the tolerances `t`, to the largest column norms.
+    /// Adds a case's columns, scaled by the tolerances `t`, to the largest squared column norms.
     fn columns(&mut self, position: &DMatrix<f64>, orientation: Option<&DMatrix<f64>>, t: &[f64]) {
         for (s, m) in self.column_max.iter_mut().enumerate() {
-            *m = m.max(column_norm(position, orientation, s, t[s]));
+            *m = m.max(column_norm_squared(position, orientation, s, t[s]));
         }
     }
 
@@ -689,7 +692,7 @@ fn column<'m>(
         .map(move |x| x * t)
 }
 
-fn column_norm(
+fn column_norm_squared(
     position: &DMatrix<f64>,
     orientation: Option<&DMatrix<f64>>,
     s: usize,
@@ -704,7 +707,7 @@ fn column_norm(
             sum += x * x;
         }
     }
-    sum.sqrt()
+    sum
 }
 
 /// Sources with no influence at any case, and groups of sources whose columns are parallel at
