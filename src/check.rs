@@ -152,8 +152,6 @@ pub fn run(problem: &Problem, allocation: &Allocation, options: &CheckOptions) -
         .map(|c| c.linear())
         .filter(|l| !l.noise.is_zero());
     let measure = settings.measure;
-    // Made here, before the parallel passes read it.
-    let table = problem.jacobian_table();
 
     // Linear, every case: the measures' linear values, chunk by chunk, on rows rebuilt in buffers
     // reused from case to case.
@@ -167,11 +165,8 @@ pub fn run(problem: &Problem, allocation: &Allocation, options: &CheckOptions) -
                 orientation: chain.map(|_| 0.0),
             };
             let mut rep = repeatability.then_some(0.0f64);
-            let mut rows = chain.map(|r| {
-                RowBuffer::new(r)
-                    .with_transform(problem.jacobian_transform())
-                    .with_table(table.clone())
-            });
+            let mut rows =
+                chain.map(|r| RowBuffer::new(r).with_transform(problem.jacobian_transform()));
             for i in range {
                 let (position, orientation, noise) = case_rows(problem, i, &mut rows, noisy);
                 let noise = noise.map(|l| l.figure(measure));
@@ -268,7 +263,7 @@ pub fn run(problem: &Problem, allocation: &Allocation, options: &CheckOptions) -
                         chain,
                         poses,
                         indices: chunk.iter(),
-                        rows: RowBuffer::new(chain).with_table(table.clone()),
+                        rows: RowBuffer::new(chain),
                         max: (0.0, 0.0),
                     };
                     plan.run(&mut stream);
@@ -375,7 +370,7 @@ fn case_rows<'a>(
     match (problem.model(), rows) {
         (Model::Chain { robot, poses }, Some(rows)) => {
             let mut noise = None;
-            let (p, o) = rows.rows_observing(robot, i, poses.q(i), |j| {
+            let (p, o) = rows.rows_observing(robot, poses.q(i), |j| {
                 noise = noisy.map(|linear| PoseNoise {
                     linear,
                     axes: linear.noise_axes(j),
@@ -401,9 +396,8 @@ struct SubsetStream<'a, I: Iterator<Item = &'a usize>> {
 
 impl<'a, I: Iterator<Item = &'a usize>> PoseStream for SubsetStream<'a, I> {
     fn next_pose(&mut self) -> Option<PoseInput<'_>> {
-        let i = *self.indices.next()?;
-        let q = self.poses.q(i);
-        let (position, orientation) = self.rows.rows(self.chain, i, q);
+        let q = self.poses.q(*self.indices.next()?);
+        let (position, orientation) = self.rows.rows(self.chain, q);
         Some(PoseInput {
             q,
             position,

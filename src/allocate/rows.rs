@@ -7,13 +7,12 @@
 
 use super::{TargetKind, Targets};
 use crate::calibration::{self, NoiseFigure};
-use crate::error_model::{JacobianTable, Robot};
+use crate::error_model::Robot;
 use crate::measures::{Measure, RowBuffer, Settings, linear_error};
 use crate::problem::{Model, Problem};
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, Matrix6xX};
 use rayon::prelude::*;
 use std::ops::Range;
-use std::sync::Arc;
 
 /// Cases per parallel work item: large enough to amortise the buffers, small enough to balance.
 const CHUNK: usize = 1024;
@@ -68,12 +67,12 @@ fn box_sums<const SIGNED: bool, const K: usize, const R: usize>(
 pub(crate) struct Buffer(Option<RowBuffer>);
 
 impl Buffer {
-    /// The Jacobian of pose `i` (joint values `q`) of a chain, 6 × S column-major.
-    fn jacobian(&mut self, chain: &Robot, i: usize, q: &[f64]) -> &[f64] {
+    /// The Jacobian of a chain pose.
+    fn jacobian(&mut self, chain: &Robot, q: &[f64]) -> &Matrix6xX<f64> {
         self.0
             .as_mut()
             .expect("a chain's buffer has rows")
-            .jacobian(chain, i, q)
+            .jacobian(chain, q)
     }
 }
 
@@ -96,8 +95,6 @@ pub(crate) struct Evaluator<'a> {
     joint_sources: Vec<usize>,
     /// Per case, the calibration's noise figure; `None` without a noisy calibration.
     noise: Option<Vec<NoiseFigure>>,
-    /// The Jacobians of every pose, where the problem keeps them ([`Problem::jacobian_table`]).
-    table: Option<Arc<JacobianTable>>,
 }
 
 impl<'a> Evaluator<'a> {
@@ -109,8 +106,6 @@ impl<'a> Evaluator<'a> {
             .map(|s| s.source().is_joint_resolution())
             .collect();
         let joint_sources = (0..joint.len()).filter(|&s| joint[s]).collect();
-        // Made here, before any parallel pass asks for it.
-        let table = problem.jacobian_table();
         Evaluator {
             problem,
             settings,
@@ -119,7 +114,6 @@ impl<'a> Evaluator<'a> {
             joint,
             joint_sources,
             noise: None,
-            table,
         }
     }
 
@@ -220,11 +214,11 @@ impl<'a> Evaluator<'a> {
     }
 
     pub fn buffer(&self) -> Buffer {
-        Buffer(self.problem.robot().map(|r| {
-            RowBuffer::new(r)
-                .with_transform(self.problem.jacobian_transform())
-                .with_table(self.table.clone())
-        }))
+        Buffer(
+            self.problem
+                .robot()
+                .map(|r| RowBuffer::new(r).with_transform(self.problem.jacobian_transform())),
+        )
     }
 
     /// Call `f` with the position rows (m × S) and orientation rows (3 × S, chains only) of case `i`.
@@ -242,7 +236,7 @@ impl<'a> Evaluator<'a> {
                 },
                 Some(rows),
             ) => {
-                let (p, o) = rows.rows(chain, i, poses.q(i));
+                let (p, o) = rows.rows(chain, poses.q(i));
                 f(p, Some(o))
             }
             (Model::Linear { cases }, _) => f(&cases[i].rows, None),
@@ -258,8 +252,8 @@ impl<'a> Evaluator<'a> {
                 robot: chain,
                 poses,
             } => {
-                let j = buf.jacobian(chain, i, poses.q(i));
-                self.values_of_jacobian(j, t, t_joint)
+                let j = buf.jacobian(chain, poses.q(i));
+                self.values_of_jacobian(j.as_slice(), t, t_joint)
             }
             Model::Linear { cases } => self.values_of(&cases[i].rows, None, t, t_joint),
         }
@@ -447,7 +441,7 @@ impl<'a> Evaluator<'a> {
                         robot: chain,
                         poses,
                     } => {
-                        let j = buf.jacobian(chain, i, poses.q(i));
+                        let j = buf.jacobian(chain, poses.q(i)).as_slice();
                         let rows = if orientation { 6 } else { 3 };
                         // Squared norms here, their roots once at the end (the same
                         // maxima: the square root is monotonic and correctly rounded).

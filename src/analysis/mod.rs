@@ -505,7 +505,7 @@ impl PoseStream for ChainCases<'_> {
     fn next_pose(&mut self) -> Option<PoseInput<'_>> {
         let i = self.range.next()?;
         let q = self.poses.q(i);
-        let (position, orientation) = self.rows.rows(self.chain, i, q);
+        let (position, orientation) = self.rows.rows(self.chain, q);
         let settings = self.settings;
         self.linear = self
             .sets

@@ -17,12 +17,10 @@ mod influence;
 mod jacobian;
 pub(crate) mod lanes;
 mod robot;
-mod table;
 
 pub use influence::influence_matrix;
 pub use jacobian::{JacobianWorkspace, parameter_jacobian, parameter_jacobian_into};
 pub use robot::Robot;
-pub use table::JacobianTable;
 
 use crate::kinematics::{Chain, Convention, JointKind};
 use crate::units::Dimension;

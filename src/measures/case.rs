@@ -1,8 +1,7 @@
 //! The linearised sensitivity of one case: a pose of a chain, or a requirement of a linear model.
 
-use crate::error_model::{JacobianTable, JacobianWorkspace, Robot};
+use crate::error_model::{JacobianWorkspace, Robot};
 use nalgebra::{DMatrix, Matrix6xX};
-use std::sync::Arc;
 
 /// The linear error model at one case: `δposition = position · δx`, `δorientation = orientation · δx`.
 #[derive(Clone, Debug)]
@@ -23,16 +22,14 @@ pub trait JacobianTransform: Send + Sync + std::fmt::Debug {
 }
 
 /// The rows of one chain pose at a time, in buffers reused from pose to pose, so that a pass over
-/// many poses allocates nothing per pose. Pose `i` of a pose set is handed in by its index and
-/// joint values; with the set's [`JacobianTable`] its Jacobian is read, not computed.
+/// many poses allocates nothing per pose.
 #[derive(Clone, Debug)]
 pub(crate) struct RowBuffer {
     ws: JacobianWorkspace,
     jacobian: Matrix6xX<f64>,
     position: DMatrix<f64>,
     orientation: DMatrix<f64>,
-    transform: Option<Arc<dyn JacobianTransform>>,
-    table: Option<Arc<JacobianTable>>,
+    transform: Option<std::sync::Arc<dyn JacobianTransform>>,
     scratch: Vec<f64>,
 }
 
@@ -46,48 +43,35 @@ impl RowBuffer {
             position: DMatrix::zeros(3, s),
             orientation: DMatrix::zeros(3, s),
             transform: None,
-            table: None,
             scratch: Vec::new(),
         }
     }
 
     /// The same buffers with `transform` applied to every Jacobian.
-    pub fn with_transform(mut self, transform: Option<Arc<dyn JacobianTransform>>) -> Self {
+    pub fn with_transform(
+        mut self,
+        transform: Option<std::sync::Arc<dyn JacobianTransform>>,
+    ) -> Self {
         self.transform = transform;
         self
     }
 
-    /// The same buffers reading the Jacobians of the pose set from `table`, when given.
-    pub fn with_table(mut self, table: Option<Arc<JacobianTable>>) -> Self {
-        self.table = table;
-        self
-    }
-
-    /// The parameter Jacobian of pose `i` (joint values `q`) into the buffer, untransformed.
-    fn untransformed(&mut self, robot: &Robot, i: usize, q: &[f64]) {
-        match &self.table {
-            Some(table) => self.jacobian.as_mut_slice().copy_from_slice(table.get(i)),
-            None => robot.parameter_jacobian_into(q, &mut self.ws, &mut self.jacobian),
-        }
-    }
-
-    /// The parameter Jacobian of `chain` at pose `i` (joint values `q`), 6 × S column-major
-    /// (rows `[v; ω]`), transformed.
-    pub fn jacobian(&mut self, robot: &Robot, i: usize, q: &[f64]) -> &[f64] {
-        if self.transform.is_none() && self.table.is_some() {
-            return self.table.as_deref().map_or(&[], |table| table.get(i));
-        }
-        self.untransformed(robot, i, q);
+    fn compute(&mut self, robot: &Robot, q: &[f64]) {
+        robot.parameter_jacobian_into(q, &mut self.ws, &mut self.jacobian);
         if let Some(t) = &self.transform {
             t.apply(&mut self.jacobian, &mut self.scratch);
         }
-        self.jacobian.as_slice()
     }
 
-    /// The position and orientation rows (3 × S each) of `chain` at pose `i` (joint values
-    /// `q`), as [`Case`] holds them.
-    pub fn rows(&mut self, robot: &Robot, i: usize, q: &[f64]) -> (&DMatrix<f64>, &DMatrix<f64>) {
-        self.rows_observing(robot, i, q, |_| {})
+    /// The parameter Jacobian of `chain` at `q` (6 × S, rows `[v; ω]`).
+    pub fn jacobian(&mut self, robot: &Robot, q: &[f64]) -> &Matrix6xX<f64> {
+        self.compute(robot, q);
+        &self.jacobian
+    }
+
+    /// The position and orientation rows (3 × S each) of `chain` at `q`, as [`Case`] holds them.
+    pub fn rows(&mut self, robot: &Robot, q: &[f64]) -> (&DMatrix<f64>, &DMatrix<f64>) {
+        self.rows_observing(robot, q, |_| {})
     }
 
     /// [`Self::rows`], with `observe` shown the parameter Jacobian before the transform (what
@@ -95,11 +79,10 @@ impl RowBuffer {
     pub fn rows_observing(
         &mut self,
         robot: &Robot,
-        i: usize,
         q: &[f64],
         observe: impl FnOnce(&Matrix6xX<f64>),
     ) -> (&DMatrix<f64>, &DMatrix<f64>) {
-        self.untransformed(robot, i, q);
+        robot.parameter_jacobian_into(q, &mut self.ws, &mut self.jacobian);
         observe(&self.jacobian);
         if let Some(t) = &self.transform {
             t.apply(&mut self.jacobian, &mut self.scratch);

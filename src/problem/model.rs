@@ -8,7 +8,7 @@
 
 use crate::cost::CostModel;
 use crate::error::Error;
-use crate::error_model::{JacobianTable, JacobianWorkspace, Robot, Source};
+use crate::error_model::{JacobianWorkspace, Robot, Source};
 use crate::kinematics::{Chain, JointKind};
 use crate::measures::{Case, Distribution, Measure};
 use crate::units::{Dimension, DisplayUnits};
@@ -17,7 +17,6 @@ use crate::workspace::{
 };
 use nalgebra::{DMatrix, Matrix6xX};
 use std::path::{Path, PathBuf};
-use std::sync::{Arc, OnceLock};
 
 /// A validated problem.
 #[derive(Clone, Debug)]
@@ -34,33 +33,6 @@ pub struct Problem {
     pub(super) allocation: Option<AllocationSpec>,
     pub(super) workspace: Option<WorkspaceSpec>,
     pub(super) calibration: Option<super::CalibrationSpec>,
-    pub(super) jacobians: JacobianCache,
-}
-
-/// The largest pose set whose Jacobians a problem keeps ([`Problem::jacobian_table`]), in bytes:
-/// 55,000 poses of a 6-joint arm. A larger set has them recomputed on every pass.
-const JACOBIAN_TABLE_BYTES: usize = 64 << 20;
-
-/// A problem's [`JacobianTable`], made on first use. A clone starts empty, since the poses of a
-/// problem made from another may differ.
-#[derive(Default)]
-pub(crate) struct JacobianCache(OnceLock<Option<Arc<JacobianTable>>>);
-
-impl Clone for JacobianCache {
-    fn clone(&self) -> Self {
-        JacobianCache::default()
-    }
-}
-
-impl std::fmt::Debug for JacobianCache {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let state = match self.0.get() {
-            None => "not made",
-            Some(None) => "too large to keep",
-            Some(Some(_)) => "kept",
-        };
-        write!(f, "JacobianCache({state})")
-    }
 }
 
 /// The `[workspace]` section: the region the targets must hold over, and how it is searched.
@@ -594,33 +566,12 @@ impl Problem {
             allocation: None,
             workspace: None,
             calibration: self.calibration.clone(),
-            jacobians: JacobianCache::default(),
         }
     }
 
     /// The `[calibration]` section, if the file has one (chains only).
     pub fn calibration(&self) -> Option<&super::CalibrationSpec> {
         self.calibration.as_ref()
-    }
-
-    /// The parameter Jacobians of every pose (before any calibration transform), computed on
-    /// first use and kept, if the problem is a chain whose pose set's Jacobians take at most
-    /// 64 MiB; `None` otherwise. For work that passes over the poses several times.
-    pub(crate) fn jacobian_table(&self) -> Option<Arc<JacobianTable>> {
-        self.jacobians
-            .0
-            .get_or_init(|| match &self.model {
-                Model::Chain { robot, poses }
-                    if JacobianTable::bytes(poses.len(), robot.source_count())
-                        <= JACOBIAN_TABLE_BYTES =>
-                {
-                    Some(Arc::new(JacobianTable::compute(robot, poses.len(), |i| {
-                        poses.q(i)
-                    })))
-                }
-                _ => None,
-            })
-            .clone()
     }
 
     /// The residual-Jacobian transform of the calibration, for row buffers.

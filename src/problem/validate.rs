@@ -510,7 +510,6 @@ pub(crate) fn validate(
         allocation,
         workspace: None,
         calibration: None,
-        jacobians: Default::default(),
     })
 }
 
