@@ -485,6 +485,41 @@ fn unknown_source_names() {
     assert!(Problem::from_toml_str(&format!("{BASE}{alloc}{bounds}{cost}"), "test.toml").is_ok());
 }
 
+/// A bad value of a listed pose is placed at its own line and column, however the pose is
+/// written: on one line, across lines with comments, in a named pose.
+#[test]
+fn bad_pose_values_are_placed_exactly() {
+    let cases = [
+        (
+            "list = [[0, 0], [\"10 deg\", \"3 mm\"]]",
+            "\"3 mm\"",
+            "poses.list[1][1]",
+        ),
+        (
+            "list = [\n  [0, 0],\n  [ # second\n    '5 deg', # first\n      \"x deg\" ],\n]",
+            "\"x deg\"",
+            "poses.list[1][1]",
+        ),
+        ("list = [[\"95 deg\", 0]]", "\"95 deg\"", "poses.list[0][0]"),
+        (
+            "named.home = [0, \"1e9 deg\"]",
+            "\"1e9 deg\"",
+            "poses.named.home[1]",
+        ),
+    ];
+    for (poses, value, key) in cases {
+        let text = format!("{BASE}[poses]\n{poses}\n");
+        let e = input_error(&text);
+        let line = line_of(&text, value);
+        let column = 1 + text.lines().nth(line - 1).unwrap().find(value).unwrap();
+        assert_eq!(
+            (e.line, e.column, e.key.as_deref()),
+            (Some(line), Some(column), Some(key)),
+            "{poses}: {e}"
+        );
+    }
+}
+
 #[test]
 fn joint_value_outside_its_limits() {
     let text = format!("{BASE}[poses]\nlist = [[\"120 deg\", 0]]\n");
