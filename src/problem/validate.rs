@@ -742,8 +742,8 @@ pub(super) fn poses_at(
     let joint =
         |j: usize, v: &RawQty, place: &dyn Fn() -> (Range<usize>, String)| -> Result<f64, Error> {
             let dim = joint_dimension(chain.joint_kind(j));
-            let limits = chain.joint_limits(j);
-            let within = |x: f64| limits.is_none_or(|(lo, hi)| (lo..=hi).contains(&x));
+            let range = chain.joint_limits(j);
+            let within = |x: f64| range.is_none_or(|(lo, hi)| (lo..=hi).contains(&x));
             if let Some(x) = ctx.geometry_value(v, dim)
                 && within(x)
             {
@@ -752,7 +752,7 @@ pub(super) fn poses_at(
             let (span, k) = place();
             let q = Spanned::new(span, v.clone());
             let x = ctx.quantity(&q, dim, &k)?;
-            match limits {
+            match range {
                 Some((lo, hi)) if !within(x) => Err(ctx.at(
                     q.span(),
                     k,
