@@ -131,22 +131,19 @@ pub fn sin_cos_batch(x: &[f64]) -> [(f64, f64); BATCH] {
     out
 }
 
-/// `out[i] = x[i].sin_cos()` to a few units in the last place ([`sin_cos_batch`]).
-///
-/// # Panics
-/// If the lengths differ.
-pub fn sin_cos_into(x: &[f64], out: &mut [(f64, f64)]) {
-    assert_eq!(x.len(), out.len(), "one result per argument");
-    for (x, out) in x.chunks(BATCH).zip(out.chunks_mut(BATCH)) {
-        out.copy_from_slice(&sin_cos_batch(x)[..x.len()]);
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
     use rand_xoshiro::Xoshiro256PlusPlus;
+
+    /// `out[i] = x[i].sin_cos()` by [`sin_cos_batch`], [`BATCH`] arguments at a time.
+    fn sin_cos_into(x: &[f64], out: &mut [(f64, f64)]) {
+        assert_eq!(x.len(), out.len(), "one result per argument");
+        for (x, out) in x.chunks(BATCH).zip(out.chunks_mut(BATCH)) {
+            out.copy_from_slice(&sin_cos_batch(x)[..x.len()]);
+        }
+    }
 
     /// Units in the last place between `a` and the library's `b`, counted at `b`'s magnitude
     /// (at least that of 1/4, where the results near a zero of the function are absolute).
