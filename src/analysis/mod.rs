@@ -14,7 +14,9 @@ use crate::error_model::identifiability::{
 use crate::error_model::{Group, JacobianWorkspace, Robot};
 use crate::kinematics::Frame;
 use crate::measures::nonlinear::{Plan, PoseInput, PoseStream};
-use crate::measures::{Case, CaseFigures, ErrorValue, RowBuffer, Settings, linear_error};
+use crate::measures::{
+    Case, CaseFigures, ErrorValue, LinearSets, RowBuffer, Settings, linear_error,
+};
 use crate::problem::{Model, PoseSet, Problem};
 use nalgebra::DMatrix;
 use rayon::prelude::*;
@@ -261,6 +263,7 @@ pub fn analyze(problem: &Problem, settings: &Settings, per_case: PerCase) -> Ana
     // One pass over the cases, chunk by chunk on every core, merged in case order.
     let set_refs = sets.each_ref().map(|t| t.as_slice());
     let plan = chain.map(|c| Plan::new(settings, c, &set_refs));
+    let linear_sets = LinearSets::new(settings, &set_refs);
     let sources = problem.sources().len();
     let chunks: Vec<Chunk> = (0..count.div_ceil(CHUNK))
         .into_par_iter()
@@ -269,10 +272,9 @@ pub fn analyze(problem: &Problem, settings: &Settings, per_case: PerCase) -> Ana
             let mut chunk = Chunk::new(sources, per_case);
             match (problem.model(), &plan) {
                 (Model::Chain { robot, poses }, Some(plan)) => plan.run(&mut ChainCases {
-                    settings,
                     chain: robot,
                     poses,
-                    sets: &sets,
+                    linear_sets: &linear_sets,
                     all: &all,
                     range,
                     rows: RowBuffer::new(robot).with_transform(problem.jacobian_transform()),
@@ -488,10 +490,9 @@ fn nonlinear_rows(settings: &Settings, chain: &Robot, case: &Case, sets: &[Vec<f
 /// each pose's Jacobian rows and linear figures are made when it is handed out, and its row is
 /// complete when its nonlinear values come back.
 struct ChainCases<'a> {
-    settings: &'a Settings,
     chain: &'a Robot,
     poses: &'a PoseSet,
-    sets: &'a [Vec<f64>; 3],
+    linear_sets: &'a LinearSets,
     all: &'a [f64],
     range: Range<usize>,
     rows: RowBuffer,
@@ -506,11 +507,11 @@ impl PoseStream for ChainCases<'_> {
         let i = self.range.next()?;
         let q = self.poses.q(i);
         let (position, orientation) = self.rows.rows(self.chain, q);
-        let settings = self.settings;
-        self.linear = self
-            .sets
-            .each_ref()
-            .map(|t| linear_figures(settings, position, Some(orientation), t));
+        self.linear_sets.figures(
+            position.as_slice(),
+            orientation.as_slice(),
+            &mut self.linear,
+        );
         self.chunk.columns(position, Some(orientation), self.all);
         self.case = i;
         Some(PoseInput {
@@ -642,6 +643,10 @@ impl Chunk {
 
     /// Adds a case's columns, scaled by the tolerances `t`, to the largest squared column norms.
     fn columns(&mut self, position: &DMatrix<f64>, orientation: Option<&DMatrix<f64>>, t: &[f64]) {
+        if let Some(o) = orientation.filter(|o| position.nrows() == 3 && o.nrows() == 3) {
+            chain_column_max(position.as_slice(), o.as_slice(), t, &mut self.column_max);
+            return;
+        }
         for (s, m) in self.column_max.iter_mut().enumerate() {
             *m = m.max(column_norm_squared(position, orientation, s, t[s]));
         }
@@ -708,6 +713,25 @@ fn column_norm_squared(
         }
     }
     sum
+}
+
+/// [`column_norm_squared`] of every source of a chain case (3 position and 3 orientation rows),
+/// folded into the running maxima `column_max`: the same sums in the same order, one source
+/// after another without the per-source slicing.
+fn chain_column_max(position: &[f64], orientation: &[f64], t: &[f64], column_max: &mut [f64]) {
+    let columns = position.chunks_exact(3).zip(orientation.chunks_exact(3));
+    for ((m, &t), (p, o)) in column_max.iter_mut().zip(t).zip(columns) {
+        let mut sum = -0.0;
+        for &x in p {
+            let x = x * t;
+            sum += x * x;
+        }
+        for &x in o {
+            let x = x * t;
+            sum += x * x;
+        }
+        *m = m.max(sum);
+    }
 }
 
 /// Sources with no influence at any case, and groups of sources whose columns are parallel at

@@ -137,6 +137,7 @@ mod value;
 
 pub(crate) use case::RowBuffer;
 pub use case::{Case, JacobianTransform};
+pub(crate) use value::LinearSets;
 pub use value::{CaseFigures, ErrorValue, SetFigures, evaluate, linear_error, nonlinear_error};
 
 /// The measure and the distribution it assumes: everything that turns a tolerance box into one

@@ -23,7 +23,8 @@ use super::{Case, Measure, Settings};
 use crate::error_model::lanes::as_built_lane;
 use crate::error_model::{Robot, source_count};
 use crate::kinematics::lanes::dh::{
-    LaneLink, LaneTool, PoseLink, ToolPose, lane_pose, pose_deviation, pose_links_into, tool_pose,
+    Copies, LaneLink, LaneTool, LinkLanes, PoseLink, ToolPose, lane_pose, pose_deviation,
+    pose_links_into, tool_pose, tool_pose_of,
 };
 use crate::kinematics::lanes::{Isa, LaneKernel, Simd};
 use crate::kinematics::{Chain, Convention, Frame, JointKind};
@@ -97,8 +98,19 @@ struct SignedLink {
     offset: (f64, f64),
 }
 
-/// Lanes per block of the worst-case fill: every lane implementation's width is a multiple.
-const BLOCK: usize = 4;
+/// Worst-case vertices per set: for each of the 6 axes the linear model's vertex and its mirror.
+const VERTICES: usize = 12;
+
+/// Signs per source and set in the worst-case sign table: [`VERTICES`] rounded up to the widest
+/// lanes (8). A set's lanes are its vertices rounded up to whole groups ([`worst_stride`]), so
+/// that each group holds the vertices of one set only; the lanes past the vertices have every
+/// sign 0, the nominal chain.
+const SIGNED_LANES: usize = 16;
+
+/// Lanes per worst-case set with `N` lanes to a group.
+const fn worst_stride<const N: usize>() -> usize {
+    VERTICES.div_ceil(N) * N
+}
 
 /// One tolerance set, tabulated for a chain.
 struct SetTable {
@@ -167,7 +179,7 @@ impl SetTable {
     fn vertices(&self, measure: Measure) -> usize {
         match measure {
             Measure::Paper => 2,
-            Measure::WorstCase => 12,
+            Measure::WorstCase => VERTICES,
             Measure::Rss => 2 * self.varied.len(),
         }
     }
@@ -198,68 +210,67 @@ impl SetTable {
             t[lane] = self.tool[axis][slot(4 * n + axis)];
         }
     }
+}
 
-    /// Sets the 12 worst-case lanes of this set, from lane `offset` (a multiple of [`BLOCK`]):
-    /// lane `offset + i` is the chain perturbed by `sign[s][i] hₛ` (0 where the source does not
-    /// vary). `links` and `tools` are all the groups.
+/// `N` worst-case lanes of one set: its vertices `start..start + N` at the pose whose signs are
+/// `sign` (per source, the sign of that source in each vertex). Each link's lane values are made
+/// in the kernel from the set's [`SignedLink`] sums: with every sign ±1 or 0 each product of a
+/// sign is exact, so a fused multiply-add gives the same bits as a product and a sum.
+///
+/// A source that does not vary in the set (`h = 0`) needs no sign of 0: every sum it enters
+/// has a factor `sin h` or `h`, which is then zero.
+struct Signed<'a> {
+    set: &'a SetTable,
+    sign: &'a [[f64; SIGNED_LANES]],
+    start: usize,
+}
+
+impl Signed<'_> {
+    /// The signs of source `s` in this group's lanes.
     #[inline(always)]
-    fn fill_signed<const N: usize>(
-        &self,
-        sign: &[[f64; 12]],
-        offset: usize,
-        links: &mut [LaneLink<N>],
-        tools: &mut [LaneTool<N>],
-    ) {
-        debug_assert!(offset.is_multiple_of(BLOCK) && N.is_multiple_of(BLOCK));
-        let n = self.links.len();
-        let sigma = |s: usize| -> [f64; 12] {
-            let v = if self.h[s] > 0.0 { 1.0 } else { 0.0 };
-            sign[s].map(|x| x * v)
-        };
-        // Lanes `offset + b·BLOCK ..` of the group that holds them, as a block index.
-        let at = |b: usize| ((offset + b * BLOCK) / N, (offset + b * BLOCK) % N);
-        for (j, link) in self.signed.iter().enumerate() {
-            let (sa, sl, sd, st, sq) = (
-                sigma(4 * j),
-                sigma(4 * j + 1),
-                sigma(4 * j + 2),
-                sigma(4 * j + 3),
-                sigma(4 * n + 3 + j),
-            );
-            let [t0, t1, t2, t3] = link.twist;
-            let [g0, g1, g2, g3] = link.angle;
-            let mut v = [[0.0f64; 12]; 6];
-            for i in 0..12 {
-                v[0][i] = t0 + sa[i] * t1;
-                v[1][i] = t2 - sa[i] * t3;
-                v[2][i] = link.a.0 + sl[i] * link.a.1;
-                v[3][i] = st[i] * g0 + sq[i] * g1;
-                v[4][i] = g2 - st[i] * sq[i] * g3;
-                v[5][i] = sd[i] * link.offset.0 + sq[i] * link.offset.1;
-            }
-            for b in 0..12 / BLOCK {
-                let (g, l) = at(b);
-                let out = &mut links[g * n + j];
-                let lanes = l..l + BLOCK;
-                let from = b * BLOCK..(b + 1) * BLOCK;
-                out.sa[lanes.clone()].copy_from_slice(&v[0][from.clone()]);
-                out.ca[lanes.clone()].copy_from_slice(&v[1][from.clone()]);
-                out.a[lanes.clone()].copy_from_slice(&v[2][from.clone()]);
-                out.sdt[lanes.clone()].copy_from_slice(&v[3][from.clone()]);
-                out.cdt[lanes.clone()].copy_from_slice(&v[4][from.clone()]);
-                out.dd[lanes].copy_from_slice(&v[5][from]);
-            }
+    fn sigma<const N: usize, V: Simd<N>>(&self, s: usize) -> V {
+        let lanes: &[f64; N] = self.sign[s][self.start..self.start + N]
+            .try_into()
+            .expect("a group lies within its set's lanes");
+        V::load(lanes)
+    }
+}
+
+impl<const N: usize, V: Simd<N>> Copies<N, V> for Signed<'_> {
+    #[inline(always)]
+    fn link(&self, j: usize) -> LinkLanes<V> {
+        let n = self.set.links.len();
+        let l = &self.set.signed[j];
+        let (sa, sl, sd, st, sq) = (
+            self.sigma::<N, V>(4 * j),
+            self.sigma::<N, V>(4 * j + 1),
+            self.sigma::<N, V>(4 * j + 2),
+            self.sigma::<N, V>(4 * j + 3),
+            self.sigma::<N, V>(4 * n + 3 + j),
+        );
+        let [t0, t1, t2, t3] = l.twist;
+        let [g0, g1, g2, g3] = l.angle;
+        LinkLanes {
+            sa: sa.mul_add(V::splat(t1), V::splat(t0)),
+            ca: sa.neg_mul_add(V::splat(t3), V::splat(t2)),
+            a: sl.mul_add(V::splat(l.a.1), V::splat(l.a.0)),
+            sdt: st.mul_add(V::splat(g0), sq * V::splat(g1)),
+            cdt: (st * sq).neg_mul_add(V::splat(g3), V::splat(g2)),
+            dd: sd.mul_add(V::splat(l.offset.0), sq * V::splat(l.offset.1)),
         }
-        for (k, offsets) in self.tool.iter().enumerate() {
+    }
+
+    #[inline(always)]
+    fn tool(&self) -> [V; 3] {
+        let n = self.set.links.len();
+        let mut t = [V::splat(0.0); 3];
+        for (k, t) in t.iter_mut().enumerate() {
             let s = 4 * n + k;
-            let (p, h) = (offsets[1], self.h[s]);
-            let sk = sigma(s);
-            let values: [f64; 12] = std::array::from_fn(|i| p + sk[i] * h);
-            for b in 0..12 / BLOCK {
-                let (g, l) = at(b);
-                tools[g][k][l..l + BLOCK].copy_from_slice(&values[b * BLOCK..(b + 1) * BLOCK]);
-            }
+            *t = self
+                .sigma::<N, V>(s)
+                .mul_add(V::splat(self.set.h[s]), V::splat(self.set.tool[k][1]));
         }
+        t
     }
 }
 
@@ -268,9 +279,16 @@ pub(crate) struct Nonlinear<'a> {
     chain: &'a Chain,
     measure: Measure,
     sets: Vec<SetTable>,
-    /// The first lane of each set's vertices; lane 0 is the nominal chain.
+    /// The first lane of each set's vertices under the paper and rss measures; lane 0 is the
+    /// nominal chain. (The worst case's lanes are laid out by lane width: [`worst_offsets`].)
     offsets: Vec<usize>,
     lanes: usize,
+}
+
+/// The first lane of each of `sets` worst-case sets with `N` lanes to a group: a whole group
+/// for the nominal chain, then [`worst_stride`] lanes per set.
+fn worst_offsets<const N: usize>(sets: usize) -> Vec<usize> {
+    (0..sets).map(|k| N + k * worst_stride::<N>()).collect()
 }
 
 impl<'a> Nonlinear<'a> {
@@ -289,12 +307,8 @@ impl<'a> Nonlinear<'a> {
             })
             .collect();
         let mut offsets = Vec::with_capacity(sets.len());
-        // Lane 0 is the nominal chain. The worst case fills its lanes in blocks, so its vertices
-        // start at the next block, after padding that repeats the nominal chain.
-        let mut lanes = match settings.measure {
-            Measure::WorstCase => BLOCK,
-            Measure::Paper | Measure::Rss => 1,
-        };
+        // Lane 0 is the nominal chain.
+        let mut lanes = 1;
         for set in &sets {
             offsets.push(lanes);
             lanes += set.vertices(settings.measure);
@@ -350,9 +364,6 @@ impl<'a> Nonlinear<'a> {
             let l = &mut links[g * n..(g + 1) * n];
             as_built_lane(self.chain, &exact, lane % N, l, &mut tools[g]);
         }
-        if self.measure == Measure::WorstCase {
-            return;
-        }
         for (set, &offset) in self.sets.iter().zip(&self.offsets) {
             for v in 0..set.vertices(self.measure) {
                 let (lane, g) = (offset + v, (offset + v) / N);
@@ -367,18 +378,11 @@ impl<'a> Nonlinear<'a> {
         }
     }
 
-    /// Fills the worst-case vertices of a pose: for axis `a` (position x, y, z, then orientation)
-    /// lane `2a` of each set perturbed by the signs of Jacobian row `a`, and lane `2a + 1` by
-    /// their mirror. `sign` is a buffer of any content, of one entry per source. Inlined into
-    /// the lane kernel, so that it is compiled with the kernel's instructions.
+    /// The worst-case signs of a pose into `sign` (one row per source, whose entries past
+    /// [`VERTICES`] stay 0): for axis `a` (position x, y, z, then orientation) vertex `2a` takes
+    /// the signs of Jacobian row `a`, and vertex `2a + 1` their mirror.
     #[inline(always)]
-    fn fill_signed<const N: usize>(
-        &self,
-        input: &PoseInput<'_>,
-        sign: &mut [[f64; 12]],
-        links: &mut [LaneLink<N>],
-        tools: &mut [LaneTool<N>],
-    ) {
+    fn signs(input: &PoseInput<'_>, sign: &mut [[f64; SIGNED_LANES]]) {
         // Column-major 3 × S: entry (r, s) at 3s + r. `1.0.copysign(j)`: a −0.0 entry gives −1.
         let rows = input.position.as_slice().chunks_exact(3);
         let columns = rows.zip(input.orientation.as_slice().chunks_exact(3));
@@ -391,16 +395,19 @@ impl<'a> Nonlinear<'a> {
                 lanes[2 * r + 7] = -so;
             }
         }
-        for (set, &offset) in self.sets.iter().zip(&self.offsets) {
-            set.fill_signed(sign, offset, links, tools);
-        }
     }
 
     /// The values of every set from the deviations of every lane (rows 0-2 position, 3-5 rotation
     /// vector, base frame).
-    fn combine<const N: usize>(&self, dev: &[[[f64; N]; 6]], out: &mut [(f64, f64)]) {
+    /// `offsets` is the first lane of each set.
+    fn combine<const N: usize>(
+        &self,
+        offsets: &[usize],
+        dev: &[[[f64; N]; 6]],
+        out: &mut [(f64, f64)],
+    ) {
         let at = |lane: usize, row: usize| dev[lane / N][row][lane % N];
-        for ((set, &offset), out) in self.sets.iter().zip(&self.offsets).zip(out.iter_mut()) {
+        for ((set, &offset), out) in self.sets.iter().zip(offsets).zip(out.iter_mut()) {
             *out = match self.measure {
                 Measure::Paper => {
                     let norm = |rows: std::ops::Range<usize>| {
@@ -452,16 +459,19 @@ impl LaneKernel for Run<'_, '_> {
 
     #[inline(always)]
     fn run<const N: usize, V: Simd<N>>(self) {
-        match self.plan.chain.convention {
-            Convention::Modified => self.run_with::<true, N, V>(),
-            Convention::Standard => self.run_with::<false, N, V>(),
+        match (self.plan.chain.convention, self.plan.measure) {
+            (Convention::Modified, Measure::WorstCase) => self.run_worst::<true, N, V>(),
+            (Convention::Standard, Measure::WorstCase) => self.run_worst::<false, N, V>(),
+            (Convention::Modified, _) => self.run_fixed::<true, N, V>(),
+            (Convention::Standard, _) => self.run_fixed::<false, N, V>(),
         }
     }
 }
 
 impl Run<'_, '_> {
+    /// The paper and rss measures, whose lanes are filled once.
     #[inline(always)]
-    fn run_with<const MODIFIED: bool, const N: usize, V: Simd<N>>(self) {
+    fn run_fixed<const MODIFIED: bool, const N: usize, V: Simd<N>>(self) {
         let plan = self.plan;
         let chain = plan.chain;
         let n = chain.dof();
@@ -470,15 +480,11 @@ impl Run<'_, '_> {
         let mut tools = vec![[[0.0; N]; 3]; groups];
         plan.fill_fixed(&mut links, &mut tools);
         let mut pose = vec![PoseLink::default(); n];
-        let mut sign = vec![[0.0; 12]; source_count(n)];
         let mut dev = vec![[[0.0; N]; 6]; groups];
         let mut out = vec![(0.0, 0.0); plan.sets.len()];
         let base = chain.base.r;
         while let Some(input) = self.poses.next_pose() {
             pose_links_into(chain, input.q, &mut pose);
-            if plan.measure == Measure::WorstCase {
-                plan.fill_signed(&input, &mut sign, &mut links, &mut tools);
-            }
             let mut nominal = ToolPose {
                 r: [[0.0; 3]; 3],
                 p: [0.0; 3],
@@ -490,7 +496,47 @@ impl Run<'_, '_> {
                 }
                 *dev = pose_deviation(&actual, &nominal, &base);
             }
-            plan.combine(&dev, &mut out);
+            plan.combine(&plan.offsets, &dev, &mut out);
+            self.poses.values(&out);
+        }
+    }
+
+    /// The worst case: group 0 the nominal chain, then each set's vertices, made in the kernel
+    /// from the pose's signs ([`Signed`]).
+    #[inline(always)]
+    fn run_worst<const MODIFIED: bool, const N: usize, V: Simd<N>>(self) {
+        let plan = self.plan;
+        let chain = plan.chain;
+        let n = chain.dof();
+        let per_set = worst_stride::<N>() / N;
+        let groups = 1 + plan.sets.len() * per_set;
+        let offsets = worst_offsets::<N>(plan.sets.len());
+        let exact = vec![0.0; source_count(n)];
+        let mut nominal_links = vec![LaneLink::<N>::default(); n];
+        let mut nominal_tool = [[0.0; N]; 3];
+        for lane in 0..N {
+            as_built_lane(chain, &exact, lane, &mut nominal_links, &mut nominal_tool);
+        }
+        let mut pose = vec![PoseLink::default(); n];
+        let mut sign = vec![[0.0; SIGNED_LANES]; source_count(n)];
+        let mut dev = vec![[[0.0; N]; 6]; groups];
+        let mut out = vec![(0.0, 0.0); plan.sets.len()];
+        let base = chain.base.r;
+        while let Some(input) = self.poses.next_pose() {
+            pose_links_into(chain, input.q, &mut pose);
+            Nonlinear::signs(&input, &mut sign);
+            let actual = tool_pose::<MODIFIED, N, V>(&nominal_links, &nominal_tool, &pose);
+            let nominal = lane_pose(&actual, 0);
+            for (g, dev) in dev.iter_mut().enumerate().skip(1) {
+                let copies = Signed {
+                    set: &plan.sets[(g - 1) / per_set],
+                    sign: &sign,
+                    start: (g - 1) % per_set * N,
+                };
+                let actual = tool_pose_of::<MODIFIED, N, V, _>(&copies, &pose);
+                *dev = pose_deviation(&actual, &nominal, &base);
+            }
+            plan.combine(&offsets, &dev, &mut out);
             self.poses.values(&out);
         }
     }
@@ -676,6 +722,7 @@ impl PoseStream for OnePose<'_> {
 mod tests {
     use super::*;
     use crate::error_model::parameter_jacobian;
+    use crate::kinematics::lanes::Portable;
     use crate::kinematics::{Frame, Link};
     use crate::measures::Distribution;
     use nalgebra::Matrix6xX;
@@ -796,18 +843,26 @@ mod tests {
                 let plan = Nonlinear::new(&settings, &chain, &set_refs);
                 let mut portable = Poses::new(&chain, qs.clone());
                 plan.run_on(Isa::Portable, &mut portable);
+                let bits = |p: &Poses| -> Vec<u64> {
+                    p.values
+                        .iter()
+                        .flatten()
+                        .flat_map(|&(a, b)| [a.to_bits(), b.to_bits()])
+                        .collect()
+                };
                 for &isa in &isas {
                     let mut other = Poses::new(&chain, qs.clone());
                     plan.run_on(isa, &mut other);
-                    let bits = |p: &Poses| -> Vec<u64> {
-                        p.values
-                            .iter()
-                            .flatten()
-                            .flat_map(|&(a, b)| [a.to_bits(), b.to_bits()])
-                            .collect()
-                    };
                     assert_eq!(bits(&other), bits(&portable), "{isa:?} {measure:?} {case}");
                 }
+                // The lane layout of 8-lane groups (the AVX-512 width), on any processor.
+                let mut eight = Poses::new(&chain, qs.clone());
+                Run {
+                    plan: &plan,
+                    poses: &mut eight,
+                }
+                .run::<8, Portable<8>>();
+                assert_eq!(bits(&eight), bits(&portable), "8 lanes {measure:?} {case}");
                 for ((q, position, orientation), values) in
                     portable.poses.iter().zip(&portable.values)
                 {

@@ -86,10 +86,13 @@ fn linear_error_by_rows(settings: &Settings, rows: &DMatrix<f64>, t: &[f64]) -> 
 /// [`linear_error`] of 3 rows stored column by column (a chain's position or orientation rows):
 /// the same sums in the same order, so the same bits, with the three rows' sums side by side
 /// instead of one after another.
+///
+/// Exact sources (`t = 0`) are passed over: each would add a zero of either sign, which can only
+/// change the sign of a zero sum, and every sum is squared.
 fn linear_error_3(settings: &Settings, data: &[f64], t: &[f64]) -> f64 {
     // `Sum` of f64 starts from −0.0.
     let mut acc = [-0.0f64; 3];
-    let columns = data.chunks_exact(3).zip(t);
+    let columns = data.chunks_exact(3).zip(t).filter(|(_, t)| **t != 0.0);
     match settings.measure {
         Measure::Paper => {
             for (j, &t) in columns {
@@ -121,6 +124,133 @@ fn linear_error_3(settings: &Settings, data: &[f64], t: &[f64]) -> f64 {
         total += a;
     }
     total.sqrt()
+}
+
+/// The linear values of one measure for several tolerance sets at chain cases (3 position and 3
+/// orientation rows each), with the bits of [`linear_error`] and the shared sums computed once.
+///
+/// A set's sums run over its varied sources in source order. Where an earlier set's varied
+/// sources, with the same tolerances, begin another's (the static sources begin the list of
+/// every source, the joint resolutions coming last), the longer set's sums start from the
+/// shorter one's and go on with the rest: the same additions in the same order.
+pub(crate) struct LinearSets {
+    measure: Measure,
+    /// Per set, the set whose sums it continues (computed before it) and its other varied
+    /// sources with their weights (the tolerance, or for rss its standard deviation).
+    sets: Vec<(Option<usize>, Vec<(usize, f64)>)>,
+    /// The sets in an order that computes each before those that continue it.
+    order: Vec<usize>,
+}
+
+impl LinearSets {
+    /// The measure of `settings` for tolerance vectors `sets` (source order, SI, 0 where a source
+    /// does not vary).
+    pub fn new(settings: &Settings, sets: &[&[f64]]) -> Self {
+        let weight = |t: f64| match settings.measure {
+            Measure::Rss => settings.distribution.sigma(t),
+            Measure::Paper | Measure::WorstCase => t,
+        };
+        let varied: Vec<Vec<(usize, f64)>> = sets
+            .iter()
+            .map(|t| {
+                t.iter()
+                    .enumerate()
+                    .filter(|&(_, &t)| t != 0.0)
+                    .map(|(s, &t)| (s, t))
+                    .collect()
+            })
+            .collect();
+        let mut order: Vec<usize> = (0..sets.len()).collect();
+        order.sort_by_key(|&k| varied[k].len());
+        let sets = (0..sets.len())
+            .map(|k| {
+                let list = &varied[k];
+                // The longest other set (fewer sources, or an earlier one of as many) it extends.
+                let from = (0..varied.len())
+                    .filter(|&m| {
+                        m != k
+                            && (varied[m].len() < list.len()
+                                || (varied[m].len() == list.len() && m < k))
+                            && !varied[m].is_empty()
+                            && list.starts_with(&varied[m])
+                    })
+                    .max_by_key(|&m| varied[m].len());
+                let skip = from.map_or(0, |m| varied[m].len());
+                let rest = list[skip..].iter().map(|&(s, t)| (s, weight(t))).collect();
+                (from, rest)
+            })
+            .collect();
+        LinearSets {
+            measure: settings.measure,
+            sets,
+            order,
+        }
+    }
+
+    /// The values of every set at a case with position and orientation rows `position` and
+    /// `orientation` (3 × S each, column by column), into `out` (one per set).
+    pub fn figures(&self, position: &[f64], orientation: &[f64], out: &mut [ErrorValue]) {
+        // Per set the running sums of the 3 position and 3 orientation rows; `Sum` of f64 starts
+        // from −0.0.
+        let mut sums = [[-0.0f64; 6]; 8];
+        let mut many = Vec::new();
+        let sums: &mut [[f64; 6]] = if self.sets.len() <= sums.len() {
+            &mut sums[..self.sets.len()]
+        } else {
+            many.resize(self.sets.len(), [-0.0f64; 6]);
+            &mut many
+        };
+        for &k in &self.order {
+            let (from, rest) = &self.sets[k];
+            let mut acc = from.map_or([-0.0f64; 6], |m| sums[m]);
+            // The terms of `linear_error_3`.
+            match self.measure {
+                Measure::Paper => add(rest, position, orientation, &mut acc, |j, w| j * w),
+                Measure::WorstCase => {
+                    add(rest, position, orientation, &mut acc, |j, w| j.abs() * w)
+                }
+                Measure::Rss => add(rest, position, orientation, &mut acc, |j, w| {
+                    (j * w).powi(2)
+                }),
+            }
+            sums[k] = acc;
+        }
+        for (acc, out) in sums.iter().zip(out.iter_mut()) {
+            let total = |rows: &[f64]| {
+                let mut total = 0.0;
+                for &a in rows {
+                    total += match self.measure {
+                        Measure::Paper | Measure::WorstCase => a.powi(2),
+                        Measure::Rss => a,
+                    };
+                }
+                total.sqrt()
+            };
+            *out = ErrorValue {
+                position: total(&acc[..3]),
+                orientation: Some(total(&acc[3..])),
+            };
+        }
+    }
+}
+
+/// Adds `term(j, w)` of each source `(s, w)` of `sources` to the running sums `acc` of the 3
+/// position rows (`acc[..3]`) and the 3 orientation rows (`acc[3..]`).
+#[inline(always)]
+fn add(
+    sources: &[(usize, f64)],
+    position: &[f64],
+    orientation: &[f64],
+    acc: &mut [f64; 6],
+    term: impl Fn(f64, f64) -> f64,
+) {
+    for &(s, w) in sources {
+        let (p, o) = (&position[3 * s..3 * s + 3], &orientation[3 * s..3 * s + 3]);
+        for r in 0..3 {
+            acc[r] += term(p[r], w);
+            acc[3 + r] += term(o[r], w);
+        }
+    }
 }
 
 /// The nonlinear value of `measure` at one chain pose: the as-built chain's forward kinematics
@@ -273,6 +403,60 @@ mod tests {
                         linear_error_by_rows(&settings, &rows, &t).to_bits(),
                         "{case} {measure:?}"
                     );
+                }
+            }
+        }
+    }
+
+    /// The sets evaluated together, sharing the sums of a set that begins another, give the bits
+    /// of each set alone: the analysis's three sets (joint resolutions last, every source, the
+    /// static sources), and sets of random sources that share nothing or begin one another.
+    #[test]
+    fn sets_together_give_the_bits_of_each_alone() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(12);
+        for case in 0..300usize {
+            let s = rng.random_range(1..40);
+            let value = |rng: &mut Xoshiro256PlusPlus| match rng.random_range(0..6) {
+                0 => 0.0,
+                1 => -0.0,
+                _ => rng.random_range(-2.0..2.0) * 10f64.powi(rng.random_range(-8..3)),
+            };
+            let position = DMatrix::from_fn(3, s, |_, _| value(&mut rng));
+            let orientation = DMatrix::from_fn(3, s, |_, _| value(&mut rng));
+            let t: Vec<f64> = (0..s).map(|_| value(&mut rng).abs()).collect();
+            let last = rng.random_range(0..=s);
+            let keep = |f: &dyn Fn(usize) -> bool| -> Vec<f64> {
+                (0..s).map(|i| if f(i) { t[i] } else { 0.0 }).collect()
+            };
+            let cut = rng.random_range(0..=s);
+            let sets = [
+                keep(&|i| i >= last),
+                t.clone(),
+                keep(&|i| i < last),
+                keep(&|i| i < cut),
+                keep(&|_| case.is_multiple_of(2)),
+                (0..s).map(|i| t[i] * 0.5).collect(),
+            ];
+            let refs: Vec<&[f64]> = sets.iter().map(|t| t.as_slice()).collect();
+            for measure in [Measure::Paper, Measure::WorstCase, Measure::Rss] {
+                let settings = Settings {
+                    measure,
+                    distribution: Distribution::Normal { k: 3.0 },
+                };
+                let together = LinearSets::new(&settings, &refs);
+                let mut out = vec![
+                    ErrorValue {
+                        position: f64::NAN,
+                        orientation: None,
+                    };
+                    sets.len()
+                ];
+                together.figures(position.as_slice(), orientation.as_slice(), &mut out);
+                for (k, (t, v)) in sets.iter().zip(&out).enumerate() {
+                    let alone = [&position, &orientation].map(|m| linear_error(&settings, m, t));
+                    assert_eq!(v.position.to_bits(), alone[0].to_bits(), "{case} {measure:?} {k}");
+                    let o = v.orientation.expect("an orientation value");
+                    assert_eq!(o.to_bits(), alone[1].to_bits(), "{case} {measure:?} {k}");
                 }
             }
         }

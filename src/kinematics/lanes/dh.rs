@@ -124,22 +124,84 @@ pub(crate) fn pose_links_into(chain: &Chain, q: &[f64], out: &mut [PoseLink]) {
     }
 }
 
-/// The tool poses (base frame left out, see the module docs) of `N` copies at one pose.
-///
-/// `MODIFIED` selects the convention at compile time, so the per-link loop has no branch. The
-/// first link starts from the identity, so its product is written out instead of multiplied.
-/// Each mix of two columns is computed row by row, which keeps the running pose (12 vectors) and
-/// the temporaries within 16 vector registers.
+/// One link of `N` copies as lane values: a [`LaneLink`] loaded, or made by a [`Copies`] from
+/// its own data.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct LinkLanes<V> {
+    pub sa: V,
+    pub ca: V,
+    pub a: V,
+    pub sdt: V,
+    pub cdt: V,
+    pub dd: V,
+}
+
+/// The `N` copies [`tool_pose_of`] evaluates: each link's lane values and the tool offset.
+/// Implementations are `#[inline(always)]`, for the reason given at [`angle`].
+pub(crate) trait Copies<const N: usize, V: Simd<N>> {
+    /// Link `j`.
+    fn link(&self, j: usize) -> LinkLanes<V>;
+    /// The tool offset per axis, in flange axes.
+    fn tool(&self) -> [V; 3];
+}
+
+/// Copies stored lane by lane: a [`LaneLink`] per link and a [`LaneTool`].
+struct Stored<'a, const N: usize> {
+    links: &'a [LaneLink<N>],
+    tool: &'a LaneTool<N>,
+}
+
+impl<const N: usize, V: Simd<N>> Copies<N, V> for Stored<'_, N> {
+    #[inline(always)]
+    fn link(&self, j: usize) -> LinkLanes<V> {
+        let l = &self.links[j];
+        LinkLanes {
+            sa: V::load(&l.sa),
+            ca: V::load(&l.ca),
+            a: V::load(&l.a),
+            sdt: V::load(&l.sdt),
+            cdt: V::load(&l.cdt),
+            dd: V::load(&l.dd),
+        }
+    }
+
+    #[inline(always)]
+    fn tool(&self) -> [V; 3] {
+        [
+            V::load(&self.tool[0]),
+            V::load(&self.tool[1]),
+            V::load(&self.tool[2]),
+        ]
+    }
+}
+
+/// The tool poses (base frame left out, see the module docs) of `N` copies at one pose, the
+/// copies stored lane by lane ([`tool_pose_of`]).
 #[inline(always)]
 pub(crate) fn tool_pose<const MODIFIED: bool, const N: usize, V: Simd<N>>(
     links: &[LaneLink<N>],
     tool: &LaneTool<N>,
     pose: &[PoseLink],
 ) -> LanePose<V> {
+    tool_pose_of::<MODIFIED, N, V, _>(&Stored { links, tool }, pose)
+}
+
+/// The tool poses (base frame left out, see the module docs) of the `N` copies `copies` at one
+/// pose, whose per-link data is `pose` (one per link).
+///
+/// `MODIFIED` selects the convention at compile time, so the per-link loop has no branch. The
+/// first link starts from the identity, so its product is written out instead of multiplied.
+/// Each mix of two columns is computed row by row, which keeps the running pose (12 vectors) and
+/// the temporaries within 16 vector registers.
+#[inline(always)]
+pub(crate) fn tool_pose_of<const MODIFIED: bool, const N: usize, V: Simd<N>, C: Copies<N, V>>(
+    copies: &C,
+    pose: &[PoseLink],
+) -> LanePose<V> {
     let zero = V::splat(0.0);
-    let first = &links[0];
-    let (st, ct, d) = angle::<N, V>(first, &pose[0]);
-    let (sa, ca, a) = (V::load(&first.sa), V::load(&first.ca), V::load(&first.a));
+    let first = copies.link(0);
+    let (st, ct, d) = angle::<N, V>(&first, &pose[0]);
+    let (sa, ca, a) = (first.sa, first.ca, first.a);
     let (mut r, mut p) = if MODIFIED {
         // Rx(α) Tx(a) Rz(θ) Tz(d) from the identity.
         (
@@ -161,9 +223,10 @@ pub(crate) fn tool_pose<const MODIFIED: bool, const N: usize, V: Simd<N>>(
             [a * ct, a * st, d],
         )
     };
-    for (l, n) in links[1..].iter().zip(&pose[1..]) {
-        let (st, ct, d) = angle::<N, V>(l, n);
-        let (sa, ca, a) = (V::load(&l.sa), V::load(&l.ca), V::load(&l.a));
+    for (j, n) in pose.iter().enumerate().skip(1) {
+        let l = copies.link(j);
+        let (st, ct, d) = angle::<N, V>(&l, n);
+        let (sa, ca, a) = (l.sa, l.ca, l.a);
         for i in 0..3 {
             if MODIFIED {
                 // Rx(α) · Tx(a) · Rz(θ) · Tz(d): x' = x, y' = cα y + sα z, z' = cα z − sα y,
@@ -189,7 +252,7 @@ pub(crate) fn tool_pose<const MODIFIED: bool, const N: usize, V: Simd<N>>(
             }
         }
     }
-    let t = [V::load(&tool[0]), V::load(&tool[1]), V::load(&tool[2])];
+    let t = copies.tool();
     for i in 0..3 {
         p[i] = t[0].mul_add(r[0][i], p[i]);
         p[i] = t[1].mul_add(r[1][i], p[i]);
@@ -203,13 +266,13 @@ pub(crate) fn tool_pose<const MODIFIED: bool, const N: usize, V: Simd<N>>(
 /// Here and below, no closures or `array::map`: they are not inlined into the vector builds,
 /// whose intrinsics would then become calls.
 #[inline(always)]
-fn angle<const N: usize, V: Simd<N>>(l: &LaneLink<N>, n: &PoseLink) -> (V, V, V) {
-    let (sdt, cdt) = (V::load(&l.sdt), V::load(&l.cdt));
+fn angle<const N: usize, V: Simd<N>>(l: &LinkLanes<V>, n: &PoseLink) -> (V, V, V) {
+    let (sdt, cdt) = (l.sdt, l.cdt);
     let (nst, nct) = (V::splat(n.st), V::splat(n.ct));
     (
         nst.mul_add(cdt, nct * sdt),
         nct.mul_sub(cdt, nst * sdt),
-        V::splat(n.d) + V::load(&l.dd),
+        V::splat(n.d) + l.dd,
     )
 }
 
