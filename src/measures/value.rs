@@ -135,11 +135,18 @@ fn linear_error_3(settings: &Settings, data: &[f64], t: &[f64]) -> f64 {
 /// shorter one's and go on with the rest: the same additions in the same order.
 pub(crate) struct LinearSets {
     measure: Measure,
-    /// Per set, the set whose sums it continues (computed before it) and its other varied
-    /// sources with their weights (the tolerance, or for rss its standard deviation).
-    sets: Vec<(Option<usize>, Vec<(usize, f64)>)>,
+    sets: Vec<LinearSet>,
     /// The sets in an order that computes each before those that continue it.
     order: Vec<usize>,
+}
+
+/// One set of [`LinearSets`].
+struct LinearSet {
+    /// The set whose sums this one continues (computed before it).
+    from: Option<usize>,
+    /// Its other varied sources with their weights (the tolerance, or for rss its standard
+    /// deviation), in source order.
+    rest: Vec<(usize, f64)>,
 }
 
 impl LinearSets {
@@ -177,7 +184,7 @@ impl LinearSets {
                     .max_by_key(|&m| varied[m].len());
                 let skip = from.map_or(0, |m| varied[m].len());
                 let rest = list[skip..].iter().map(|&(s, t)| (s, weight(t))).collect();
-                (from, rest)
+                LinearSet { from, rest }
             })
             .collect();
         LinearSets {
@@ -201,7 +208,7 @@ impl LinearSets {
             &mut many
         };
         for &k in &self.order {
-            let (from, rest) = &self.sets[k];
+            let LinearSet { from, rest } = &self.sets[k];
             let mut acc = from.map_or([-0.0f64; 6], |m| sums[m]);
             // The terms of `linear_error_3`.
             match self.measure {
@@ -454,7 +461,11 @@ mod tests {
                 together.figures(position.as_slice(), orientation.as_slice(), &mut out);
                 for (k, (t, v)) in sets.iter().zip(&out).enumerate() {
                     let alone = [&position, &orientation].map(|m| linear_error(&settings, m, t));
-                    assert_eq!(v.position.to_bits(), alone[0].to_bits(), "{case} {measure:?} {k}");
+                    assert_eq!(
+                        v.position.to_bits(),
+                        alone[0].to_bits(),
+                        "{case} {measure:?} {k}"
+                    );
                     let o = v.orientation.expect("an orientation value");
                     assert_eq!(o.to_bits(), alone[1].to_bits(), "{case} {measure:?} {k}");
                 }
