@@ -86,13 +86,10 @@ fn linear_error_by_rows(settings: &Settings, rows: &DMatrix<f64>, t: &[f64]) -> 
 /// [`linear_error`] of 3 rows stored column by column (a chain's position or orientation rows):
 /// the same sums in the same order, so the same bits, with the three rows' sums side by side
 /// instead of one after another.
-///
-/// Exact sources (`t = 0`) are passed over: each would add a zero of either sign, which can only
-/// change the sign of a zero sum, and every sum is squared.
 fn linear_error_3(settings: &Settings, data: &[f64], t: &[f64]) -> f64 {
     // `Sum` of f64 starts from −0.0.
     let mut acc = [-0.0f64; 3];
-    let columns = data.chunks_exact(3).zip(t).filter(|(_, t)| **t != 0.0);
+    let columns = data.chunks_exact(3).zip(t);
     match settings.measure {
         Measure::Paper => {
             for (j, &t) in columns {
@@ -129,7 +126,9 @@ fn linear_error_3(settings: &Settings, data: &[f64], t: &[f64]) -> f64 {
 /// The linear values of one measure for several tolerance sets at chain cases (3 position and 3
 /// orientation rows each), with the bits of [`linear_error`] and the shared sums computed once.
 ///
-/// A set's sums run over its varied sources in source order. Where an earlier set's varied
+/// A set's sums run over its varied sources in source order: an exact source (`t = 0`) would
+/// add a zero of either sign, which can only change the sign of a zero sum, and every sum is
+/// squared. Where an earlier set's varied
 /// sources, with the same tolerances, begin another's (the static sources begin the list of
 /// every source, the joint resolutions coming last), the longer set's sums start from the
 /// shorter one's and go on with the rest: the same additions in the same order.
