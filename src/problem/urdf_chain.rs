@@ -119,21 +119,8 @@ pub(super) fn urdf_chain(
             Motion::Prismatic(_) => Dimension::Length,
             _ => Dimension::Angle,
         };
-        let [lo, hi] = &pair.get_ref().0;
-        let lo = ctx.quantity(lo, dim, &format!("{key}[0]"))?;
-        let hi = ctx.quantity(hi, dim, &format!("{key}[1]"))?;
-        if lo >= hi {
-            return Err(ctx.at(
-                pair.span(),
-                key,
-                format!(
-                    "expected [min, max] with min < max, found [{}, {}]",
-                    ctx.show(lo, dim),
-                    ctx.show(hi, dim)
-                ),
-            ));
-        }
-        chain.joints[j].limits = Some((lo, hi));
+        let limits = ctx.ordered(pair, dim, &key, (Ctx::quantity, ["min", "max"]))?;
+        chain.joints[j].limits = Some(limits);
         spans[k] = Some((pair.span(), key));
     }
     // A URDF limit beyond the geometry limits would make every later figure meaningless.

@@ -23,6 +23,9 @@ const EXACT: &str = "exact";
 /// More random poses than this is surely a typo, and would exhaust memory later.
 pub(crate) const MAX_RANDOM_POSES: i64 = 1_000_000;
 
+/// A reader of one quantity of a problem file: [`Ctx::quantity`] or [`Ctx::positive`].
+pub(super) type QuantityReader<'a> = fn(&Ctx<'a>, &Qty, Dimension, &str) -> Result<f64, Error>;
+
 /// Where messages point: the file's text (for line numbers), its name, and its units.
 pub(crate) struct Ctx<'a> {
     pub text: &'a str,
@@ -185,7 +188,7 @@ impl<T> RawClasses<T> {
     }
 }
 
-impl Ctx<'_> {
+impl<'a> Ctx<'a> {
     pub fn error(&self, span: Option<Range<usize>>, key: Option<String>, message: String) -> Error {
         let (line, column) = match span {
             Some(s) => {
@@ -334,22 +337,34 @@ impl Ctx<'_> {
         dim: Dimension,
         key: &str,
     ) -> Result<(f64, f64), Error> {
+        self.ordered(pair, dim, key, (Ctx::positive, ["t_min", "t_max"]))
+    }
+
+    /// The two quantities of `pair`, each read by `read`, with the first below the second;
+    /// `names` are theirs in the message.
+    pub(super) fn ordered<L>(
+        &self,
+        pair: &Spanned<Fixed<Qty, 2, L>>,
+        dim: Dimension,
+        key: &str,
+        (read, names): (QuantityReader<'a>, [&str; 2]),
+    ) -> Result<(f64, f64), Error> {
         let [lo, hi] = &pair.get_ref().0;
-        let lo = self.positive(lo, dim, &format!("{key}[0]"))?;
-        let hi = self.positive(hi, dim, &format!("{key}[1]"))?;
+        let lo = read(self, lo, dim, &format!("{key}[0]"))?;
+        let hi = read(self, hi, dim, &format!("{key}[1]"))?;
         if lo < hi {
-            Ok((lo, hi))
-        } else {
-            Err(self.at(
-                pair.span(),
-                key,
-                format!(
-                    "expected [t_min, t_max] with t_min < t_max, found [{}, {}]",
-                    self.show(lo, dim),
-                    self.show(hi, dim)
-                ),
-            ))
+            return Ok((lo, hi));
         }
+        let [a, b] = names;
+        Err(self.at(
+            pair.span(),
+            key,
+            format!(
+                "expected [{a}, {b}] with {a} < {b}, found [{}, {}]",
+                self.show(lo, dim),
+                self.show(hi, dim)
+            ),
+        ))
     }
 
     fn unknown_source(&self, span: Range<usize>, key: String, name: &str, all: &[Source]) -> Error {
