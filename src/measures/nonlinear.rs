@@ -15,7 +15,10 @@
 //! the DH lane kernel ([`crate::kinematics::lanes::dh`]): the nominal chain and every vertex of
 //! every set are the lanes of a few vector groups. Per pose only the nominal joint sines and
 //! cosines are computed; every perturbed twist and angle error is one of a few values per link
-//! fixed by the tolerances, tabulated once. Nothing is allocated per pose. [`nonlinear_reference`]
+//! fixed by the tolerances. The paper's and rss vertices do not depend on the pose and are
+//! filled once; the worst case's take the signs of each pose's Jacobian rows, and the kernel
+//! makes their lanes from those signs and per-link sums ([`SignedLink`]). Nothing is allocated
+//! per pose. [`nonlinear_reference`]
 //! is the same definition evaluated one perturbed chain at a time with [`crate::kinematics::fk`]:
 //! the scalar path any chain model can take, and the kernel's reference in tests.
 
@@ -85,7 +88,8 @@ struct LinkTable {
 /// `σ ∈ {−1, +1}` where a source varies and 0 where it does not (its `h` is then 0),
 /// `sin(α + σh) = sin α cos h + σ cos α sin h`, and the angle error `σ_θ x + σ_q y` has sine
 /// `σ_θ sin x cos y + σ_q cos x sin y` and cosine `cos x cos y − σ_θ σ_q sin x sin y`. The worst
-/// case's signs change from pose to pose, and these sums fill its lanes without a table look-up.
+/// case's signs change from pose to pose, and the kernel makes its lanes from these sums
+/// ([`Signed`]) without a table look-up.
 struct SignedLink {
     /// `sin α cos h_α`, `cos α sin h_α`, `cos α cos h_α`, `sin α sin h_α`.
     twist: [f64; 4],
@@ -119,7 +123,7 @@ struct SetTable {
     /// Sources with `h > 0`, ascending.
     varied: Vec<usize>,
     links: Vec<LinkTable>,
-    /// The same links for the worst-case fill.
+    /// The same links for the worst case's lanes.
     signed: Vec<SignedLink>,
     /// The tool offset per axis, by the sign of its source.
     tool: [[f64; 3]; 3],
