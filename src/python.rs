@@ -9,7 +9,7 @@
 //! Errors become the Python exceptions of `tolalloc._errors`, carrying the CLI's message; no
 //! panic crosses into Python (library calls run under [`catch_unwind`]).
 
-use crate::allocate::AllocateOptions;
+use crate::allocate::{AllocateOptions, TargetSweep};
 use crate::analysis::{self, PerCase};
 use crate::error::Error;
 use crate::exchange;
@@ -557,7 +557,8 @@ fn py_pareto(
         target_length(p, "stop", stop)?,
     );
     run(py, || {
-        workflow::pareto(p, &options, from, to, steps, pose_set_only)
+        TargetSweep::new(from, to, steps)
+            .and_then(|targets| workflow::pareto(p, &options, &targets, pose_set_only))
             .map(|sweep| report::allocation::pareto_json(p, &sweep))
     })
 }

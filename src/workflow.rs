@@ -2,7 +2,7 @@
 //! typed outcome and the exit code it maps to. The command line and the Python package are thin
 //! shells over [`allocate()`]; neither repeats a rule of it.
 
-use crate::allocate::{self, AllocateOptions, Allocation, Status};
+use crate::allocate::{self, AllocateOptions, Allocation, Status, TargetSweep};
 use crate::check::{self, Check, CheckOptions};
 use crate::error::Error;
 use crate::exchange;
@@ -119,22 +119,20 @@ pub fn allocate(problem: &Problem, request: &Request, watch: Watch<'_>) -> Resul
     })
 }
 
-/// The cost of accuracy: an allocation at each of `steps` position targets from `from` to `to`
-/// (m), over the problem's `[workspace]` region when it has one (unless `pose_set_only`), else
-/// over its pose set ([`allocate::pareto`]). A point whose region still has poses above target
-/// is [`Status::Unverified`].
+/// The cost of accuracy: an allocation at each target of `sweep`, over the problem's
+/// `[workspace]` region when it has one (unless `pose_set_only`), else over its pose set
+/// ([`allocate::pareto`]). A point whose region still has poses above target is
+/// [`Status::Unverified`].
 pub fn pareto(
     problem: &Problem,
     options: &AllocateOptions,
-    from: f64,
-    to: f64,
-    steps: usize,
+    sweep: &TargetSweep,
     pose_set_only: bool,
 ) -> Result<allocate::Pareto, Error> {
     if problem.workspace().is_none() || pose_set_only {
-        return allocate::pareto(problem, options, from, to, steps);
+        return allocate::pareto(problem, options, sweep);
     }
-    allocate::pareto_with(problem, options, from, to, steps, |p, o| {
+    allocate::pareto_with(problem, options, sweep, |p, o| {
         let r = exchange::allocate(p, o)?;
         let mut a = r.allocation;
         if a.status.has_solution() && !r.region.converged {

@@ -2,7 +2,7 @@
 //! outcome's exit code, the Pareto sweep and its plot.
 
 use tolalloc::Problem;
-use tolalloc::allocate::{AllocateOptions, pareto};
+use tolalloc::allocate::{AllocateOptions, TargetSweep, pareto};
 use tolalloc::measures::Measure;
 use tolalloc::report::allocation as report;
 use tolalloc::report::pareto_svg::pareto_svg;
@@ -101,7 +101,8 @@ fn pareto_sweep_and_svg() {
         measure: Some(Measure::WorstCase),
         ..AllocateOptions::default()
     };
-    let sweep = pareto(&p, &options, 0.002e-3, 0.2e-3, 4).unwrap();
+    let targets = TargetSweep::new(0.002e-3, 0.2e-3, 4).unwrap();
+    let sweep = pareto(&p, &options, &targets).unwrap();
     let csv = report::pareto_csv(&p, &sweep);
     assert_eq!(csv.lines().count(), 5);
     // 0.002 mm is below the 3.5 µm the lower bounds alone give.

@@ -58,7 +58,7 @@ mod tests;
 pub use build::TargetKind;
 pub use certificate::{Certificate, GAP_TOLERANCE};
 pub use lagrangian::Multiplier;
-pub use pareto::{Pareto, ParetoPoint, pareto, pareto_with};
+pub use pareto::{Pareto, ParetoPoint, TargetSweep, pareto, pareto_with};
 
 use crate::error::Error;
 use crate::error_model::Group;

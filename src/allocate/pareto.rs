@@ -44,48 +44,70 @@ impl Pareto {
     }
 }
 
-/// Allocate at `steps` position targets evenly spaced from `from` to `to` (m, both included);
-/// each point is a full, certified allocation (constraint generation included) without the
-/// nonlinear check.
-pub fn pareto(
-    problem: &Problem,
-    options: &AllocateOptions,
+/// The position targets of a sweep: `steps` of them evenly spaced from `from` to `to` (m, both
+/// included), checked by [`TargetSweep::new`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TargetSweep {
     from: f64,
     to: f64,
     steps: usize,
+}
+
+impl TargetSweep {
+    /// The sweep from `from` to `to` (m) in `steps` targets: at least one step, and both ends
+    /// position targets within the tolerance limits.
+    pub fn new(from: f64, to: f64, steps: usize) -> Result<Self, Error> {
+        if steps == 0 {
+            return Err(Error::argument("steps", "at least one step is needed"));
+        }
+        let (lo, hi) = crate::limits::LENGTH_TOLERANCE;
+        for (name, value) in [("from", from), ("to", to)] {
+            if !(lo..=hi).contains(&value) {
+                return Err(Error::argument(
+                    name,
+                    format!(
+                        "expected a position target from {lo:e} m to {hi:e} m, found {value:e} m"
+                    ),
+                ));
+            }
+        }
+        Ok(TargetSweep { from, to, steps })
+    }
+
+    /// The targets (m), in order.
+    pub fn targets(&self) -> impl Iterator<Item = f64> + '_ {
+        let (from, to, steps) = (self.from, self.to, self.steps);
+        (0..steps).map(move |i| {
+            if steps == 1 {
+                from
+            } else {
+                from + (to - from) * i as f64 / (steps - 1) as f64
+            }
+        })
+    }
+}
+
+/// Allocate at each target of `sweep`; each point is a full, certified allocation (constraint
+/// generation included) without the nonlinear check.
+pub fn pareto(
+    problem: &Problem,
+    options: &AllocateOptions,
+    sweep: &TargetSweep,
 ) -> Result<Pareto, Error> {
-    pareto_with(problem, options, from, to, steps, solve)
+    pareto_with(problem, options, sweep, solve)
 }
 
 /// [`pareto`] with another allocation at each target (such as one over a workspace region).
 pub fn pareto_with(
     problem: &Problem,
     options: &AllocateOptions,
-    from: f64,
-    to: f64,
-    steps: usize,
+    sweep: &TargetSweep,
     allocate: impl Fn(&Problem, &AllocateOptions) -> Result<Allocation, Error>,
 ) -> Result<Pareto, Error> {
-    if steps == 0 {
-        return Err(Error::argument("steps", "at least one step is needed"));
-    }
-    let (lo, hi) = crate::limits::LENGTH_TOLERANCE;
-    for (name, value) in [("from", from), ("to", to)] {
-        if !(lo..=hi).contains(&value) {
-            return Err(Error::argument(
-                name,
-                format!("expected a position target from {lo:e} m to {hi:e} m, found {value:e} m"),
-            ));
-        }
-    }
     let mut measure = options.measure;
-    let points = (0..steps)
-        .map(|i| {
-            let target = if steps == 1 {
-                from
-            } else {
-                from + (to - from) * i as f64 / (steps - 1) as f64
-            };
+    let points = sweep
+        .targets()
+        .map(|target| {
             let options = AllocateOptions {
                 target_position: Some(target),
                 ..options.clone()

@@ -593,13 +593,14 @@ fn orientation_and_repeatability_targets() {
 #[test]
 fn pareto_cost_falls_as_target_loosens() {
     let p = puma_problem(40, 5e-4, (1e-6, 1e-3), (1e-6, 1e-3));
-    let sweep = pareto(&p, &AllocateOptions::default(), 2e-4, 1e-3, 5).unwrap();
+    let targets = TargetSweep::new(2e-4, 1e-3, 5).unwrap();
+    let sweep = pareto(&p, &AllocateOptions::default(), &targets).unwrap();
     let points = &sweep.points;
     assert_eq!(points.len(), 5);
     assert_relative_eq!(points[4].target, 1e-3);
     let costs: Vec<f64> = points.iter().map(|p| p.total_cost.unwrap()).collect();
     assert!(costs.windows(2).all(|w| w[1] < w[0]), "{costs:?}");
-    assert!(pareto(&p, &AllocateOptions::default(), 0.0, 1e-3, 5).is_err());
+    assert!(TargetSweep::new(0.0, 1e-3, 5).is_err());
 }
 
 /// What the file format refuses, the problem never holds: reversed bounds are an input error

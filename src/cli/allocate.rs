@@ -6,7 +6,7 @@ use super::{Destination, Format, FormatArg, MeasureArg, count, length_option, lo
 use clap::Args;
 use std::path::PathBuf;
 use tolalloc::Error;
-use tolalloc::allocate::AllocateOptions;
+use tolalloc::allocate::{AllocateOptions, TargetSweep};
 use tolalloc::report::allocation as report;
 use tolalloc::report::pareto_svg::pareto_svg;
 use tolalloc::verify::Watch;
@@ -156,14 +156,8 @@ pub fn run_pareto(args: &ParetoArgs) -> Result<u8, Error> {
         measure: args.measure.measure,
         ..AllocateOptions::default()
     };
-    let sweep = workflow::pareto(
-        &problem,
-        &options,
-        from,
-        to,
-        args.steps as usize,
-        args.pose_set_only,
-    )?;
+    let targets = TargetSweep::new(from, to, args.steps as usize)?;
+    let sweep = workflow::pareto(&problem, &options, &targets, args.pose_set_only)?;
     let text = match args.format.format {
         Format::Table => report::pareto_table(&problem, &sweep),
         Format::Json => report::pareto_json(&problem, &sweep),
