@@ -48,6 +48,26 @@ pub(crate) struct LanePose<V> {
     pub p: Vec3<V>,
 }
 
+impl<V> LanePose<V> {
+    /// `pose` in every lane.
+    #[inline(always)]
+    pub fn splat<const N: usize>(pose: &ToolPose) -> Self
+    where
+        V: Simd<N>,
+    {
+        // Written out, no closure: see [`angle`].
+        let (r, p) = (&pose.r, &pose.p);
+        LanePose {
+            r: [
+                [V::splat(r[0][0]), V::splat(r[0][1]), V::splat(r[0][2])],
+                [V::splat(r[1][0]), V::splat(r[1][1]), V::splat(r[1][2])],
+                [V::splat(r[2][0]), V::splat(r[2][1]), V::splat(r[2][2])],
+            ],
+            p: [V::splat(p[0]), V::splat(p[1]), V::splat(p[2])],
+        }
+    }
+}
+
 /// What one link of `N` copies contributes, independent of the pose.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct LaneLink<const N: usize> {
@@ -296,12 +316,12 @@ pub(crate) fn lane_pose<const N: usize, V: Simd<N>>(pose: &LanePose<V>, lane: us
 #[inline(always)]
 fn position_difference<const N: usize, V: Simd<N>>(
     actual: &LanePose<V>,
-    nominal: &ToolPose,
+    nominal: &LanePose<V>,
 ) -> Vec3<V> {
     [
-        actual.p[0] - V::splat(nominal.p[0]),
-        actual.p[1] - V::splat(nominal.p[1]),
-        actual.p[2] - V::splat(nominal.p[2]),
+        actual.p[0] - nominal.p[0],
+        actual.p[1] - nominal.p[1],
+        actual.p[2] - nominal.p[2],
     ]
 }
 
@@ -311,12 +331,15 @@ fn position_difference<const N: usize, V: Simd<N>>(
 /// The cross products are taken with `eₖ = aₖ − nₖ`, the same thing since nₖ × nₖ = 0: their terms
 /// are small, so the sum has no rounding floor, and an exact copy's `w` is exactly zero.
 #[inline(always)]
-fn rotation_parts<const N: usize, V: Simd<N>>(actual: &LanePose<V>, n: &Columns) -> (Vec3<V>, V) {
+fn rotation_parts<const N: usize, V: Simd<N>>(
+    actual: &LanePose<V>,
+    nominal: &LanePose<V>,
+) -> (Vec3<V>, V) {
     let a = &actual.r;
     let mut w = [V::splat(0.0); 3];
     let mut tr = V::splat(0.0);
     for k in 0..3 {
-        let u = [V::splat(n[k][0]), V::splat(n[k][1]), V::splat(n[k][2])];
+        let u = nominal.r[k];
         let v = a[k];
         let e = [v[0] - u[0], v[1] - u[1], v[2] - u[2]];
         w[0] = u[2].neg_mul_add(e[1], u[1].mul_add(e[2], w[0]));
@@ -361,9 +384,10 @@ pub(crate) fn pose_error<const N: usize, V: Simd<N>>(
     actual: &LanePose<V>,
     nominal: &ToolPose,
 ) -> (V, V) {
-    let d = position_difference(actual, nominal);
+    let nominal = LanePose::splat(nominal);
+    let d = position_difference(actual, &nominal);
     let position = d[2].mul_add(d[2], d[1].mul_add(d[1], d[0] * d[0])).sqrt();
-    let (w, tr) = rotation_parts(actual, &nominal.r);
+    let (w, tr) = rotation_parts(actual, &nominal);
     let (sin, cos, small) = angle_parts(&w, tr);
     let series = sin * asin_ratio(sin);
     if small == (1 << N) - 1 {
@@ -380,19 +404,32 @@ pub(crate) fn pose_error<const N: usize, V: Simd<N>>(
 
 /// The deviations of `N` copies from `nominal` as vectors in the base frame: rows 0-2 the
 /// position difference (m), rows 3-5 the rotation vector of `R_a R_nᵀ` (rad), lane by lane.
-/// `base` is the base rotation (the chain's `base.r`).
-///
-/// The rotation vector is `½ w · asin(s)/s` (see [`rotation_parts`], [`asin_ratio`]) where the
-/// angle is small; other lanes take [`crate::kinematics::rotation_vector`] of the rebuilt matrix,
-/// which also handles angles near π.
+/// `base` is the base rotation (the chain's `base.r`). [`pose_difference`] with `nominal` in
+/// every lane.
 #[inline(always)]
 pub(crate) fn pose_deviation<const N: usize, V: Simd<N>>(
     actual: &LanePose<V>,
     nominal: &ToolPose,
     base: &Matrix3<f64>,
 ) -> [[f64; N]; 6] {
+    pose_difference(actual, &LanePose::splat(nominal), base)
+}
+
+/// The deviations of `N` copies from `N` others, lane by lane, as vectors in the base frame:
+/// rows 0-2 the position difference `p_a − p_n` (m), rows 3-5 the rotation vector of `R_a R_nᵀ`
+/// (rad). `base` is the base rotation (the chain's `base.r`).
+///
+/// The rotation vector is `½ w · asin(s)/s` (see [`rotation_parts`], [`asin_ratio`]) where the
+/// angle is small; other lanes take [`crate::kinematics::rotation_vector`] of the rebuilt matrix,
+/// which also handles angles near π.
+#[inline(always)]
+pub(crate) fn pose_difference<const N: usize, V: Simd<N>>(
+    actual: &LanePose<V>,
+    nominal: &LanePose<V>,
+    base: &Matrix3<f64>,
+) -> [[f64; N]; 6] {
     let d = position_difference(actual, nominal);
-    let (w, tr) = rotation_parts(actual, &nominal.r);
+    let (w, tr) = rotation_parts(actual, nominal);
     let (sin, _, small) = angle_parts(&w, tr);
     let scale = V::splat(0.5) * asin_ratio(sin);
     let rv = [w[0] * scale, w[1] * scale, w[2] * scale];
@@ -411,7 +448,7 @@ pub(crate) fn pose_deviation<const N: usize, V: Simd<N>>(
     if small != (1 << N) - 1 {
         for l in 0..N {
             if small & (1 << l) == 0 {
-                let v = base * exact_rotation_vector(&lane_pose(actual, l).r, &nominal.r);
+                let v = base * exact_rotation_vector(&lane_pose(actual, l).r, &lane_pose(nominal, l).r);
                 for (row, &x) in out[3..].iter_mut().zip(v.iter()) {
                     row[l] = x;
                 }
