@@ -9,8 +9,10 @@ use crate::kinematics::{Chain, Convention, Frame, JointKind, Link};
 use crate::measures::Measure;
 use crate::problem::Problem;
 use crate::units::Dimension;
-use nalgebra::{DMatrix, Matrix6xX};
+use nalgebra::{DMatrix, Matrix6xX, Vector3};
 use proptest::prelude::*;
+use rand::Rng;
+use rand_xoshiro::Xoshiro256PlusPlus;
 use std::fmt::Write;
 
 /// The `[allocation]` of a test problem: one entry per source for `free`, `bounds` and `costs`
@@ -64,6 +66,38 @@ pub(crate) fn exponential(a: f64, b: f64, m: f64) -> CostModel {
 /// `A · t^(−k) · e^(−B t)` ([`CostModel::MichaelSiddall`]).
 pub(crate) fn michael_siddall(a: f64, b: f64, k: f64) -> CostModel {
     CostModel::MichaelSiddall { a, b, k }
+}
+
+/// A random chain: 1 to 8 links, both kinds of joint, random twists, lengths, offsets, base and
+/// tool.
+pub(crate) fn random_chain(rng: &mut Xoshiro256PlusPlus, convention: Convention) -> Chain {
+    let n = rng.random_range(1..=8);
+    let links = (0..n)
+        .map(|_| {
+            let (al, a, d, th) = (
+                rng.random_range(-3.2..3.2),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-3.2..3.2),
+            );
+            if rng.random_bool(0.2) {
+                Link::prismatic(al, a, d, th)
+            } else {
+                Link::revolute(al, a, d, th)
+            }
+        })
+        .collect();
+    let mut chain = Chain::new(convention, links);
+    let mut v = || {
+        Vector3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        )
+    };
+    chain.base = Frame::from_xyz_rpy(v() * 0.5, v() * 3.0);
+    chain.tool = Frame::from_xyz_rpy(v() * 0.2, v() * 3.0);
+    chain
 }
 
 fn unit(dim: Dimension) -> &'static str {

@@ -22,6 +22,7 @@
 use super::{LinearCalibration, Measured};
 use crate::error_model::frames::perturb_into;
 use crate::kinematics::frames::FrameChain;
+use crate::kinematics::trig::sin_cos_small;
 use crate::kinematics::{Chain, Convention, Frame, JointKind, link_transform_sc, rotation_vector};
 use crate::workspace::ChainModel;
 use nalgebra::Vector3;
@@ -92,28 +93,6 @@ pub struct DhPoseLink {
     st: f64,
     ct: f64,
     d: f64,
-}
-
-/// `x.sin_cos()` for the small angles of joint errors, by the Taylor series to x⁹ (sine) and
-/// x¹⁰ (cosine): for |x| ≤ 0.1 the first omitted terms are below 3·10⁻¹⁹ x and 3·10⁻²¹, far under
-/// the rounding of the result, so this agrees with the library function to an ulp or two;
-/// larger angles go to the library function.
-#[inline]
-pub fn sin_cos_small(x: f64) -> (f64, f64) {
-    if x.abs() > 0.1 {
-        return x.sin_cos();
-    }
-    let x2 = x * x;
-    let s = x2 * (1.0 / 362_880.0) - 1.0 / 5040.0;
-    let s = x2 * s + 1.0 / 120.0;
-    let s = x2 * s - 1.0 / 6.0;
-    let s = x + x * (x2 * s);
-    let c = x2 * (-1.0 / 3_628_800.0) + 1.0 / 40_320.0;
-    let c = x2 * c - 1.0 / 720.0;
-    let c = x2 * c + 1.0 / 24.0;
-    let c = x2 * c - 0.5;
-    let c = 1.0 + x2 * c;
-    (s, c)
 }
 
 /// A perturbed DH chain (see [`PerturbedModel`]).
@@ -333,7 +312,6 @@ impl<'a, M: PerturbedModel> Identifier<'a, M> {
         delta_hat: &mut [f64],
     ) {
         let rows = self.calibration.measured.rows();
-        let pinv = self.calibration.pseudoinverse();
         delta_hat.fill(0.0);
         for it in 0..iterations {
             if it > 0 {
@@ -360,26 +338,42 @@ impl<'a, M: PerturbedModel> Identifier<'a, M> {
                     }
                 }
             }
-            // step = A_c⁺ r (pinv column-major: c × m).
-            let c = self.calibration.calibrated.len();
-            buffers.step.fill(0.0);
-            let data = pinv.as_slice();
-            for (i, &r) in buffers.residual.iter().enumerate() {
-                if r != 0.0 {
-                    let col = &data[c * i..c * (i + 1)];
-                    for (s, &p) in buffers.step.iter_mut().zip(col) {
-                        *s += p * r;
-                    }
-                }
-            }
-            for (&k, &s) in self.calibration.calibrated.iter().zip(&buffers.step) {
-                delta_hat[k] += s;
-            }
+            gauss_newton_step(
+                self.calibration,
+                &buffers.residual,
+                &mut buffers.step,
+                delta_hat,
+            );
         }
     }
 
     /// What is measured at each pose.
     pub fn measured(&self) -> Measured {
         self.calibration.measured
+    }
+}
+
+/// One step of the identification: `δ̂ += A_c⁺ r` at the calibrated sources of `calibration`,
+/// for the residual `r` (m values); `step` (c values) is scratch.
+pub fn gauss_newton_step(
+    calibration: &LinearCalibration,
+    residual: &[f64],
+    step: &mut [f64],
+    delta_hat: &mut [f64],
+) {
+    // step = A_c⁺ r (pinv column-major: c × m).
+    let c = calibration.calibrated.len();
+    step.fill(0.0);
+    let data = calibration.pseudoinverse().as_slice();
+    for (i, &r) in residual.iter().enumerate() {
+        if r != 0.0 {
+            let col = &data[c * i..c * (i + 1)];
+            for (s, &p) in step.iter_mut().zip(col) {
+                *s += p * r;
+            }
+        }
+    }
+    for (&k, &s) in calibration.calibrated.iter().zip(step.iter()) {
+        delta_hat[k] += s;
     }
 }

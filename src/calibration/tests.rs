@@ -392,7 +392,7 @@ mod frame_chains {
 /// covers, and are the library's beyond it.
 #[test]
 fn small_angle_sin_cos_is_the_library_one_to_rounding() {
-    use super::simulate::sin_cos_small;
+    use crate::kinematics::trig::sin_cos_small;
     let ulps = |a: f64, b: f64| (a - b).abs() / (f64::EPSILON * b.abs().max(f64::MIN_POSITIVE));
     for i in -20_000..=20_000 {
         let x = 0.1 * f64::from(i) / 20_000.0 * (1.0 + 1e-9 * f64::from(i % 7));

@@ -3,6 +3,7 @@
 
 use super::source_count;
 use crate::kinematics::lanes::dh::{LaneLink, LaneTool};
+use crate::kinematics::trig::sin_cos_small;
 use crate::kinematics::{Chain, JointKind};
 
 /// Sets lane `lane` of `links` and `tool` to the chain with every source shifted by `delta`
@@ -33,6 +34,52 @@ pub(crate) fn as_built_lane<const N: usize>(
     }
 }
 
+/// Sets lane `lane` of `links` and `tool` to the chain with its static sources shifted by
+/// `delta` (source order, SI; the joint-resolution entries are left out): the robot whose joints
+/// are then moved by [`joint_errors_lane`]. The angle errors' sines and cosines are
+/// [`sin_cos_small`]'s.
+pub(crate) fn static_lane<const N: usize>(
+    chain: &Chain,
+    delta: &[f64],
+    lane: usize,
+    links: &mut [LaneLink<N>],
+    tool: &mut LaneTool<N>,
+) {
+    let n = chain.dof();
+    debug_assert_eq!(delta.len(), source_count(n));
+    for (j, (link, slot)) in chain.links.iter().zip(links.iter_mut()).enumerate() {
+        let twist = (link.alpha + delta[4 * j]).sin_cos();
+        let dt = sin_cos_small(delta[4 * j + 3]);
+        slot.set(lane, link, twist, delta[4 * j + 1], dt, delta[4 * j + 2]);
+    }
+    for (axis, t) in tool.iter_mut().enumerate() {
+        t[lane] = chain.tool.p[axis] + delta[4 * n + axis];
+    }
+}
+
+/// Moves the joints of lane `lane` of `links`, a robot made by [`static_lane`] from `delta`,
+/// each by its error `dq[j]`: a revolute joint's angle error becomes `δθ + dq` (its sine and
+/// cosine by [`sin_cos_small`]), a prismatic joint's offset error `δd + dq`.
+#[inline]
+pub(crate) fn joint_errors_lane<const N: usize>(
+    chain: &Chain,
+    delta: &[f64],
+    dq: &[f64],
+    lane: usize,
+    links: &mut [LaneLink<N>],
+) {
+    for (j, ((link, slot), &e)) in chain.links.iter().zip(links.iter_mut()).zip(dq).enumerate() {
+        match link.joint {
+            JointKind::Revolute => {
+                let (s, c) = sin_cos_small(delta[4 * j + 3] + e);
+                slot.sdt[lane] = s;
+                slot.cdt[lane] = c;
+            }
+            JointKind::Prismatic => slot.dd[lane] = delta[4 * j + 2] + e,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -42,42 +89,11 @@ mod tests {
     };
     use crate::kinematics::lanes::{Isa, LaneKernel, Simd};
     use crate::kinematics::{Convention, Frame, Link, fk};
+    use crate::test_support::random_chain;
     use approx::assert_relative_eq;
     use nalgebra::{Matrix3, Vector3};
     use rand::{Rng, SeedableRng};
     use rand_xoshiro::Xoshiro256PlusPlus;
-
-    /// A random chain: 1 to 8 links, both kinds of joint, random twists, lengths, offsets, base and
-    /// tool.
-    fn random_chain(rng: &mut Xoshiro256PlusPlus, convention: Convention) -> Chain {
-        let n = rng.random_range(1..=8);
-        let links = (0..n)
-            .map(|_| {
-                let (al, a, d, th) = (
-                    rng.random_range(-3.2..3.2),
-                    rng.random_range(-1.0..1.0),
-                    rng.random_range(-1.0..1.0),
-                    rng.random_range(-3.2..3.2),
-                );
-                if rng.random_bool(0.2) {
-                    Link::prismatic(al, a, d, th)
-                } else {
-                    Link::revolute(al, a, d, th)
-                }
-            })
-            .collect();
-        let mut chain = Chain::new(convention, links);
-        let mut v = || {
-            Vector3::new(
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-            )
-        };
-        chain.base = Frame::from_xyz_rpy(v() * 0.5, v() * 3.0);
-        chain.tool = Frame::from_xyz_rpy(v() * 0.2, v() * 3.0);
-        chain
-    }
 
     /// Source errors for copy `copy` of a lane test: copy 0 exact, then small errors, and every
     /// fifth copy a large one (angles near and beyond the series branch, up to π).

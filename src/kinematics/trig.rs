@@ -33,6 +33,28 @@ const ROUND: f64 = 6_755_399_441_055_744.0;
 /// Arguments evaluated side by side.
 pub const BATCH: usize = 8;
 
+/// `x.sin_cos()` for the small angles of joint errors, by the Taylor series to x⁹ (sine) and
+/// x¹⁰ (cosine): for |x| ≤ 0.1 the first omitted terms are below 3·10⁻¹⁹ x and 3·10⁻²¹, far under
+/// the rounding of the result, so this agrees with the library function to an ulp or two;
+/// larger angles go to the library function.
+#[inline]
+pub fn sin_cos_small(x: f64) -> (f64, f64) {
+    if x.abs() > 0.1 {
+        return x.sin_cos();
+    }
+    let x2 = x * x;
+    let s = x2 * (1.0 / 362_880.0) - 1.0 / 5040.0;
+    let s = x2 * s + 1.0 / 120.0;
+    let s = x2 * s - 1.0 / 6.0;
+    let s = x + x * (x2 * s);
+    let c = x2 * (-1.0 / 3_628_800.0) + 1.0 / 40_320.0;
+    let c = x2 * c - 1.0 / 720.0;
+    let c = x2 * c + 1.0 / 24.0;
+    let c = x2 * c - 0.5;
+    let c = 1.0 + x2 * c;
+    (s, c)
+}
+
 /// `(sin, cos)` of one reduced argument `|r| ≤ π/4`.
 #[inline(always)]
 fn kernel(r: f64) -> (f64, f64) {

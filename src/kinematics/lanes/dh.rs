@@ -48,26 +48,6 @@ pub(crate) struct LanePose<V> {
     pub p: Vec3<V>,
 }
 
-impl<V> LanePose<V> {
-    /// `pose` in every lane.
-    #[inline(always)]
-    pub fn splat<const N: usize>(pose: &ToolPose) -> Self
-    where
-        V: Simd<N>,
-    {
-        // Written out, no closure: see [`angle`].
-        let (r, p) = (&pose.r, &pose.p);
-        LanePose {
-            r: [
-                [V::splat(r[0][0]), V::splat(r[0][1]), V::splat(r[0][2])],
-                [V::splat(r[1][0]), V::splat(r[1][1]), V::splat(r[1][2])],
-                [V::splat(r[2][0]), V::splat(r[2][1]), V::splat(r[2][2])],
-            ],
-            p: [V::splat(p[0]), V::splat(p[1]), V::splat(p[2])],
-        }
-    }
-}
-
 /// What one link of `N` copies contributes, independent of the pose.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct LaneLink<const N: usize> {
@@ -312,17 +292,62 @@ pub(crate) fn lane_pose<const N: usize, V: Simd<N>>(pose: &LanePose<V>, lane: us
     out
 }
 
+/// What copies are compared with: one pose in every lane ([`ToolPose`]) or a pose per lane
+/// ([`LanePose`]). The one pose is splatted where it is used, not held in registers.
+pub(crate) trait Reference<const N: usize, V: Simd<N>> {
+    /// Rotation column `k`, per lane.
+    fn column(&self, k: usize) -> Vec3<V>;
+    /// The position, per lane.
+    fn position(&self) -> Vec3<V>;
+    /// The rotation columns of lane `lane`.
+    fn columns_of(&self, lane: usize) -> Columns;
+}
+
+impl<const N: usize, V: Simd<N>> Reference<N, V> for ToolPose {
+    #[inline(always)]
+    fn column(&self, k: usize) -> Vec3<V> {
+        let c = &self.r[k];
+        [V::splat(c[0]), V::splat(c[1]), V::splat(c[2])]
+    }
+
+    #[inline(always)]
+    fn position(&self) -> Vec3<V> {
+        [
+            V::splat(self.p[0]),
+            V::splat(self.p[1]),
+            V::splat(self.p[2]),
+        ]
+    }
+
+    fn columns_of(&self, _lane: usize) -> Columns {
+        self.r
+    }
+}
+
+impl<const N: usize, V: Simd<N>> Reference<N, V> for LanePose<V> {
+    #[inline(always)]
+    fn column(&self, k: usize) -> Vec3<V> {
+        self.r[k]
+    }
+
+    #[inline(always)]
+    fn position(&self) -> Vec3<V> {
+        self.p
+    }
+
+    fn columns_of(&self, lane: usize) -> Columns {
+        lane_pose(self, lane).r
+    }
+}
+
 /// The position difference `p_actual − p_nominal` per lane.
 #[inline(always)]
-fn position_difference<const N: usize, V: Simd<N>>(
+fn position_difference<const N: usize, V: Simd<N>, R: Reference<N, V>>(
     actual: &LanePose<V>,
-    nominal: &LanePose<V>,
+    nominal: &R,
 ) -> Vec3<V> {
-    [
-        actual.p[0] - nominal.p[0],
-        actual.p[1] - nominal.p[1],
-        actual.p[2] - nominal.p[2],
-    ]
+    let p = nominal.position();
+    [actual.p[0] - p[0], actual.p[1] - p[1], actual.p[2] - p[2]]
 }
 
 /// `w = Σₖ nₖ × aₖ`, twice the skew part of `M = R_a R_nᵀ = Σₖ aₖ nₖᵀ` (aₖ, nₖ the columns), and
@@ -330,16 +355,19 @@ fn position_difference<const N: usize, V: Simd<N>>(
 ///
 /// The cross products are taken with `eₖ = aₖ − nₖ`, the same thing since nₖ × nₖ = 0: their terms
 /// are small, so the sum has no rounding floor, and an exact copy's `w` is exactly zero.
+// The index loop over the three columns: its iterator form compiled to more instructions
+// (callgrind, worst-case and rss `analyze`).
+#[allow(clippy::needless_range_loop)]
 #[inline(always)]
-fn rotation_parts<const N: usize, V: Simd<N>>(
+fn rotation_parts<const N: usize, V: Simd<N>, R: Reference<N, V>>(
     actual: &LanePose<V>,
-    nominal: &LanePose<V>,
+    nominal: &R,
 ) -> (Vec3<V>, V) {
-    let a = &actual.r;
     let mut w = [V::splat(0.0); 3];
     let mut tr = V::splat(0.0);
+    let a = &actual.r;
     for k in 0..3 {
-        let u = nominal.r[k];
+        let u = nominal.column(k);
         let v = a[k];
         let e = [v[0] - u[0], v[1] - u[1], v[2] - u[2]];
         w[0] = u[2].neg_mul_add(e[1], u[1].mul_add(e[2], w[0]));
@@ -384,10 +412,9 @@ pub(crate) fn pose_error<const N: usize, V: Simd<N>>(
     actual: &LanePose<V>,
     nominal: &ToolPose,
 ) -> (V, V) {
-    let nominal = LanePose::splat(nominal);
-    let d = position_difference(actual, &nominal);
+    let d = position_difference(actual, nominal);
     let position = d[2].mul_add(d[2], d[1].mul_add(d[1], d[0] * d[0])).sqrt();
-    let (w, tr) = rotation_parts(actual, &nominal);
+    let (w, tr) = rotation_parts(actual, nominal);
     let (sin, cos, small) = angle_parts(&w, tr);
     let series = sin * asin_ratio(sin);
     if small == (1 << N) - 1 {
@@ -402,30 +429,17 @@ pub(crate) fn pose_error<const N: usize, V: Simd<N>>(
     (position, V::load(&out))
 }
 
-/// The deviations of `N` copies from `nominal` as vectors in the base frame: rows 0-2 the
-/// position difference (m), rows 3-5 the rotation vector of `R_a R_nᵀ` (rad), lane by lane.
-/// `base` is the base rotation (the chain's `base.r`). [`pose_difference`] with `nominal` in
-/// every lane.
-#[inline(always)]
-pub(crate) fn pose_deviation<const N: usize, V: Simd<N>>(
-    actual: &LanePose<V>,
-    nominal: &ToolPose,
-    base: &Matrix3<f64>,
-) -> [[f64; N]; 6] {
-    pose_difference(actual, &LanePose::splat(nominal), base)
-}
-
-/// The deviations of `N` copies from `N` others, lane by lane, as vectors in the base frame:
-/// rows 0-2 the position difference `p_a − p_n` (m), rows 3-5 the rotation vector of `R_a R_nᵀ`
-/// (rad). `base` is the base rotation (the chain's `base.r`).
+/// The deviations of `N` copies from `nominal` (one pose, or one a lane) as vectors in the base
+/// frame, lane by lane: rows 0-2 the position difference `p_a − p_n` (m), rows 3-5 the rotation
+/// vector of `R_a R_nᵀ` (rad). `base` is the base rotation (the chain's `base.r`).
 ///
 /// The rotation vector is `½ w · asin(s)/s` (see [`rotation_parts`], [`asin_ratio`]) where the
 /// angle is small; other lanes take [`crate::kinematics::rotation_vector`] of the rebuilt matrix,
 /// which also handles angles near π.
 #[inline(always)]
-pub(crate) fn pose_difference<const N: usize, V: Simd<N>>(
+pub(crate) fn pose_deviation<const N: usize, V: Simd<N>, R: Reference<N, V>>(
     actual: &LanePose<V>,
-    nominal: &LanePose<V>,
+    nominal: &R,
     base: &Matrix3<f64>,
 ) -> [[f64; N]; 6] {
     let d = position_difference(actual, nominal);
@@ -448,7 +462,8 @@ pub(crate) fn pose_difference<const N: usize, V: Simd<N>>(
     if small != (1 << N) - 1 {
         for l in 0..N {
             if small & (1 << l) == 0 {
-                let v = base * exact_rotation_vector(&lane_pose(actual, l).r, &lane_pose(nominal, l).r);
+                let v =
+                    base * exact_rotation_vector(&lane_pose(actual, l).r, &nominal.columns_of(l));
                 for (row, &x) in out[3..].iter_mut().zip(v.iter()) {
                     row[l] = x;
                 }

@@ -33,23 +33,26 @@
 //! parallel and their errors are concatenated in chunk order, so a report is bit-identical for a
 //! seed whatever the number of threads.
 
+mod lanes;
+mod robots;
+#[cfg(test)]
+mod tests;
+
 use super::stream::{Binning, Moments};
 use super::{
     LinearPrediction, MonteCarloReport, OVERALL_BINS, POSE_BINS, PoseReport, linear_prediction,
     max_prediction, plot_histogram, range, range_factor, stream,
 };
-use crate::calibration::simulate::{Identifier, PerturbedModel, frame_difference};
-use crate::calibration::{LinearCalibration, NoiseKind, combine};
+use crate::calibration::{LinearCalibration, combine};
 use crate::error::{Error, InputError};
 use crate::error_model::{JacobianWorkspace, Robot};
 use crate::kinematics::Chain;
+use crate::kinematics::lanes::Isa;
 use crate::measures::{Distribution, Measure};
 use crate::problem::{PoseSet, Problem};
-use nalgebra::{DMatrix, Matrix6xX};
-use rand::{Rng, SeedableRng};
-use rand_distr::StandardNormal;
-use rand_xoshiro::Xoshiro256PlusPlus;
+use nalgebra::Matrix6xX;
 use rayon::prelude::*;
+use robots::{Errors, Setup};
 use serde::Serialize;
 use std::time::Instant;
 
@@ -233,8 +236,14 @@ pub fn calibrated_monte_carlo(
     let cal: Vec<&[f64]> = (0..spec.poses().len()).map(|i| spec.poses().q(i)).collect();
     let started = Instant::now();
     let errors = match robot {
-        Robot::Dh(chain) => simulate(chain, spec.linear(), &cal, &work, &t, options),
-        Robot::Frames(chain) => simulate(chain, spec.linear(), &cal, &work, &t, options),
+        Robot::Dh(chain) => {
+            let setup = Setup::new(chain, spec.linear(), &cal, &work, &t, options);
+            lanes::simulate(chain, &setup, &cal, &work, Isa::detect())
+        }
+        Robot::Frames(chain) => {
+            let setup = Setup::new(chain, spec.linear(), &cal, &work, &t, options);
+            robots::simulate(chain, &setup, &cal, &work)
+        }
     };
     let elapsed = started.elapsed().as_secs_f64();
     let predictions = linear_predictions(robot, spec.linear(), &work, &t, options.distribution);
@@ -272,213 +281,6 @@ pub fn calibrated_monte_carlo(
         robots_per_second: options.samples as f64 / elapsed.max(1e-9),
         threads: rayon::current_num_threads(),
     })
-}
-
-/// Every (robot, pose) error, robot by robot.
-struct Errors {
-    position: Vec<f64>,
-    orientation: Vec<f64>,
-    linear_position: Vec<f64>,
-    linear_orientation: Vec<f64>,
-}
-
-/// The simulation proper, for any model with perturbed forward kinematics.
-fn simulate<M: PerturbedModel>(
-    model: &M,
-    linear: &LinearCalibration,
-    cal: &[&[f64]],
-    work: &[&[f64]],
-    t: &[f64],
-    options: &CalibratedOptions,
-) -> Errors {
-    let s = model.source_count();
-    let joints: Vec<usize> = model.motions().joints.iter().map(|j| j.column).collect();
-    let is_joint: Vec<bool> = (0..s).map(|i| joints.contains(&i)).collect();
-    let ident = Identifier::new(model, linear, cal);
-    let rows = linear.measured.rows();
-    let m = rows * cal.len();
-    // A (m × S) and every work pose's J (6 × S), for the linear prediction.
-    let jacobian = |q: &[f64], buffers: &mut M::Buffers| {
-        let mut j = Matrix6xX::zeros(s);
-        model.parameter_jacobian_into(q, buffers, &mut j);
-        j
-    };
-    let mut buffers = M::Buffers::default();
-    let mut a = DMatrix::zeros(m, s);
-    for (k, q) in cal.iter().enumerate() {
-        let j = jacobian(q, &mut buffers);
-        for c in 0..s {
-            for r in 0..rows {
-                a[(rows * k + r, c)] = j[(r, c)];
-            }
-        }
-    }
-    let work_j: Vec<Matrix6xX<f64>> = work.iter().map(|q| jacobian(q, &mut buffers)).collect();
-    // Row-major copies, so that every product below runs along contiguous memory.
-    let a_rows: Vec<f64> = (0..m)
-        .flat_map(|i| (0..s).map(move |c| (i, c)))
-        .map(|(i, c)| a[(i, c)])
-        .collect();
-    let work_rows: Vec<Vec<f64>> = work_j
-        .iter()
-        .map(|j| {
-            (0..6)
-                .flat_map(|r| (0..s).map(move |c| j[(r, c)]))
-                .collect()
-        })
-        .collect();
-    let work_prepared: Vec<M::Pose> = work.iter().map(|q| model.prepare(q)).collect();
-    let pinv = linear.pseudoinverse();
-    let n_cal = linear.calibrated.len();
-    let noise = linear.noise;
-    let chunks = options.samples.div_ceil(CHUNK);
-    let parts: Vec<Errors> = (0..chunks)
-        .into_par_iter()
-        .map(|c| {
-            let mut rng = Xoshiro256PlusPlus::seed_from_u64(
-                options.seed ^ c.wrapping_mul(0x9E37_79B9_7F4A_7C15),
-            );
-            let robots = CHUNK.min(options.samples - c * CHUNK) as usize;
-            let cap = robots * work.len();
-            let mut out = Errors {
-                position: Vec::with_capacity(cap),
-                orientation: Vec::with_capacity(cap),
-                linear_position: Vec::with_capacity(cap),
-                linear_orientation: Vec::with_capacity(cap),
-            };
-            let draw = |rng: &mut Xoshiro256PlusPlus, t: f64| -> f64 {
-                if t == 0.0 {
-                    return 0.0;
-                }
-                match options.distribution {
-                    Distribution::Uniform => t * (2.0 * rng.random::<f64>() - 1.0),
-                    Distribution::Normal { k } => t / k * rng.sample::<f64, _>(StandardNormal),
-                }
-            };
-            let draw_noise = |rng: &mut Xoshiro256PlusPlus, s: f64| -> f64 {
-                if s == 0.0 {
-                    return 0.0;
-                }
-                match noise.kind {
-                    NoiseKind::Bound => s * (2.0 * rng.random::<f64>() - 1.0),
-                    NoiseKind::Sigma => s * rng.sample::<f64, _>(StandardNormal),
-                }
-            };
-            let mut delta = vec![0.0; s];
-            let mut hat = vec![0.0; s];
-            let mut robot = model.nominal_robot();
-            let mut identified = model.nominal_robot();
-            let mut ib = ident.buffers();
-            let mut measured = Vec::with_capacity(cal.len());
-            let mut orientation_noise = vec![0.0; 3 * cal.len()];
-            let mut y = vec![0.0; m];
-            let mut q = vec![0.0; model.dof()];
-            let mut dq = vec![0.0; model.dof()];
-            let mut hat_lin = vec![0.0; linear.calibrated.len()];
-            for _ in 0..robots {
-                for i in 0..s {
-                    delta[i] = if is_joint[i] {
-                        0.0
-                    } else {
-                        draw(&mut rng, t[i])
-                    };
-                }
-                model.robot_into(&delta, &mut robot);
-                measured.clear();
-                for (k, qk) in cal.iter().enumerate() {
-                    for (j, &col) in joints.iter().enumerate() {
-                        dq[j] = draw(&mut rng, t[col]);
-                        q[j] = qk[j] + dq[j];
-                    }
-                    let mut f = model.fk_at(&robot, ident.prepared(k), &q, &dq);
-                    let mut nu = [0.0; 6];
-                    for (a, n) in nu.iter_mut().take(3).enumerate() {
-                        *n = draw_noise(&mut rng, noise.position);
-                        f.p[a] += *n;
-                    }
-                    if rows == 6 {
-                        for a in 0..3 {
-                            nu[3 + a] = draw_noise(&mut rng, noise.orientation);
-                            orientation_noise[3 * k + a] = nu[3 + a];
-                        }
-                    }
-                    measured.push(f);
-                    // The linear measurement: A δ + the joint errors' columns + ν.
-                    for (r, &n) in nu.iter().take(rows).enumerate() {
-                        let i = rows * k + r;
-                        let row = &a_rows[s * i..s * (i + 1)];
-                        let mut v = n;
-                        for (&x, &d) in row.iter().zip(&delta) {
-                            v += x * d;
-                        }
-                        for (j, &col) in joints.iter().enumerate() {
-                            v += row[col] * dq[j];
-                        }
-                        y[i] = v;
-                    }
-                }
-                let on = if rows == 6 {
-                    &orientation_noise[..]
-                } else {
-                    &[][..]
-                };
-                ident.identify(&measured, on, options.iterations, &mut ib, &mut hat);
-                model.robot_into(&hat, &mut identified);
-                // δ̂_lin = A_c⁺ y, column by column of A_c⁺ (column-major, c × m).
-                hat_lin.fill(0.0);
-                for (col, &yi) in pinv.as_slice().chunks_exact(n_cal).zip(&y) {
-                    for (h, &p) in hat_lin.iter_mut().zip(col) {
-                        *h += p * yi;
-                    }
-                }
-                for ((qw, jw), pw) in work.iter().zip(&work_rows).zip(&work_prepared) {
-                    for (j, &col) in joints.iter().enumerate() {
-                        dq[j] = draw(&mut rng, t[col]);
-                        q[j] = qw[j] + dq[j];
-                    }
-                    let truth = model.fk_at(&robot, pw, &q, &dq);
-                    let commanded = model.fk_at(&identified, pw, qw, &[]);
-                    let e = frame_difference(&truth, &commanded);
-                    out.position
-                        .push((e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt());
-                    out.orientation
-                        .push((e[3] * e[3] + e[4] * e[4] + e[5] * e[5]).sqrt());
-                    let mut lin = [0.0; 6];
-                    for (l, row) in lin.iter_mut().zip(jw.chunks_exact(s)) {
-                        let mut v = 0.0;
-                        for (&x, &d) in row.iter().zip(&delta) {
-                            v += x * d;
-                        }
-                        for (j, &col) in joints.iter().enumerate() {
-                            v += row[col] * dq[j];
-                        }
-                        for (k, &col) in linear.calibrated.iter().enumerate() {
-                            v -= row[col] * hat_lin[k];
-                        }
-                        *l = v;
-                    }
-                    out.linear_position
-                        .push((lin[0] * lin[0] + lin[1] * lin[1] + lin[2] * lin[2]).sqrt());
-                    out.linear_orientation
-                        .push((lin[3] * lin[3] + lin[4] * lin[4] + lin[5] * lin[5]).sqrt());
-                }
-            }
-            out
-        })
-        .collect();
-    let mut all = Errors {
-        position: Vec::new(),
-        orientation: Vec::new(),
-        linear_position: Vec::new(),
-        linear_orientation: Vec::new(),
-    };
-    for p in parts {
-        all.position.extend(p.position);
-        all.orientation.extend(p.orientation);
-        all.linear_position.extend(p.linear_position);
-        all.linear_orientation.extend(p.linear_orientation);
-    }
-    all
 }
 
 /// The linear calibrated model's figures at each work pose, for the tolerances `t`: the
@@ -666,7 +468,8 @@ pub fn bench_throughput(
         target_orientation: None,
     };
     let started = Instant::now();
-    let e = simulate(chain, linear, cal, work, t, &options);
+    let setup = Setup::new(chain, linear, cal, work, t, &options);
+    let e = lanes::simulate(chain, &setup, cal, work, Isa::detect());
     let rate = robots as f64 / started.elapsed().as_secs_f64();
     (rate, e.position.iter().copied().fold(0.0, f64::max))
 }
