@@ -19,19 +19,14 @@ pub(crate) fn as_built_lane<const N: usize>(
     tool: &mut LaneTool<N>,
 ) {
     let n = chain.dof();
-    debug_assert_eq!(delta.len(), source_count(n));
-    for (j, (link, slot)) in chain.links.iter().zip(links.iter_mut()).enumerate() {
+    set_lane(chain, delta, lane, links, tool, |j, joint| {
         let resolution = delta[4 * n + 3 + j];
-        let (dt, dd) = match link.joint {
+        let (dt, dd) = match joint {
             JointKind::Revolute => (delta[4 * j + 3] + resolution, delta[4 * j + 2]),
             JointKind::Prismatic => (delta[4 * j + 3], delta[4 * j + 2] + resolution),
         };
-        let twist = (link.alpha + delta[4 * j]).sin_cos();
-        slot.set(lane, link, twist, delta[4 * j + 1], dt.sin_cos(), dd);
-    }
-    for (axis, t) in tool.iter_mut().enumerate() {
-        t[lane] = chain.tool.p[axis] + delta[4 * n + axis];
-    }
+        (dt.sin_cos(), dd)
+    });
 }
 
 /// Sets lane `lane` of `links` and `tool` to the chain with its static sources shifted by
@@ -45,12 +40,28 @@ pub(crate) fn static_lane<const N: usize>(
     links: &mut [LaneLink<N>],
     tool: &mut LaneTool<N>,
 ) {
+    set_lane(chain, delta, lane, links, tool, |j, _| {
+        (sin_cos_small(delta[4 * j + 3]), delta[4 * j + 2])
+    });
+}
+
+/// Lane `lane` of the chain shifted by `delta`, each joint's angle error (sine, cosine) and
+/// offset error given by `joint(j, kind)`.
+#[inline(always)]
+fn set_lane<const N: usize>(
+    chain: &Chain,
+    delta: &[f64],
+    lane: usize,
+    links: &mut [LaneLink<N>],
+    tool: &mut LaneTool<N>,
+    joint: impl Fn(usize, JointKind) -> ((f64, f64), f64),
+) {
     let n = chain.dof();
     debug_assert_eq!(delta.len(), source_count(n));
     for (j, (link, slot)) in chain.links.iter().zip(links.iter_mut()).enumerate() {
         let twist = (link.alpha + delta[4 * j]).sin_cos();
-        let dt = sin_cos_small(delta[4 * j + 3]);
-        slot.set(lane, link, twist, delta[4 * j + 1], dt, delta[4 * j + 2]);
+        let (dt, dd) = joint(j, link.joint);
+        slot.set(lane, link, twist, delta[4 * j + 1], dt, dd);
     }
     for (axis, t) in tool.iter_mut().enumerate() {
         t[lane] = chain.tool.p[axis] + delta[4 * n + axis];

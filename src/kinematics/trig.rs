@@ -14,6 +14,9 @@
 //!
 //! The results agree with the library's to a few units in the last place (tests); arguments of
 //! magnitude above [`REDUCED`] (or not finite) are left to the library.
+//!
+//! [`sin_cos_small`] is the scalar series for the small angles of errors (joint errors of a
+//! simulated robot), where the library's branches cost more than the few terms needed.
 
 use super::lanes::{Isa, LaneKernel, Simd};
 
