@@ -9,7 +9,7 @@
 //!   statistical statement from independent uniform poses (with none above, the fraction of the
 //!   region above is below `3/N` at 95 % confidence), and a certified upper bound where one was
 //!   asked for (joint boxes only);
-//! * [`allocate`]: the exchange method. Allocate on the pose set; survey the region under the
+//! * [`allocate()`]: the exchange method. Allocate on the pose set; survey the region under the
 //!   new tolerances; add every pose whose measure exceeds its target `T` by more than `T ε`
 //!   (the worst pose, the other local maxima, the worst uniform sample) to the pose set, and
 //!   allocate again, reusing constraint generation; until the survey finds none. Each round's

@@ -4,7 +4,7 @@
 //! The cases are streamed: each parallel chunk builds its cases' Jacobians in buffers reused from
 //! case to case, evaluates the three tolerance sets (joint resolutions, every source, static
 //! sources) linearly and, for a chain, nonlinearly (all three sets at once in the lanes of
-//! [`crate::measures::nonlinear`]), and keeps only maxima, the worst cases and, when asked, one
+//! `measures::nonlinear`), and keeps only maxima, the worst cases and, when asked, one
 //! row of figures per case. Memory is independent of the number of cases unless the per-case rows
 //! are kept, and nothing is allocated per case.
 

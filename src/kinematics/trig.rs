@@ -3,7 +3,7 @@
 //! The library's `sin_cos` handles one argument at a time with branches on its size; a pose needs
 //! one per joint, and a parameter Jacobian spends a third of its time there. [`sin_cos_batch`]
 //! evaluates up to eight arguments side by side with the same arithmetic for each (no branch, no
-//! table), compiled with the processor's vector instructions ([`Isa`]):
+//! table), compiled with the processor's vector instructions (`lanes::Isa`):
 //!
 //! * reduction by `k = round(x · 2/π)`: `r = x − k·π/2` with π/2 split into three parts of 33
 //!   significant bits or fewer, so that each product with `k` is exact for `|k| < 2²⁰`

@@ -19,7 +19,7 @@
 //! block's poses. Pieces run in parallel on the current rayon pool and their statistics are merged
 //! in (block, chunk) order, so a report is bit-identical for a given seed whatever the number of
 //! threads. The lane kernels (AVX-512, AVX or portable, chosen at run time, see
-//! [`crate::kinematics::lanes`]) perform the same operations lane by lane, and robots are drawn
+//! `kinematics::lanes`) perform the same operations lane by lane, and robots are drawn
 //! and their moments summed in robot order whatever the lane width, so the processor does not
 //! matter either.
 //!

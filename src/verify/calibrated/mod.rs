@@ -14,8 +14,11 @@
 //! ([`crate::calibration::LinearCalibration`]); where the two differ, the tolerances are large
 //! enough for second-order effects to matter.
 //!
-//! Both chain models are simulated, each through its [`PerturbedModel`]: a DH chain's links, or a
-//! frame chain's as-built joint origins (the frame error model's, as in the plain Monte Carlo).
+//! Both chain models are simulated: a DH chain's robots as many at a time as the processor has
+//! lanes, in the lane kernel of the plain Monte Carlo (`lanes.rs`); a frame chain's as-built
+//! joint origins (the frame error model's, as in the plain Monte Carlo) one robot at a time
+//! through its [`PerturbedModel`](crate::calibration::simulate::PerturbedModel) (`robots.rs`,
+//! which also holds the draws, the linear prediction and the chunks both share).
 //!
 //! # The report pose by pose
 //! Beside the percentiles over every (robot, pose) pair, [`CalibratedReport::monte_carlo`] holds
