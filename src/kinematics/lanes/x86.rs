@@ -27,96 +27,109 @@ pub(super) unsafe fn run_avx512<K: LaneKernel>(kernel: K) -> K::Output {
     kernel.run::<8, Avx512>()
 }
 
-/// Four lanes in a `ymm` register (see the module docs).
-#[derive(Clone, Copy, Debug)]
-pub(super) struct Avx(__m256d);
+/// A lane type: `$name`, `$n` lanes in a `$reg` register, with the arithmetic operators and the
+/// methods of [`Simd`] that are one intrinsic each (given in the order of the pattern); the
+/// methods that differ between widths (`$rest`: truncation and comparisons) are written where the
+/// type is made, and so is its negation.
+macro_rules! lanes {
+    (
+        $(#[$doc:meta])*
+        $name:ident, $n:literal, $reg:ty,
+        [$add:ident, $sub:ident, $mul:ident, $set1:ident, $loadu:ident, $storeu:ident,
+         $sqrt:ident, $fmadd:ident, $fmsub:ident, $fnmadd:ident, $min:ident, $max:ident];
+        $($rest:tt)*
+    ) => {
+        $(#[$doc])*
+        #[derive(Clone, Copy, Debug)]
+        pub(super) struct $name($reg);
 
-impl Add for Avx {
-    type Output = Self;
-    #[inline(always)]
-    fn add(self, o: Self) -> Self {
-        // SAFETY: see the module docs.
-        Avx(unsafe { _mm256_add_pd(self.0, o.0) })
-    }
+        impl Add for $name {
+            type Output = Self;
+            #[inline(always)]
+            fn add(self, o: Self) -> Self {
+                // SAFETY: see the module docs.
+                $name(unsafe { $add(self.0, o.0) })
+            }
+        }
+
+        impl Sub for $name {
+            type Output = Self;
+            #[inline(always)]
+            fn sub(self, o: Self) -> Self {
+                // SAFETY: see the module docs.
+                $name(unsafe { $sub(self.0, o.0) })
+            }
+        }
+
+        impl Mul for $name {
+            type Output = Self;
+            #[inline(always)]
+            fn mul(self, o: Self) -> Self {
+                // SAFETY: see the module docs.
+                $name(unsafe { $mul(self.0, o.0) })
+            }
+        }
+
+        impl Simd<$n> for $name {
+            #[inline(always)]
+            fn splat(x: f64) -> Self {
+                // SAFETY: see the module docs.
+                $name(unsafe { $set1(x) })
+            }
+            #[inline(always)]
+            fn load(x: &[f64; $n]) -> Self {
+                // SAFETY: see the module docs; `x` is `$n` readable f64.
+                $name(unsafe { $loadu(x.as_ptr()) })
+            }
+            #[inline(always)]
+            fn store(self) -> [f64; $n] {
+                let mut out = [0.0; $n];
+                // SAFETY: see the module docs; `out` is `$n` writable f64.
+                unsafe { $storeu(out.as_mut_ptr(), self.0) };
+                out
+            }
+            #[inline(always)]
+            fn sqrt(self) -> Self {
+                // SAFETY: see the module docs.
+                $name(unsafe { $sqrt(self.0) })
+            }
+            #[inline(always)]
+            fn mul_add(self, b: Self, c: Self) -> Self {
+                // SAFETY: see the module docs.
+                $name(unsafe { $fmadd(self.0, b.0, c.0) })
+            }
+            #[inline(always)]
+            fn mul_sub(self, b: Self, c: Self) -> Self {
+                // SAFETY: see the module docs.
+                $name(unsafe { $fmsub(self.0, b.0, c.0) })
+            }
+            #[inline(always)]
+            fn neg_mul_add(self, b: Self, c: Self) -> Self {
+                // SAFETY: see the module docs.
+                $name(unsafe { $fnmadd(self.0, b.0, c.0) })
+            }
+            #[inline(always)]
+            fn min(self, hi: Self) -> Self {
+                // `vminpd a, b` is `a < b ? a : b`, NaN included, at every width.
+                // SAFETY: see the module docs.
+                $name(unsafe { $min(self.0, hi.0) })
+            }
+            #[inline(always)]
+            fn max(self, lo: Self) -> Self {
+                // SAFETY: see the module docs.
+                $name(unsafe { $max(self.0, lo.0) })
+            }
+            $($rest)*
+        }
+    };
 }
 
-impl Sub for Avx {
-    type Output = Self;
-    #[inline(always)]
-    fn sub(self, o: Self) -> Self {
-        // SAFETY: see the module docs.
-        Avx(unsafe { _mm256_sub_pd(self.0, o.0) })
-    }
-}
-
-impl Mul for Avx {
-    type Output = Self;
-    #[inline(always)]
-    fn mul(self, o: Self) -> Self {
-        // SAFETY: see the module docs.
-        Avx(unsafe { _mm256_mul_pd(self.0, o.0) })
-    }
-}
-
-impl Neg for Avx {
-    type Output = Self;
-    #[inline(always)]
-    fn neg(self) -> Self {
-        // Flipping the sign bit is what `-x` does to an f64.
-        // SAFETY: see the module docs.
-        Avx(unsafe { _mm256_xor_pd(self.0, _mm256_set1_pd(-0.0)) })
-    }
-}
-
-impl Simd<4> for Avx {
-    #[inline(always)]
-    fn splat(x: f64) -> Self {
-        // SAFETY: see the module docs.
-        Avx(unsafe { _mm256_set1_pd(x) })
-    }
-    #[inline(always)]
-    fn load(x: &[f64; 4]) -> Self {
-        // SAFETY: see the module docs; `x` is 4 readable f64.
-        Avx(unsafe { _mm256_loadu_pd(x.as_ptr()) })
-    }
-    #[inline(always)]
-    fn store(self) -> [f64; 4] {
-        let mut out = [0.0; 4];
-        // SAFETY: see the module docs; `out` is 4 writable f64.
-        unsafe { _mm256_storeu_pd(out.as_mut_ptr(), self.0) };
-        out
-    }
-    #[inline(always)]
-    fn sqrt(self) -> Self {
-        // SAFETY: see the module docs.
-        Avx(unsafe { _mm256_sqrt_pd(self.0) })
-    }
-    #[inline(always)]
-    fn mul_add(self, b: Self, c: Self) -> Self {
-        // SAFETY: see the module docs.
-        Avx(unsafe { _mm256_fmadd_pd(self.0, b.0, c.0) })
-    }
-    #[inline(always)]
-    fn mul_sub(self, b: Self, c: Self) -> Self {
-        // SAFETY: see the module docs.
-        Avx(unsafe { _mm256_fmsub_pd(self.0, b.0, c.0) })
-    }
-    #[inline(always)]
-    fn neg_mul_add(self, b: Self, c: Self) -> Self {
-        // SAFETY: see the module docs.
-        Avx(unsafe { _mm256_fnmadd_pd(self.0, b.0, c.0) })
-    }
-    #[inline(always)]
-    fn min(self, hi: Self) -> Self {
-        // `vminpd a, b` is `a < b ? a : b`, NaN included.
-        // SAFETY: see the module docs.
-        Avx(unsafe { _mm256_min_pd(self.0, hi.0) })
-    }
-    #[inline(always)]
-    fn max(self, lo: Self) -> Self {
-        // SAFETY: see the module docs.
-        Avx(unsafe { _mm256_max_pd(self.0, lo.0) })
-    }
+lanes! {
+    /// Four lanes in a `ymm` register (see the module docs).
+    Avx, 4, __m256d,
+    [_mm256_add_pd, _mm256_sub_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_loadu_pd,
+     _mm256_storeu_pd, _mm256_sqrt_pd, _mm256_fmadd_pd, _mm256_fmsub_pd, _mm256_fnmadd_pd,
+     _mm256_min_pd, _mm256_max_pd];
     #[inline(always)]
     fn truncate(self) -> [u32; 4] {
         let mut out = [0; 4];
@@ -136,101 +149,22 @@ impl Simd<4> for Avx {
     }
 }
 
-/// Eight lanes in a `zmm` register (see the module docs).
-#[derive(Clone, Copy, Debug)]
-pub(super) struct Avx512(__m512d);
-
-impl Add for Avx512 {
-    type Output = Self;
-    #[inline(always)]
-    fn add(self, o: Self) -> Self {
-        // SAFETY: see the module docs.
-        Avx512(unsafe { _mm512_add_pd(self.0, o.0) })
-    }
-}
-
-impl Sub for Avx512 {
-    type Output = Self;
-    #[inline(always)]
-    fn sub(self, o: Self) -> Self {
-        // SAFETY: see the module docs.
-        Avx512(unsafe { _mm512_sub_pd(self.0, o.0) })
-    }
-}
-
-impl Mul for Avx512 {
-    type Output = Self;
-    #[inline(always)]
-    fn mul(self, o: Self) -> Self {
-        // SAFETY: see the module docs.
-        Avx512(unsafe { _mm512_mul_pd(self.0, o.0) })
-    }
-}
-
-impl Neg for Avx512 {
+impl Neg for Avx {
     type Output = Self;
     #[inline(always)]
     fn neg(self) -> Self {
-        // Flipping the sign bit, as integers: the floating-point xor is AVX-512DQ.
+        // Flipping the sign bit is what `-x` does to an f64.
         // SAFETY: see the module docs.
-        Avx512(unsafe {
-            _mm512_castsi512_pd(_mm512_xor_si512(
-                _mm512_castpd_si512(self.0),
-                _mm512_set1_epi64(i64::MIN),
-            ))
-        })
+        Avx(unsafe { _mm256_xor_pd(self.0, _mm256_set1_pd(-0.0)) })
     }
 }
 
-impl Simd<8> for Avx512 {
-    #[inline(always)]
-    fn splat(x: f64) -> Self {
-        // SAFETY: see the module docs.
-        Avx512(unsafe { _mm512_set1_pd(x) })
-    }
-    #[inline(always)]
-    fn load(x: &[f64; 8]) -> Self {
-        // SAFETY: see the module docs; `x` is 8 readable f64.
-        Avx512(unsafe { _mm512_loadu_pd(x.as_ptr()) })
-    }
-    #[inline(always)]
-    fn store(self) -> [f64; 8] {
-        let mut out = [0.0; 8];
-        // SAFETY: see the module docs; `out` is 8 writable f64.
-        unsafe { _mm512_storeu_pd(out.as_mut_ptr(), self.0) };
-        out
-    }
-    #[inline(always)]
-    fn sqrt(self) -> Self {
-        // SAFETY: see the module docs.
-        Avx512(unsafe { _mm512_sqrt_pd(self.0) })
-    }
-    #[inline(always)]
-    fn mul_add(self, b: Self, c: Self) -> Self {
-        // SAFETY: see the module docs.
-        Avx512(unsafe { _mm512_fmadd_pd(self.0, b.0, c.0) })
-    }
-    #[inline(always)]
-    fn mul_sub(self, b: Self, c: Self) -> Self {
-        // SAFETY: see the module docs.
-        Avx512(unsafe { _mm512_fmsub_pd(self.0, b.0, c.0) })
-    }
-    #[inline(always)]
-    fn neg_mul_add(self, b: Self, c: Self) -> Self {
-        // SAFETY: see the module docs.
-        Avx512(unsafe { _mm512_fnmadd_pd(self.0, b.0, c.0) })
-    }
-    #[inline(always)]
-    fn min(self, hi: Self) -> Self {
-        // `vminpd a, b` is `a < b ? a : b`, NaN included, at every width.
-        // SAFETY: see the module docs.
-        Avx512(unsafe { _mm512_min_pd(self.0, hi.0) })
-    }
-    #[inline(always)]
-    fn max(self, lo: Self) -> Self {
-        // SAFETY: see the module docs.
-        Avx512(unsafe { _mm512_max_pd(self.0, lo.0) })
-    }
+lanes! {
+    /// Eight lanes in a `zmm` register (see the module docs).
+    Avx512, 8, __m512d,
+    [_mm512_add_pd, _mm512_sub_pd, _mm512_mul_pd, _mm512_set1_pd, _mm512_loadu_pd,
+     _mm512_storeu_pd, _mm512_sqrt_pd, _mm512_fmadd_pd, _mm512_fmsub_pd, _mm512_fnmadd_pd,
+     _mm512_min_pd, _mm512_max_pd];
     #[inline(always)]
     fn truncate(self) -> [u32; 8] {
         let mut out = [0; 8];
@@ -247,5 +181,20 @@ impl Simd<8> for Avx512 {
     fn le(self, o: Self) -> u32 {
         // SAFETY: see the module docs.
         u32::from(unsafe { _mm512_cmp_pd_mask::<_CMP_LE_OQ>(self.0, o.0) })
+    }
+}
+
+impl Neg for Avx512 {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        // Flipping the sign bit, as integers: the floating-point xor is AVX-512DQ.
+        // SAFETY: see the module docs.
+        Avx512(unsafe {
+            _mm512_castsi512_pd(_mm512_xor_si512(
+                _mm512_castpd_si512(self.0),
+                _mm512_set1_epi64(i64::MIN),
+            ))
+        })
     }
 }
