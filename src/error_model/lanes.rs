@@ -1,8 +1,11 @@
 //! The as-built chain of the error model in the lanes of the DH kernel
-//! ([`crate::kinematics::lanes::dh`]): [`perturb`](super::perturb) for one lane.
+//! ([`crate::kinematics::lanes::dh`]): [`perturb`](super::perturb) for one lane; and of the frame
+//! chain's ([`crate::kinematics::lanes::frames`]).
 
-use super::source_count;
+use super::{frames, source_count};
+use crate::kinematics::frames::{FrameChain, Motion};
 use crate::kinematics::lanes::dh::{LaneLink, LaneTool};
+use crate::kinematics::lanes::frames::FrameLanes;
 use crate::kinematics::trig::sin_cos_small;
 use crate::kinematics::{Chain, JointKind};
 
@@ -91,13 +94,43 @@ pub(crate) fn joint_errors_lane<const N: usize>(
     }
 }
 
+/// Sets lane `lane` of `copies` to the as-built frame chain of `chain` for source errors `delta`
+/// (source order, SI): the lane form of [`frames::perturb`], each moving joint's resolution
+/// folded into its origin (a motion about a fixed axis commutes with itself). `scratch` holds the
+/// as-built chain ([`frames::perturb_into`]) between calls.
+pub(crate) fn as_built_frame_lane<const N: usize>(
+    chain: &FrameChain,
+    delta: &[f64],
+    scratch: &mut FrameChain,
+    lane: usize,
+    copies: &mut FrameLanes<N>,
+) {
+    frames::perturb_into(chain, delta, scratch);
+    let mut resolutions = delta[frames::source_count(chain) - chain.dof()..].iter();
+    for (j, joint) in scratch.joints.iter().enumerate() {
+        let origin = match joint.motion {
+            Motion::Fixed => joint.origin,
+            motion => match *resolutions.next().expect("one resolution per moving joint") {
+                0.0 => joint.origin,
+                e => joint.origin * motion.transform(e),
+            },
+        };
+        copies.set_origin(lane, j, &origin);
+    }
+    for (axis, t) in copies.tool.iter_mut().enumerate() {
+        t[lane] = scratch.tool.p[axis];
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::error_model::perturb;
+    use crate::kinematics::frames::fk as frames_fk;
     use crate::kinematics::lanes::dh::{
         LanePose, PoseLink, lane_pose, pose_deviation, pose_error, pose_links_into, tool_pose,
     };
+    use crate::kinematics::lanes::frames::{PoseMotion, frame_tool_pose, pose_motions_into};
     use crate::kinematics::lanes::{Isa, LaneKernel, Simd};
     use crate::kinematics::{Convention, Frame, Link, fk};
     use crate::test_support::random_chain;
@@ -252,6 +285,88 @@ mod tests {
                 assert_relative_eq!(copy[13], dt, epsilon = 1e-12);
                 assert_relative_eq!(copy[19], dt, epsilon = 1e-12);
                 assert_relative_eq!(copy[12], 2.0 * (dt / 2.0).sin(), epsilon = 1e-12);
+            }
+        }
+    }
+
+    /// The frame kernel on `deltas` as-built copies of a frame chain at one pose: every tool pose
+    /// and error against copy 0 (the exact chain), as bits.
+    struct FrameKernel<'a> {
+        chain: &'a FrameChain,
+        q: &'a [f64],
+        deltas: &'a [Vec<f64>],
+    }
+
+    impl LaneKernel for FrameKernel<'_> {
+        type Output = Vec<u64>;
+
+        #[inline(always)]
+        fn run<const N: usize, V: Simd<N>>(self) -> Vec<u64> {
+            let mut motions = vec![PoseMotion::Fixed; self.chain.joints.len()];
+            pose_motions_into(self.chain, self.q, &mut motions);
+            let mut scratch = self.chain.clone();
+            let zero = vec![0.0; self.deltas[0].len()];
+            let mut out = Vec::new();
+            let mut nominal = None;
+            for group in self.deltas.chunks(N) {
+                let mut copies = FrameLanes::<N>::new(self.chain.joints.len());
+                for lane in 0..N {
+                    let delta = group.get(lane).unwrap_or(&zero);
+                    as_built_frame_lane(self.chain, delta, &mut scratch, lane, &mut copies);
+                }
+                let actual: LanePose<V> = frame_tool_pose(&copies, &motions);
+                let nominal = *nominal.get_or_insert(lane_pose(&actual, 0));
+                let (pos, ori) = pose_error(&actual, &nominal);
+                for lane in 0..group.len() {
+                    let t = lane_pose(&actual, lane);
+                    out.extend(t.r.as_flattened().iter().chain(&t.p).map(|x| x.to_bits()));
+                    out.push(pos.store()[lane].to_bits());
+                    out.push(ori.store()[lane].to_bits());
+                }
+            }
+            out
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(96))]
+
+        /// Over random frame chains (revolute, prismatic and fixed joints on oblique axes,
+        /// random origins, base and tool), poses and as-built copies (exact, tiny, small and
+        /// large errors, resolutions included): every lane type gives the portable bits, and
+        /// those equal the forward kinematics of the perturbed chain to 1e-12, its position and
+        /// orientation errors too.
+        #[test]
+        fn frame_kernel_matches_portable_and_fk(
+            (chain, q) in crate::kinematics::frames::testing::chain_and_pose(),
+            seed in 0u64..1_000_000,
+            copies in 1usize..=19,
+        ) {
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+            let sources = frames::source_count(&chain);
+            let deltas: Vec<Vec<f64>> = (0..copies)
+                .map(|c| random_delta(&mut rng, sources, c))
+                .collect();
+            let kernel = || FrameKernel { chain: &chain, q: &q, deltas: &deltas };
+            let portable = Isa::Portable.run(kernel());
+            for isa in Isa::vector_or_skip() {
+                proptest::prop_assert_eq!(&isa.run(kernel()), &portable, "{:?}", isa);
+            }
+            // Against fk: T = base · T_lanes · tool rotation.
+            let nominal = frames_fk(&chain, &q);
+            let per_copy = portable.len() / copies;
+            for (delta, bits) in deltas.iter().zip(portable.chunks_exact(per_copy)) {
+                let x: Vec<f64> = bits.iter().map(|&b| f64::from_bits(b)).collect();
+                let r = Matrix3::from_fn(|i, k| x[3 * k + i]);
+                let got = chain.base
+                    * Frame { r, p: Vector3::new(x[9], x[10], x[11]) }
+                    * Frame::from_rotation(chain.tool.r);
+                let (built, qb) = frames::perturb(&chain, &q, delta);
+                let expected = frames_fk(&built, &qb);
+                assert_relative_eq!(got.r, expected.r, epsilon = 1e-12);
+                assert_relative_eq!(got.p, expected.p, epsilon = 1e-12);
+                assert_relative_eq!(x[12], (expected.p - nominal.p).norm(), epsilon = 1e-12);
+                assert_relative_eq!(x[13], expected.rotation_error(&nominal).norm(), epsilon = 1e-12);
             }
         }
     }

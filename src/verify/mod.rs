@@ -44,13 +44,13 @@ mod tests;
 use crate::error::{Error, InputError};
 use crate::error_model::{JacobianWorkspace, Robot};
 use crate::kinematics::lanes::Isa;
-use crate::kinematics::lanes::dh::ToolPose;
 use crate::kinematics::lanes::dh::{PoseLink, pose_links_into};
+use crate::kinematics::lanes::frames::{PoseMotion, pose_motions_into};
 use crate::measures::Distribution;
 use crate::problem::{PoseSet, Problem};
 use nalgebra::Matrix6xX;
 use rayon::prelude::*;
-use robot::{Block, NominalKernel, Piece, PieceKernel};
+use robot::{Block, FrameNominalKernel, NominalKernel, Piece, PieceKernel};
 use serde::Serialize;
 use std::fmt;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -527,14 +527,11 @@ impl<'p> Simulation<'p> {
                         return None;
                     }
                     let block = block_of(i / chunks);
-                    let piece = match self.chain {
-                        Robot::Dh(_) => isa.run(PieceKernel {
-                            sim: self,
-                            block,
-                            chunk: i % chunks,
-                        }),
-                        Robot::Frames(_) => robot::frame_piece(self, block, i % chunks),
-                    };
+                    let piece = isa.run(PieceKernel {
+                        sim: self,
+                        block,
+                        chunk: i % chunks,
+                    });
                     let pairs = piece.robots * block.len() as u64;
                     let n = done.fetch_add(pairs, Ordering::Relaxed) + pairs;
                     if let Some(progress) = progress {
@@ -576,7 +573,7 @@ impl<'p> Simulation<'p> {
         let n = self.chain.dof();
         let first = b * BLOCK;
         let poses = first..(first + BLOCK).min(self.poses.len());
-        let (pose_links, nominal, frames) = match self.chain {
+        let (pose_links, nominal, motions) = match self.chain {
             Robot::Dh(chain) => {
                 let mut pose_links = vec![PoseLink::default(); poses.len() * n];
                 for (i, slot) in poses.clone().zip(pose_links.chunks_exact_mut(n)) {
@@ -588,19 +585,18 @@ impl<'p> Simulation<'p> {
                 });
                 (pose_links, nominal, Vec::new())
             }
-            Robot::Frames(_) => {
-                let frames: Vec<_> = poses
-                    .clone()
-                    .map(|i| self.chain.fk(self.poses.q(i)))
-                    .collect();
-                let nominal = frames
-                    .iter()
-                    .map(|f| ToolPose {
-                        r: [0, 1, 2].map(|c| [f.r[(0, c)], f.r[(1, c)], f.r[(2, c)]]),
-                        p: [f.p.x, f.p.y, f.p.z],
-                    })
-                    .collect();
-                (Vec::new(), nominal, frames)
+            Robot::Frames(chain) => {
+                let j = chain.joints.len();
+                let mut motions = vec![PoseMotion::Fixed; poses.len() * j];
+                for (i, slot) in poses.clone().zip(motions.chunks_exact_mut(j.max(1))) {
+                    pose_motions_into(chain, self.poses.q(i), slot);
+                }
+                let nominal = isa.run(FrameNominalKernel {
+                    chain,
+                    motions: &motions,
+                    poses: poses.len(),
+                });
+                (Vec::new(), nominal, motions)
             }
         };
         let mut ws = JacobianWorkspace::new();
@@ -626,7 +622,7 @@ impl<'p> Simulation<'p> {
             first,
             pose_links,
             nominal,
-            frames,
+            motions,
             bins,
             linear,
         }

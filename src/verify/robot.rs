@@ -1,16 +1,18 @@
 //! One piece of the Monte Carlo: the robots of one chunk at the poses of one block, evaluated
-//! [`lanes`](crate::kinematics::lanes) robots at a time by the DH lane kernel.
+//! [`lanes`](crate::kinematics::lanes) robots at a time by the lane kernel of their chain model
+//! (DH or frames).
 
 use super::stream::{Binning, Moments};
 use super::{CHUNK, LinearPrediction, Simulation, mix};
-use crate::error_model::Robot;
-use crate::error_model::lanes::as_built_lane;
-use crate::error_model::source_count;
+use crate::error_model::lanes::{as_built_frame_lane, as_built_lane};
+use crate::error_model::{Robot, frames, source_count};
+use crate::kinematics::frames::FrameChain;
 use crate::kinematics::lanes::dh::{
-    LaneLink, LanePose, PoseLink, ToolPose, lane_pose, pose_error, tool_pose,
+    LaneLink, LanePose, LaneTool, PoseLink, ToolPose, lane_pose, pose_error, tool_pose,
 };
+use crate::kinematics::lanes::frames::{FrameLanes, PoseMotion, frame_tool_pose};
 use crate::kinematics::lanes::{LaneKernel, Simd};
-use crate::kinematics::{Chain, Convention, Frame};
+use crate::kinematics::{Chain, Convention};
 use crate::measures::Distribution;
 use rand::{Rng, SeedableRng};
 use rand_distr::StandardNormal;
@@ -24,8 +26,8 @@ pub(super) struct Block {
     /// `dof` entries per pose, pose after pose.
     pub pose_links: Vec<PoseLink>,
     pub nominal: Vec<ToolPose>,
-    /// The nominal tool frames of a frame chain's poses (empty for a DH chain).
-    pub frames: Vec<Frame>,
+    /// A frame chain's motions, one per joint, pose after pose (empty for a DH chain).
+    pub motions: Vec<PoseMotion>,
     /// (position, orientation) bins per pose.
     pub bins: Vec<(Binning, Binning)>,
     /// The linear predictions per pose.
@@ -195,6 +197,106 @@ impl LaneKernel for NominalKernel<'_> {
     }
 }
 
+/// The nominal tool poses of a frame chain's block, from the exact robot in lane 0.
+pub(super) struct FrameNominalKernel<'a> {
+    pub chain: &'a FrameChain,
+    /// One motion per joint, pose after pose.
+    pub motions: &'a [PoseMotion],
+    pub poses: usize,
+}
+
+impl LaneKernel for FrameNominalKernel<'_> {
+    type Output = Vec<ToolPose>;
+
+    #[inline(always)]
+    fn run<const N: usize, V: Simd<N>>(self) -> Vec<ToolPose> {
+        let mut robots = FrameRobots::<N>::new(self.chain);
+        robots.set(0, &vec![0.0; frames::source_count(self.chain)]);
+        let j = self.chain.joints.len();
+        (0..self.poses)
+            .map(|k| {
+                let m = &self.motions[k * j..k * j + j];
+                lane_pose(&frame_tool_pose::<N, V>(&robots.copies, m), 0)
+            })
+            .collect()
+    }
+}
+
+/// The robots of a lane group: each lane set from its source errors, all evaluated at a pose
+/// of a block.
+trait LaneRobots<const N: usize, V: Simd<N>> {
+    /// Lane `lane` becomes the robot with source errors `delta`.
+    fn set(&mut self, lane: usize, delta: &[f64]);
+    /// The tool poses (base left out) at pose `k` of `block`.
+    fn at(&self, block: &Block, k: usize) -> LanePose<V>;
+}
+
+/// DH robots in lanes, for one convention (`MODIFIED`).
+struct DhRobots<'a, const MODIFIED: bool, const N: usize> {
+    chain: &'a Chain,
+    links: Vec<LaneLink<N>>,
+    tool: LaneTool<N>,
+}
+
+impl<'a, const MODIFIED: bool, const N: usize> DhRobots<'a, MODIFIED, N> {
+    fn new(chain: &'a Chain) -> Self {
+        DhRobots {
+            chain,
+            links: vec![LaneLink::default(); chain.dof()],
+            tool: [[0.0; N]; 3],
+        }
+    }
+}
+
+impl<const MODIFIED: bool, const N: usize, V: Simd<N>> LaneRobots<N, V>
+    for DhRobots<'_, MODIFIED, N>
+{
+    #[inline(always)]
+    fn set(&mut self, lane: usize, delta: &[f64]) {
+        as_built_lane(self.chain, delta, lane, &mut self.links, &mut self.tool);
+    }
+
+    #[inline(always)]
+    fn at(&self, block: &Block, k: usize) -> LanePose<V> {
+        let n = self.chain.dof();
+        tool_pose::<MODIFIED, N, V>(&self.links, &self.tool, &block.pose_links[k * n..k * n + n])
+    }
+}
+
+/// Frame-chain robots in lanes, and the as-built chain each is made from in turn.
+struct FrameRobots<'a, const N: usize> {
+    chain: &'a FrameChain,
+    built: FrameChain,
+    copies: FrameLanes<N>,
+}
+
+impl<'a, const N: usize> FrameRobots<'a, N> {
+    fn new(chain: &'a FrameChain) -> Self {
+        FrameRobots {
+            chain,
+            built: chain.clone(),
+            copies: FrameLanes::new(chain.joints.len()),
+        }
+    }
+
+    fn set(&mut self, lane: usize, delta: &[f64]) {
+        as_built_frame_lane(self.chain, delta, &mut self.built, lane, &mut self.copies);
+    }
+}
+
+impl<const N: usize, V: Simd<N>> LaneRobots<N, V> for FrameRobots<'_, N> {
+    #[inline(always)]
+    fn set(&mut self, lane: usize, delta: &[f64]) {
+        FrameRobots::set(self, lane, delta);
+    }
+
+    #[inline(always)]
+    fn at(&self, block: &Block, k: usize) -> LanePose<V> {
+        let j = self.chain.joints.len();
+        frame_tool_pose::<N, V>(&self.copies, &block.motions[k * j..k * j + j])
+    }
+}
+
 /// Simulates the robots of one chunk at the poses of one block.
 pub(super) struct PieceKernel<'a> {
     pub sim: &'a Simulation<'a>,
@@ -208,27 +310,24 @@ impl LaneKernel for PieceKernel<'_> {
     #[inline(always)]
     fn run<const N: usize, V: Simd<N>>(self) -> Piece {
         match self.sim.chain {
-            Robot::Dh(c) if c.convention == Convention::Modified => self.run_with::<true, N, V>(),
-            _ => self.run_with::<false, N, V>(),
+            Robot::Dh(c) if c.convention == Convention::Modified => {
+                self.run_with::<N, V, _>(DhRobots::<true, N>::new(c))
+            }
+            Robot::Dh(c) => self.run_with::<N, V, _>(DhRobots::<false, N>::new(c)),
+            Robot::Frames(c) => self.run_with::<N, V, _>(FrameRobots::<N>::new(c)),
         }
     }
 }
 
 impl PieceKernel<'_> {
-    /// [`LaneKernel::run`] for one convention (`MODIFIED`), fixed at compile time.
+    /// [`LaneKernel::run`] for one kind of robots, fixed at compile time.
     #[inline(always)]
-    fn run_with<const MODIFIED: bool, const N: usize, V: Simd<N>>(self) -> Piece {
+    fn run_with<const N: usize, V: Simd<N>, R: LaneRobots<N, V>>(self, mut robots: R) -> Piece {
         let (sim, block) = (self.sim, self.block);
-        let Robot::Dh(chain) = sim.chain else {
-            unreachable!("the lane kernel simulates DH chains")
-        };
         let mut rng = stream(sim, self.chunk);
-        let n = sim.chain.dof();
         let slots = sim.pose_slots;
         let mut piece = Piece::empty(sim, self.chunk, block.len());
-        let mut delta = vec![0.0; source_count(n)];
-        let mut links = vec![LaneLink::<N>::default(); n];
-        let mut tool = [[0.0; N]; 3];
+        let mut delta = vec![0.0; sim.chain.source_count()];
         let targets = Targets::of(sim);
         let (tpv, tov) = (V::splat(targets.position), V::splat(targets.orientation));
         let mut left = piece.robots;
@@ -243,12 +342,11 @@ impl PieceKernel<'_> {
                 } else {
                     delta.fill(0.0);
                 }
-                as_built_lane(chain, &delta, lane, &mut links, &mut tool);
+                robots.set(lane, &delta);
             }
             let (overall, per_pose) = piece.split(slots);
             for (k, mut here) in per_pose.enumerate() {
-                let pl = &block.pose_links[k * n..k * n + n];
-                let actual = tool_pose::<MODIFIED, N, V>(&links, &tool, pl);
+                let actual = robots.at(block, k);
                 let (pos, ori) = pose_error(&actual, &block.nominal[k]);
                 let bins = &block.bins[k];
                 if live == N {
@@ -274,40 +372,4 @@ impl PieceKernel<'_> {
         }
         piece
     }
-}
-
-/// Simulates the robots of one chunk of a frame chain at the poses of one block, one robot at a
-/// time: the robots are drawn from the chunk's stream in the order the lane kernel draws them,
-/// and each as-built chain's forward kinematics is evaluated at every pose of the block.
-pub(super) fn frame_piece(sim: &Simulation<'_>, block: &Block, chunk: u64) -> Piece {
-    let Robot::Frames(chain) = sim.chain else {
-        unreachable!("frame_piece simulates frame chains")
-    };
-    let mut rng = stream(sim, chunk);
-    let mut piece = Piece::empty(sim, chunk, block.len());
-    let mut delta = vec![0.0; crate::error_model::frames::source_count(chain)];
-    let targets = Targets::of(sim);
-    let q0 = vec![0.0; chain.dof()];
-    for _ in 0..piece.robots {
-        draw(sim, &mut rng, &mut delta);
-        // The static sources go into the chain once per robot; the resolutions are the joint
-        // value offsets `qb − 0`.
-        let (built, offsets) = crate::error_model::frames::perturb(chain, &q0, &delta);
-        let (overall, per_pose) = piece.split(sim.pose_slots);
-        for (k, mut here) in per_pose.enumerate() {
-            let q: Vec<f64> = sim
-                .poses
-                .q(block.first + k)
-                .iter()
-                .zip(&offsets)
-                .map(|(q, d)| q + d)
-                .collect();
-            let actual = crate::kinematics::frames::fk(&built, &q);
-            let nominal = &block.frames[k];
-            let pos = (actual.p - nominal.p).norm();
-            let ori = actual.rotation_error(nominal).norm();
-            here.push(sim, overall, &block.bins[k], targets, pos, ori);
-        }
-    }
-    piece
 }

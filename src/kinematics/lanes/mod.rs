@@ -15,10 +15,11 @@
 //! as a [`LaneKernel`]; [`Isa::run`] runs it with the lanes [`Isa::detect`] finds (the widest the
 //! processor has, checked at run time), inside a function compiled for those instructions.
 //!
-//! The kernels of the DH chain are in [`dh`]. A chain model without a lane kernel evaluates its
-//! perturbed chains one at a time with its own forward kinematics; nothing here assumes DH.
+//! The kernels of the DH chain are in [`dh`], those of the URDF-style frame chain in [`frames`];
+//! nothing else here assumes a chain model.
 
 pub(crate) mod dh;
+pub(crate) mod frames;
 #[cfg(test)]
 mod tests;
 #[cfg(target_arch = "x86_64")]
