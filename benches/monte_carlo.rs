@@ -1,6 +1,6 @@
 //! Monte Carlo throughput in pose evaluations per second, grouped by samples × poses; the
 //! `threads` and `per_core` groups run on a rayon pool of a given size (the widest lanes the
-//! processor has, chosen at run time, as in the binary).
+//! processor has, chosen at run time, as in the binary); `urdf` is a frame chain.
 //!
 //! Run: `cargo bench --bench monte_carlo`.
 
@@ -70,6 +70,21 @@ fn bench(c: &mut Criterion) {
     group.bench_function(
         BenchmarkId::from_parameter(format!("{samples}x{poses}")),
         |b| b.iter(|| pool.install(|| monte_carlo(black_box(&problem), &options).unwrap())),
+    );
+    group.finish();
+
+    // A frame chain: the UR5e read from URDF (`problems/ur5e_urdf.toml`, its 200 poses), whose
+    // joint origins carry six errors each.
+    let mut group = common::group(c, "monte_carlo/urdf", 10, second, 4 * second);
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/ur5e_urdf.toml");
+    let problem = Problem::from_path(path).expect("the bundled problem");
+    let poses = problem.poses().map_or(0, |p| p.len()) as u64;
+    let samples = 10_000u64;
+    group.throughput(Throughput::Elements(samples * poses));
+    let options = MonteCarloOptions::new(samples, 1);
+    group.bench_function(
+        BenchmarkId::from_parameter(format!("{samples}x{poses}")),
+        |b| b.iter(|| monte_carlo(black_box(&problem), &options).unwrap()),
     );
     group.finish();
 }

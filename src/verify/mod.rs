@@ -24,10 +24,12 @@
 //! matter either.
 //!
 //! # Speed
-//! Per robot the link sines and cosines are computed once per block; per pose the nominal ones
-//! are shared by every robot; 8 robots (4 without AVX-512) are evaluated side by side, one per
-//! lane of a vector register, so each operation of the link products, the errors and the
-//! histogram binning serves all of them.
+//! Per robot its as-built links are made once per block (a DH chain's twist sines and cosines,
+//! lengths and offsets; a frame chain's joint origins, its resolutions folded in); per pose the
+//! nominal joint motions are shared by every robot (a DH chain's joint-angle sines and cosines;
+//! a frame chain's rotation or translation of each joint); 8 robots (4 without AVX-512) are
+//! evaluated side by side, one per lane of a vector register, so each operation of the link
+//! products, the errors and the histogram binning serves all of them, for both chain models.
 //!
 //! # Memory
 //! Independent of `N`, and of the number of poses but for the report's row per pose:
