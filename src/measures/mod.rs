@@ -132,6 +132,7 @@ impl Distribution {
 }
 
 mod case;
+mod frame_nonlinear;
 pub(crate) mod nonlinear;
 mod value;
 

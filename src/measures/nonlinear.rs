@@ -18,10 +18,11 @@
 //! fixed by the tolerances. The paper's and rss vertices do not depend on the pose and are
 //! filled once; the worst case's take the signs of each pose's Jacobian rows, and the kernel
 //! makes their lanes from those signs and per-link sums ([`SignedLink`]). Nothing is allocated
-//! per pose. [`nonlinear_reference`]
-//! is the same definition evaluated one perturbed chain at a time with [`crate::kinematics::fk`]:
-//! the scalar path any chain model can take, and the kernel's reference in tests.
+//! per pose. A frame chain's vertices go through the frame kernel the same way
+//! (`frame_nonlinear.rs`). [`nonlinear_reference`] is the same definition evaluated one perturbed
+//! chain at a time with [`crate::kinematics::fk`], the kernels' reference in tests.
 
+use super::frame_nonlinear::FrameNonlinear;
 use super::{Case, Measure, Settings};
 use crate::error_model::lanes::as_built_lane;
 use crate::error_model::{Robot, source_count};
@@ -30,8 +31,8 @@ use crate::kinematics::lanes::dh::{
     pose_links_into, tool_pose, tool_pose_of,
 };
 use crate::kinematics::lanes::{Isa, LaneKernel, Simd};
-use crate::kinematics::{Chain, Convention, Frame, JointKind};
-use nalgebra::{DMatrix, Vector3};
+use crate::kinematics::{Chain, Convention, JointKind};
+use nalgebra::DMatrix;
 
 /// One pose handed to [`Nonlinear::run`]: its joint values and the position and orientation rows
 /// (3 × S each) of its parameter Jacobian, whose signs the worst-case measure reads.
@@ -103,13 +104,13 @@ struct SignedLink {
 }
 
 /// Worst-case vertices per set: for each of the 6 axes the linear model's vertex and its mirror.
-const VERTICES: usize = 12;
+pub(super) const VERTICES: usize = 12;
 
 /// Signs per source and set in the worst-case sign table: [`VERTICES`] rounded up to the widest
 /// lanes (8). A set's lanes are its vertices rounded up to whole groups ([`worst_stride`]), so
 /// that each group holds the vertices of one set only; the lanes past the vertices have every
 /// sign 0, the nominal chain.
-const SIGNED_LANES: usize = 16;
+pub(super) const SIGNED_LANES: usize = 16;
 
 /// Lanes per worst-case set with `N` lanes to a group.
 const fn worst_stride<const N: usize>() -> usize {
@@ -386,7 +387,7 @@ impl<'a> Nonlinear<'a> {
     /// [`VERTICES`] stay 0): for axis `a` (position x, y, z, then orientation) vertex `2a` takes
     /// the signs of Jacobian row `a`, and vertex `2a + 1` their mirror.
     #[inline(always)]
-    fn signs(input: &PoseInput<'_>, sign: &mut [[f64; SIGNED_LANES]]) {
+    pub(super) fn signs(input: &PoseInput<'_>, sign: &mut [[f64; SIGNED_LANES]]) {
         // Column-major 3 × S: entry (r, s) at 3s + r. `1.0.copysign(j)`: a −0.0 entry gives −1.
         let rows = input.position.as_slice().chunks_exact(3);
         let columns = rows.zip(input.orientation.as_slice().chunks_exact(3));
@@ -401,54 +402,71 @@ impl<'a> Nonlinear<'a> {
         }
     }
 
-    /// The values of every set from the deviations of every lane (rows 0-2 position, 3-5 rotation
-    /// vector, base frame).
-    /// `offsets` is the first lane of each set.
+    /// The values of every set from the deviations of every lane ([`combine`]); `offsets` is
+    /// the first lane of each set.
     fn combine<const N: usize>(
         &self,
         offsets: &[usize],
         dev: &[[[f64; N]; 6]],
         out: &mut [(f64, f64)],
     ) {
-        let at = |lane: usize, row: usize| dev[lane / N][row][lane % N];
-        for ((set, &offset), out) in self.sets.iter().zip(offsets).zip(out.iter_mut()) {
-            *out = match self.measure {
-                Measure::Paper => {
-                    let norm = |rows: std::ops::Range<usize>| {
-                        rows.map(|r| {
-                            let v = at(offset, r).abs().max(at(offset + 1, r).abs());
-                            v * v
-                        })
-                        .sum::<f64>()
-                        .sqrt()
+        let sets = self
+            .sets
+            .iter()
+            .zip(offsets)
+            .map(|(set, &offset)| (offset, set.vertices(self.measure)));
+        combine(self.measure, sets, dev, out);
+    }
+}
+
+/// The values of `measure` for every set from the deviations of every lane (rows 0-2 position,
+/// 3-5 rotation vector, base frame): `sets` gives each set's first lane and its number of
+/// vertices, in the order of the measure's vertices (paper: `+t`, `−t`; worst case: per axis the
+/// vertex and its mirror; rss: per varied source `+σ`, `−σ`).
+pub(super) fn combine<const N: usize>(
+    measure: Measure,
+    sets: impl Iterator<Item = (usize, usize)>,
+    dev: &[[[f64; N]; 6]],
+    out: &mut [(f64, f64)],
+) {
+    let at = |lane: usize, row: usize| dev[lane / N][row][lane % N];
+    for ((offset, vertices), out) in sets.zip(out.iter_mut()) {
+        *out = match measure {
+            Measure::Paper => {
+                let norm = |rows: std::ops::Range<usize>| {
+                    rows.map(|r| {
+                        let v = at(offset, r).abs().max(at(offset + 1, r).abs());
+                        v * v
+                    })
+                    .sum::<f64>()
+                    .sqrt()
+                };
+                (norm(0..3), norm(3..6))
+            }
+            Measure::WorstCase => {
+                let norm = |rows: std::ops::Range<usize>| {
+                    rows.map(|a| {
+                        let lane = offset + 2 * a;
+                        let v = at(lane, a).abs().max(at(lane + 1, a).abs());
+                        v * v
+                    })
+                    .sum::<f64>()
+                    .sqrt()
+                };
+                (norm(0..3), norm(3..6))
+            }
+            Measure::Rss => {
+                let (mut p2, mut o2) = (0.0, 0.0);
+                for lane in offset..offset + vertices {
+                    let sq = |rows: std::ops::Range<usize>| {
+                        rows.map(|r| at(lane, r) * at(lane, r)).sum::<f64>()
                     };
-                    (norm(0..3), norm(3..6))
+                    p2 += 0.5 * sq(0..3);
+                    o2 += 0.5 * sq(3..6);
                 }
-                Measure::WorstCase => {
-                    let norm = |rows: std::ops::Range<usize>| {
-                        rows.map(|a| {
-                            let lane = offset + 2 * a;
-                            let v = at(lane, a).abs().max(at(lane + 1, a).abs());
-                            v * v
-                        })
-                        .sum::<f64>()
-                        .sqrt()
-                    };
-                    (norm(0..3), norm(3..6))
-                }
-                Measure::Rss => {
-                    let (mut p2, mut o2) = (0.0, 0.0);
-                    for lane in offset..offset + set.vertices(Measure::Rss) {
-                        let sq = |rows: std::ops::Range<usize>| {
-                            rows.map(|r| at(lane, r) * at(lane, r)).sum::<f64>()
-                        };
-                        p2 += 0.5 * sq(0..3);
-                        o2 += 0.5 * sq(3..6);
-                    }
-                    (p2.sqrt(), o2.sqrt())
-                }
-            };
-        }
+                (p2.sqrt(), o2.sqrt())
+            }
+        };
     }
 }
 
@@ -567,7 +585,9 @@ pub(crate) fn nonlinear_reference(
 /// The nonlinear value of the measure of `settings` at joint values `q` of any chain model, for
 /// tolerances `t`, one as-built robot at a time ([`Robot::as_built_fk`]); `position` and
 /// `orientation` are the pose's Jacobian rows (for the worst-case signs). Returns (position m,
-/// orientation rad). The definition the DH lane kernel of [`Nonlinear`] implements.
+/// orientation rad). The definition the lane kernels of [`Nonlinear`] and [`FrameNonlinear`]
+/// implement, and their reference in tests.
+#[cfg(test)]
 pub(crate) fn nonlinear_scalar(
     settings: &Settings,
     robot: &Robot,
@@ -576,6 +596,8 @@ pub(crate) fn nonlinear_scalar(
     orientation: &DMatrix<f64>,
     t: &[f64],
 ) -> (f64, f64) {
+    use crate::kinematics::Frame;
+    use nalgebra::Vector3;
     let nominal: Frame = robot.fk(q);
     let error = |delta: &[f64]| -> (Vector3<f64>, Vector3<f64>) {
         let actual = robot.as_built_fk(q, delta);
@@ -632,17 +654,13 @@ pub(crate) fn nonlinear_scalar(
     }
 }
 
-/// One measure's nonlinear values for several tolerance sets of a chain of either model: the DH
-/// lane kernel for a DH chain, [`nonlinear_scalar`] pose by pose for a frame chain.
+/// One measure's nonlinear values for several tolerance sets of a chain of either model, each
+/// in the lanes of its own kernel.
 pub(crate) enum Plan<'a> {
-    /// The lane kernel.
+    /// A DH chain.
     Dh(Nonlinear<'a>),
-    /// One as-built robot at a time.
-    Scalar {
-        settings: Settings,
-        robot: &'a Robot,
-        sets: Vec<Vec<f64>>,
-    },
+    /// A frame chain.
+    Frames(FrameNonlinear<'a>),
 }
 
 impl<'a> Plan<'a> {
@@ -650,11 +668,7 @@ impl<'a> Plan<'a> {
     pub fn new(settings: &Settings, robot: &'a Robot, sets: &[&[f64]]) -> Self {
         match robot {
             Robot::Dh(chain) => Plan::Dh(Nonlinear::new(settings, chain, sets)),
-            Robot::Frames(_) => Plan::Scalar {
-                settings: *settings,
-                robot,
-                sets: sets.iter().map(|t| t.to_vec()).collect(),
-            },
+            Robot::Frames(chain) => Plan::Frames(FrameNonlinear::new(settings, chain, sets)),
         }
     }
 
@@ -662,30 +676,7 @@ impl<'a> Plan<'a> {
     pub fn run(&self, poses: &mut dyn PoseStream) {
         match self {
             Plan::Dh(plan) => plan.run(poses),
-            Plan::Scalar {
-                settings,
-                robot,
-                sets,
-            } => loop {
-                let values: Vec<(f64, f64)> = {
-                    let Some(input) = poses.next_pose() else {
-                        break;
-                    };
-                    sets.iter()
-                        .map(|t| {
-                            nonlinear_scalar(
-                                settings,
-                                robot,
-                                input.q,
-                                input.position,
-                                input.orientation,
-                                t,
-                            )
-                        })
-                        .collect()
-                };
-                poses.values(&values);
-            },
+            Plan::Frames(plan) => plan.run(poses),
         }
     }
 
@@ -723,13 +714,13 @@ impl PoseStream for OnePose<'_> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use crate::error_model::parameter_jacobian;
     use crate::kinematics::lanes::Portable;
     use crate::kinematics::{Frame, Link};
     use crate::measures::Distribution;
-    use nalgebra::Matrix6xX;
+    use nalgebra::{Matrix6xX, Vector3};
     use rand::{Rng, SeedableRng};
     use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -758,21 +749,26 @@ mod tests {
     }
 
     /// Poses of random chains with their Jacobian rows, as a stream that records the values.
-    struct Poses {
-        poses: Vec<(Vec<f64>, DMatrix<f64>, DMatrix<f64>)>,
+    pub(crate) struct Poses {
+        pub poses: Vec<(Vec<f64>, DMatrix<f64>, DMatrix<f64>)>,
         next: usize,
-        values: Vec<Vec<(f64, f64)>>,
+        pub values: Vec<Vec<(f64, f64)>>,
     }
 
     impl Poses {
         fn new(chain: &Chain, qs: Vec<Vec<f64>>) -> Self {
+            Poses::with(qs, |q| parameter_jacobian(chain, q))
+        }
+
+        /// The poses `qs` with the Jacobian `jacobian(q)` of each.
+        pub(crate) fn with(qs: Vec<Vec<f64>>, jacobian: impl Fn(&[f64]) -> Matrix6xX<f64>) -> Self {
             let rows = |j: &Matrix6xX<f64>, from: usize| {
                 DMatrix::from_fn(3, j.ncols(), |r, c| j[(from + r, c)])
             };
             let poses = qs
                 .into_iter()
                 .map(|q| {
-                    let j = parameter_jacobian(chain, &q);
+                    let j = jacobian(&q);
                     (q, rows(&j, 0), rows(&j, 3))
                 })
                 .collect();
