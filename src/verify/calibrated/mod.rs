@@ -15,10 +15,12 @@
 //! enough for second-order effects to matter.
 //!
 //! Both chain models are simulated: a DH chain's robots as many at a time as the processor has
-//! lanes, in the lane kernel of the plain Monte Carlo (`lanes.rs`); a frame chain's as-built
-//! joint origins (the frame error model's, as in the plain Monte Carlo) one robot at a time
-//! through its [`PerturbedModel`](crate::calibration::simulate::PerturbedModel) (`robots.rs`,
-//! which also holds the draws, the linear prediction and the chunks both share).
+//! lanes, in the DH lane kernel (`lanes.rs`); a frame chain's robots (the frame error model's
+//! as-built joint origins) one at a time through its
+//! [`PerturbedModel`](crate::calibration::simulate::PerturbedModel) (`robots.rs`, which also
+//! holds the draws, the linear prediction and the chunks both share). The plain Monte Carlo
+//! runs both models in lanes; the calibrated one of a frame chain would need its kernel to move
+//! each joint by a fresh error at every pose.
 //!
 //! # The report pose by pose
 //! Beside the percentiles over every (robot, pose) pair, [`CalibratedReport::monte_carlo`] holds
