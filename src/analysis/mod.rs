@@ -13,7 +13,8 @@ use crate::error_model::identifiability::{
 };
 use crate::error_model::{Group, JacobianWorkspace, Robot};
 use crate::kinematics::Frame;
-use crate::measures::nonlinear::{Plan, PoseInput, PoseStream};
+use crate::measures::nonlinear::{PoseInput, PoseStream};
+use crate::measures::plan::Plan;
 use crate::measures::{
     Case, CaseFigures, ErrorValue, LinearSets, RowBuffer, Settings, linear_error,
 };

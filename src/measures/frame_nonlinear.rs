@@ -14,7 +14,10 @@
 
 use super::Measure;
 use super::Settings;
-use super::nonlinear::{Nonlinear, PoseStream, SIGNED_LANES, VERTICES, combine};
+use super::nonlinear::{
+    Nonlinear, PoseStream, SIGNED_LANES, VERTICES, amplitudes, combine, fixed_sign, lane_offsets,
+    vertex_count,
+};
 use crate::error_model::frames::source_count;
 use crate::error_model::lanes::as_built_frame_lane;
 use crate::kinematics::Frame;
@@ -106,11 +109,7 @@ impl SetTable {
     }
 
     fn vertices(&self, measure: Measure) -> usize {
-        match measure {
-            Measure::Paper => 2,
-            Measure::WorstCase => VERTICES,
-            Measure::Rss => 2 * self.varied.len(),
-        }
+        vertex_count(measure, self.varied.len())
     }
 
     /// Sets lane `lane` of `copies` to the chain shifted by `σₛ hₛ`, `sigma(s)` the sign of
@@ -162,19 +161,10 @@ impl<'a> FrameNonlinear<'a> {
             .iter()
             .map(|t| {
                 debug_assert_eq!(t.len(), source_count(chain));
-                let h = match settings.measure {
-                    Measure::Rss => t.iter().map(|&t| settings.distribution.sigma(t)).collect(),
-                    Measure::Paper | Measure::WorstCase => t.to_vec(),
-                };
-                SetTable::new(chain, h)
+                SetTable::new(chain, amplitudes(settings, t))
             })
             .collect();
-        let mut offsets = Vec::with_capacity(sets.len());
-        let mut lanes = 1;
-        for set in &sets {
-            offsets.push(lanes);
-            lanes += set.vertices(settings.measure);
-        }
+        let (offsets, lanes) = lane_offsets(sets.iter().map(|s| s.vertices(settings.measure)));
         FrameNonlinear {
             chain,
             measure: settings.measure,
@@ -193,16 +183,6 @@ impl<'a> FrameNonlinear<'a> {
     #[cfg(test)]
     pub fn run_on(&self, isa: Isa, poses: &mut dyn PoseStream) {
         isa.run(Run { plan: self, poses })
-    }
-
-    /// The sign of source `s` in vertex `v` of `set` under the paper or rss measure.
-    fn fixed_sign(&self, set: &SetTable, v: usize, s: usize) -> f64 {
-        let toward = if v.is_multiple_of(2) { 1.0 } else { -1.0 };
-        match self.measure {
-            Measure::Paper if set.h[s] > 0.0 => toward,
-            Measure::Rss if set.varied[v / 2] == s => toward,
-            _ => 0.0,
-        }
     }
 
     /// Lanes of `groups` groups: the nominal chain everywhere but the vertices, and the paper's
@@ -227,7 +207,7 @@ impl<'a> FrameNonlinear<'a> {
         for (set, &offset) in self.sets.iter().zip(&self.offsets) {
             for v in 0..set.vertices(self.measure) {
                 for (s, d) in delta.iter_mut().enumerate() {
-                    *d = self.fixed_sign(set, v, s) * set.h[s];
+                    *d = f64::from(fixed_sign(self.measure, &set.h, &set.varied, v, s)) * set.h[s];
                 }
                 let lane = offset + v;
                 as_built_frame_lane(

@@ -134,6 +134,7 @@ impl Distribution {
 mod case;
 mod frame_nonlinear;
 pub(crate) mod nonlinear;
+pub(crate) mod plan;
 mod value;
 
 pub(crate) use case::RowBuffer;

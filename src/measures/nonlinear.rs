@@ -22,10 +22,11 @@
 //! (`frame_nonlinear.rs`). [`nonlinear_reference`] is the same definition evaluated one perturbed
 //! chain at a time with [`crate::kinematics::fk`], the kernels' reference in tests.
 
-use super::frame_nonlinear::FrameNonlinear;
 use super::{Case, Measure, Settings};
+#[cfg(test)]
+use crate::error_model::Robot;
 use crate::error_model::lanes::as_built_lane;
-use crate::error_model::{Robot, source_count};
+use crate::error_model::source_count;
 use crate::kinematics::lanes::dh::{
     Copies, LaneLink, LaneTool, LinkLanes, PoseLink, ToolPose, lane_pose, pose_deviation,
     pose_links_into, tool_pose, tool_pose_of,
@@ -182,11 +183,7 @@ impl SetTable {
 
     /// Vertices (lanes) of this set under `measure`.
     fn vertices(&self, measure: Measure) -> usize {
-        match measure {
-            Measure::Paper => 2,
-            Measure::WorstCase => VERTICES,
-            Measure::Rss => 2 * self.varied.len(),
-        }
+        vertex_count(measure, self.varied.len())
     }
 
     /// Sets lane `lane` of `links` and `tool` to the chain perturbed by `σₛ hₛ`, where
@@ -304,20 +301,10 @@ impl<'a> Nonlinear<'a> {
             .iter()
             .map(|t| {
                 debug_assert_eq!(t.len(), source_count(chain.dof()));
-                let h = match settings.measure {
-                    Measure::Rss => t.iter().map(|&t| settings.distribution.sigma(t)).collect(),
-                    Measure::Paper | Measure::WorstCase => t.to_vec(),
-                };
-                SetTable::new(chain, h)
+                SetTable::new(chain, amplitudes(settings, t))
             })
             .collect();
-        let mut offsets = Vec::with_capacity(sets.len());
-        // Lane 0 is the nominal chain.
-        let mut lanes = 1;
-        for set in &sets {
-            offsets.push(lanes);
-            lanes += set.vertices(settings.measure);
-        }
+        let (offsets, lanes) = lane_offsets(sets.iter().map(|s| s.vertices(settings.measure)));
         Nonlinear {
             chain,
             measure: settings.measure,
@@ -347,12 +334,7 @@ impl<'a> Nonlinear<'a> {
     /// The sign of source `s` in vertex `v` of `set` under the paper or rss measure, whose
     /// vertices do not depend on the pose.
     fn fixed_sign(&self, set: &SetTable, v: usize, s: usize) -> i8 {
-        let toward = if v.is_multiple_of(2) { 1 } else { -1 };
-        match self.measure {
-            Measure::Paper if set.h[s] > 0.0 => toward,
-            Measure::Rss if set.varied[v / 2] == s => toward,
-            _ => 0,
-        }
+        fixed_sign(self.measure, &set.h, &set.varied, v, s)
     }
 
     /// Fills every lane whose chain does not depend on the pose: the nominal chain in lane 0 and
@@ -468,6 +450,49 @@ pub(super) fn combine<const N: usize>(
             }
         };
     }
+}
+
+/// Per source the amplitude of a measure's vertices for tolerances `t`: the tolerance, or under
+/// rss its standard deviation.
+pub(super) fn amplitudes(settings: &Settings, t: &[f64]) -> Vec<f64> {
+    match settings.measure {
+        Measure::Rss => t.iter().map(|&t| settings.distribution.sigma(t)).collect(),
+        Measure::Paper | Measure::WorstCase => t.to_vec(),
+    }
+}
+
+/// The vertices of a set with `varied` varying sources under `measure`.
+pub(super) fn vertex_count(measure: Measure, varied: usize) -> usize {
+    match measure {
+        Measure::Paper => 2,
+        Measure::WorstCase => VERTICES,
+        Measure::Rss => 2 * varied,
+    }
+}
+
+/// The sign of source `s` in vertex `v` of a set with amplitudes `h` and varying sources
+/// `varied` under the paper or rss measure, whose vertices do not depend on the pose.
+pub(super) fn fixed_sign(measure: Measure, h: &[f64], varied: &[usize], v: usize, s: usize) -> i8 {
+    let toward = if v.is_multiple_of(2) { 1 } else { -1 };
+    match measure {
+        Measure::Paper if h[s] > 0.0 => toward,
+        Measure::Rss if varied[v / 2] == s => toward,
+        _ => 0,
+    }
+}
+
+/// The first lane of each set whose vertex counts are `counts`, after lane 0 (the nominal
+/// chain), and the lanes in all.
+pub(super) fn lane_offsets(counts: impl Iterator<Item = usize>) -> (Vec<usize>, usize) {
+    let mut lanes = 1;
+    let offsets = counts
+        .map(|c| {
+            let first = lanes;
+            lanes += c;
+            first
+        })
+        .collect();
+    (offsets, lanes)
 }
 
 /// [`Nonlinear::run`] as a lane kernel.
@@ -654,44 +679,10 @@ pub(crate) fn nonlinear_scalar(
     }
 }
 
-/// One measure's nonlinear values for several tolerance sets of a chain of either model, each
-/// in the lanes of its own kernel.
-pub(crate) enum Plan<'a> {
-    /// A DH chain.
-    Dh(Nonlinear<'a>),
-    /// A frame chain.
-    Frames(FrameNonlinear<'a>),
-}
-
-impl<'a> Plan<'a> {
-    /// The measure of `settings` for tolerance vectors `sets` (source order, SI).
-    pub fn new(settings: &Settings, robot: &'a Robot, sets: &[&[f64]]) -> Self {
-        match robot {
-            Robot::Dh(chain) => Plan::Dh(Nonlinear::new(settings, chain, sets)),
-            Robot::Frames(chain) => Plan::Frames(FrameNonlinear::new(settings, chain, sets)),
-        }
-    }
-
-    /// Evaluates every pose of `poses`.
-    pub fn run(&self, poses: &mut dyn PoseStream) {
-        match self {
-            Plan::Dh(plan) => plan.run(poses),
-            Plan::Frames(plan) => plan.run(poses),
-        }
-    }
-
-    /// The values at one pose: per set, (position m, orientation rad).
-    pub fn at(&self, input: PoseInput<'_>) -> Vec<(f64, f64)> {
-        let mut one = OnePose::new(input);
-        self.run(&mut one);
-        one.values
-    }
-}
-
 /// A [`PoseStream`] of one pose that keeps its values.
-struct OnePose<'a> {
+pub(super) struct OnePose<'a> {
     input: Option<PoseInput<'a>>,
-    values: Vec<(f64, f64)>,
+    pub values: Vec<(f64, f64)>,
 }
 
 impl<'a> OnePose<'a> {
