@@ -15,8 +15,7 @@
 use super::Measure;
 use super::Settings;
 use super::nonlinear::{
-    Nonlinear, PoseStream, SIGNED_LANES, VERTICES, amplitudes, combine, fixed_sign, lane_offsets,
-    vertex_count,
+    Nonlinear, PoseStream, SIGNED_LANES, SetLanes, VERTICES, combine, fixed_sign, vertex_count,
 };
 use crate::error_model::frames::source_count;
 use crate::error_model::lanes::as_built_frame_lane;
@@ -146,32 +145,21 @@ impl SetTable {
 /// One measure's nonlinear values for several tolerance sets of a frame chain, pose after pose.
 pub(crate) struct FrameNonlinear<'a> {
     chain: &'a FrameChain,
-    measure: Measure,
-    sets: Vec<SetTable>,
-    /// The first lane of each set's vertices; lane 0 is the nominal chain.
-    offsets: Vec<usize>,
-    lanes: usize,
+    layout: SetLanes<SetTable>,
 }
 
 impl<'a> FrameNonlinear<'a> {
     /// The measure of `settings` for tolerance vectors `sets` (source order, SI, 0 where a source
     /// does not vary).
     pub fn new(settings: &Settings, chain: &'a FrameChain, sets: &[&[f64]]) -> Self {
-        let sets: Vec<SetTable> = sets
-            .iter()
-            .map(|t| {
-                debug_assert_eq!(t.len(), source_count(chain));
-                SetTable::new(chain, amplitudes(settings, t))
-            })
-            .collect();
-        let (offsets, lanes) = lane_offsets(sets.iter().map(|s| s.vertices(settings.measure)));
-        FrameNonlinear {
-            chain,
-            measure: settings.measure,
+        debug_assert!(sets.iter().all(|t| t.len() == source_count(chain)));
+        let layout = SetLanes::new(
+            settings,
             sets,
-            offsets,
-            lanes,
-        }
+            |h| SetTable::new(chain, h),
+            SetTable::vertices,
+        );
+        FrameNonlinear { chain, layout }
     }
 
     /// Evaluates every pose of `poses`, with the widest lanes of this processor.
@@ -200,14 +188,15 @@ impl<'a> FrameNonlinear<'a> {
                 &mut groups[lane / N],
             );
         }
-        if self.measure == Measure::WorstCase {
+        if self.layout.measure == Measure::WorstCase {
             return;
         }
         let mut delta = exact;
-        for (set, &offset) in self.sets.iter().zip(&self.offsets) {
-            for v in 0..set.vertices(self.measure) {
+        for (set, &offset) in self.layout.sets.iter().zip(&self.layout.offsets) {
+            for v in 0..set.vertices(self.layout.measure) {
                 for (s, d) in delta.iter_mut().enumerate() {
-                    *d = f64::from(fixed_sign(self.measure, &set.h, &set.varied, v, s)) * set.h[s];
+                    *d = f64::from(fixed_sign(self.layout.measure, &set.h, &set.varied, v, s))
+                        * set.h[s];
                 }
                 let lane = offset + v;
                 as_built_frame_lane(
@@ -235,20 +224,20 @@ impl LaneKernel for Run<'_, '_> {
     fn run<const N: usize, V: Simd<N>>(self) {
         let plan = self.plan;
         let chain = plan.chain;
-        let mut groups: Vec<FrameLanes<N>> = (0..plan.lanes.div_ceil(N))
+        let mut groups: Vec<FrameLanes<N>> = (0..plan.layout.lanes.div_ceil(N))
             .map(|_| FrameLanes::new(chain.joints.len()))
             .collect();
         plan.fill_fixed(&mut groups);
         let mut motions = vec![PoseMotion::Fixed; chain.joints.len()];
         let mut sign = vec![[0.0; SIGNED_LANES]; source_count(chain)];
         let mut dev = vec![[[0.0; N]; 6]; groups.len()];
-        let mut out = vec![(0.0, 0.0); plan.sets.len()];
+        let mut out = vec![(0.0, 0.0); plan.layout.sets.len()];
         let base = chain.base.r;
         while let Some(input) = self.poses.next_pose() {
             pose_motions_into(chain, input.q, &mut motions);
-            if plan.measure == Measure::WorstCase {
+            if plan.layout.measure == Measure::WorstCase {
                 Nonlinear::signs(&input, &mut sign);
-                for (set, &offset) in plan.sets.iter().zip(&plan.offsets) {
+                for (set, &offset) in plan.layout.sets.iter().zip(&plan.layout.offsets) {
                     for (v, lane) in (offset..offset + VERTICES).enumerate() {
                         set.fill(chain, |s| sign[s][v], lane % N, &mut groups[lane / N]);
                     }
@@ -266,11 +255,12 @@ impl LaneKernel for Run<'_, '_> {
                 *dev = pose_deviation(&actual, &nominal, &base);
             }
             let sets = plan
+                .layout
                 .sets
                 .iter()
-                .zip(&plan.offsets)
-                .map(|(set, &offset)| (offset, set.vertices(plan.measure)));
-            combine(plan.measure, sets, &dev, &mut out);
+                .zip(&plan.layout.offsets)
+                .map(|(set, &offset)| (offset, set.vertices(plan.layout.measure)));
+            combine(plan.layout.measure, sets, &dev, &mut out);
             self.poses.values(&out);
         }
     }

@@ -279,12 +279,43 @@ impl<const N: usize, V: Simd<N>> Copies<N, V> for Signed<'_> {
 /// One measure's nonlinear values for several tolerance sets of a DH chain, pose after pose.
 pub(crate) struct Nonlinear<'a> {
     chain: &'a Chain,
-    measure: Measure,
-    sets: Vec<SetTable>,
-    /// The first lane of each set's vertices under the paper and rss measures; lane 0 is the
-    /// nominal chain. (The worst case's lanes are laid out by lane width: [`worst_offsets`].)
-    offsets: Vec<usize>,
-    lanes: usize,
+    /// The sets and their lanes under the paper and rss measures. (The worst case's lanes are
+    /// laid out by lane width: [`worst_offsets`].)
+    layout: SetLanes<SetTable>,
+}
+
+/// Tolerance sets tabulated for a chain (`T`) and laid out in lanes: lane 0 the nominal chain,
+/// then each set's vertices under the measure.
+pub(super) struct SetLanes<T> {
+    pub measure: Measure,
+    pub sets: Vec<T>,
+    /// The first lane of each set's vertices.
+    pub offsets: Vec<usize>,
+    /// Lanes in all.
+    pub lanes: usize,
+}
+
+impl<T> SetLanes<T> {
+    /// The tolerance vectors `sets` under `settings`, each tabulated by `table` from its
+    /// amplitudes ([`amplitudes`]) and taking `vertices(table)` lanes.
+    pub fn new(
+        settings: &Settings,
+        sets: &[&[f64]],
+        table: impl Fn(Vec<f64>) -> T,
+        vertices: impl Fn(&T, Measure) -> usize,
+    ) -> Self {
+        let sets: Vec<T> = sets
+            .iter()
+            .map(|t| table(amplitudes(settings, t)))
+            .collect();
+        let (offsets, lanes) = lane_offsets(sets.iter().map(|s| vertices(s, settings.measure)));
+        SetLanes {
+            measure: settings.measure,
+            sets,
+            offsets,
+            lanes,
+        }
+    }
 }
 
 /// The first lane of each of `sets` worst-case sets with `N` lanes to a group: a whole group
@@ -297,21 +328,14 @@ impl<'a> Nonlinear<'a> {
     /// The measure of `settings` for tolerance vectors `sets` (source order, SI, 0 where a source
     /// does not vary).
     pub fn new(settings: &Settings, chain: &'a Chain, sets: &[&[f64]]) -> Self {
-        let sets: Vec<SetTable> = sets
-            .iter()
-            .map(|t| {
-                debug_assert_eq!(t.len(), source_count(chain.dof()));
-                SetTable::new(chain, amplitudes(settings, t))
-            })
-            .collect();
-        let (offsets, lanes) = lane_offsets(sets.iter().map(|s| s.vertices(settings.measure)));
-        Nonlinear {
-            chain,
-            measure: settings.measure,
+        debug_assert!(sets.iter().all(|t| t.len() == source_count(chain.dof())));
+        let layout = SetLanes::new(
+            settings,
             sets,
-            offsets,
-            lanes,
-        }
+            |h| SetTable::new(chain, h),
+            SetTable::vertices,
+        );
+        Nonlinear { chain, layout }
     }
 
     /// Evaluates every pose of `poses`, with the widest lanes of this processor.
@@ -334,7 +358,7 @@ impl<'a> Nonlinear<'a> {
     /// The sign of source `s` in vertex `v` of `set` under the paper or rss measure, whose
     /// vertices do not depend on the pose.
     fn fixed_sign(&self, set: &SetTable, v: usize, s: usize) -> i8 {
-        fixed_sign(self.measure, &set.h, &set.varied, v, s)
+        fixed_sign(self.layout.measure, &set.h, &set.varied, v, s)
     }
 
     /// Fills every lane whose chain does not depend on the pose: the nominal chain in lane 0 and
@@ -345,14 +369,19 @@ impl<'a> Nonlinear<'a> {
         // There may be no set at all (a problem whose every tolerance is exact has no groups to
         // rank), so the nominal lanes do not go through a set's tables.
         let exact = vec![0.0; source_count(n)];
-        let first = self.offsets.first().copied().unwrap_or(self.lanes);
-        for lane in (0..first).chain(self.lanes..tools.len() * N) {
+        let first = self
+            .layout
+            .offsets
+            .first()
+            .copied()
+            .unwrap_or(self.layout.lanes);
+        for lane in (0..first).chain(self.layout.lanes..tools.len() * N) {
             let g = lane / N;
             let l = &mut links[g * n..(g + 1) * n];
             as_built_lane(self.chain, &exact, lane % N, l, &mut tools[g]);
         }
-        for (set, &offset) in self.sets.iter().zip(&self.offsets) {
-            for v in 0..set.vertices(self.measure) {
+        for (set, &offset) in self.layout.sets.iter().zip(&self.layout.offsets) {
+            for v in 0..set.vertices(self.layout.measure) {
                 let (lane, g) = (offset + v, (offset + v) / N);
                 let l = &mut links[g * n..(g + 1) * n];
                 set.fill(
@@ -393,11 +422,12 @@ impl<'a> Nonlinear<'a> {
         out: &mut [(f64, f64)],
     ) {
         let sets = self
+            .layout
             .sets
             .iter()
             .zip(offsets)
-            .map(|(set, &offset)| (offset, set.vertices(self.measure)));
-        combine(self.measure, sets, dev, out);
+            .map(|(set, &offset)| (offset, set.vertices(self.layout.measure)));
+        combine(self.layout.measure, sets, dev, out);
     }
 }
 
@@ -454,7 +484,7 @@ pub(super) fn combine<const N: usize>(
 
 /// Per source the amplitude of a measure's vertices for tolerances `t`: the tolerance, or under
 /// rss its standard deviation.
-pub(super) fn amplitudes(settings: &Settings, t: &[f64]) -> Vec<f64> {
+fn amplitudes(settings: &Settings, t: &[f64]) -> Vec<f64> {
     match settings.measure {
         Measure::Rss => t.iter().map(|&t| settings.distribution.sigma(t)).collect(),
         Measure::Paper | Measure::WorstCase => t.to_vec(),
@@ -483,7 +513,7 @@ pub(super) fn fixed_sign(measure: Measure, h: &[f64], varied: &[usize], v: usize
 
 /// The first lane of each set whose vertex counts are `counts`, after lane 0 (the nominal
 /// chain), and the lanes in all.
-pub(super) fn lane_offsets(counts: impl Iterator<Item = usize>) -> (Vec<usize>, usize) {
+fn lane_offsets(counts: impl Iterator<Item = usize>) -> (Vec<usize>, usize) {
     let mut lanes = 1;
     let offsets = counts
         .map(|c| {
@@ -506,7 +536,7 @@ impl LaneKernel for Run<'_, '_> {
 
     #[inline(always)]
     fn run<const N: usize, V: Simd<N>>(self) {
-        match (self.plan.chain.convention, self.plan.measure) {
+        match (self.plan.chain.convention, self.plan.layout.measure) {
             (Convention::Modified, Measure::WorstCase) => self.run_worst::<true, N, V>(),
             (Convention::Standard, Measure::WorstCase) => self.run_worst::<false, N, V>(),
             (Convention::Modified, _) => self.run_fixed::<true, N, V>(),
@@ -522,13 +552,13 @@ impl Run<'_, '_> {
         let plan = self.plan;
         let chain = plan.chain;
         let n = chain.dof();
-        let groups = plan.lanes.div_ceil(N);
+        let groups = plan.layout.lanes.div_ceil(N);
         let mut links = vec![LaneLink::<N>::default(); groups * n];
         let mut tools = vec![[[0.0; N]; 3]; groups];
         plan.fill_fixed(&mut links, &mut tools);
         let mut pose = vec![PoseLink::default(); n];
         let mut dev = vec![[[0.0; N]; 6]; groups];
-        let mut out = vec![(0.0, 0.0); plan.sets.len()];
+        let mut out = vec![(0.0, 0.0); plan.layout.sets.len()];
         let base = chain.base.r;
         while let Some(input) = self.poses.next_pose() {
             pose_links_into(chain, input.q, &mut pose);
@@ -543,7 +573,7 @@ impl Run<'_, '_> {
                 }
                 *dev = pose_deviation(&actual, &nominal, &base);
             }
-            plan.combine(&plan.offsets, &dev, &mut out);
+            plan.combine(&plan.layout.offsets, &dev, &mut out);
             self.poses.values(&out);
         }
     }
@@ -556,8 +586,8 @@ impl Run<'_, '_> {
         let chain = plan.chain;
         let n = chain.dof();
         let per_set = worst_stride::<N>() / N;
-        let groups = 1 + plan.sets.len() * per_set;
-        let offsets = worst_offsets::<N>(plan.sets.len());
+        let groups = 1 + plan.layout.sets.len() * per_set;
+        let offsets = worst_offsets::<N>(plan.layout.sets.len());
         let exact = vec![0.0; source_count(n)];
         let mut nominal_links = vec![LaneLink::<N>::default(); n];
         let mut nominal_tool = [[0.0; N]; 3];
@@ -567,7 +597,7 @@ impl Run<'_, '_> {
         let mut pose = vec![PoseLink::default(); n];
         let mut sign = vec![[0.0; SIGNED_LANES]; source_count(n)];
         let mut dev = vec![[[0.0; N]; 6]; groups];
-        let mut out = vec![(0.0, 0.0); plan.sets.len()];
+        let mut out = vec![(0.0, 0.0); plan.layout.sets.len()];
         let base = chain.base.r;
         while let Some(input) = self.poses.next_pose() {
             pose_links_into(chain, input.q, &mut pose);
@@ -576,7 +606,7 @@ impl Run<'_, '_> {
             let nominal = lane_pose(&actual, 0);
             for (g, dev) in dev.iter_mut().enumerate().skip(1) {
                 let copies = Signed {
-                    set: &plan.sets[(g - 1) / per_set],
+                    set: &plan.layout.sets[(g - 1) / per_set],
                     sign: &sign,
                     start: (g - 1) % per_set * N,
                 };
