@@ -36,7 +36,9 @@
 //!  conic/               the conic program as plain data, and its Clarabel adapter
 //!  error_model/         error sources, influence matrices, parameter Jacobians, identifiability
 //!  kinematics/ · urdf/  DH and frame chains, forward kinematics, conversion; URDF files
-//!  units · limits · error   quantities and units at the edges; magnitude limits; the error type
+//!  units · limits · error · keyword
+//!                       quantities and units at the edges; magnitude limits; the error type;
+//!                       words from fixed lists
 //! ```
 //!
 //! | module | what it holds |
@@ -78,6 +80,7 @@ pub mod error;
 pub mod error_model;
 pub mod exchange;
 pub mod inspect;
+mod keyword;
 pub mod kinematics;
 pub mod limits;
 pub mod measures;

@@ -298,7 +298,7 @@ impl PyProblem {
             let d = PyDict::new(py);
             d.set_item("name", &s.name)?;
             d.set_item("group", s.group.name())?;
-            d.set_item("dimension", dimension_name(s.dimension))?;
+            d.set_item("dimension", crate::units::dimension_name(s.dimension))?;
             d.set_item(
                 "tolerance",
                 spec.tolerance().map(|t| units.from_si(s.dimension, t)),
@@ -362,13 +362,6 @@ impl PyProblem {
             size,
             p.sources().len()
         )
-    }
-}
-
-fn dimension_name(d: Dimension) -> &'static str {
-    match d {
-        Dimension::Length => "length",
-        Dimension::Angle => "angle",
     }
 }
 

@@ -5,6 +5,7 @@
 
 use crate::cost::CostModel;
 use crate::error_model::{Group, sources};
+use crate::keyword::Keyword;
 use crate::kinematics::{Chain, Convention, Frame, JointKind, Link};
 use crate::measures::Measure;
 use crate::problem::Problem;
@@ -132,11 +133,7 @@ fn cost(model: &CostModel, dim: Dimension) -> String {
 /// `[allocation]` for sources `names` of dimensions `dims`.
 fn allocation(out: &mut String, a: &Allocation, names: &[String], dims: &[Dimension]) {
     let _ = writeln!(out, "\n[allocation]");
-    let measure = match a.measure {
-        Measure::Paper => "paper",
-        Measure::WorstCase => "worst-case",
-        Measure::Rss => "rss",
-    };
+    let measure = a.measure.word();
     let _ = writeln!(out, "measure = \"{measure}\"");
     let _ = writeln!(out, "target = {}", quantity(a.target, Dimension::Length));
     if let Some(t) = a.target_orientation {
@@ -210,10 +207,7 @@ impl LinearSpec {
             "name = \"linear\"\n[units]\nlength = \"m\"\nangle = \"rad\"\n\n[linear]\nparameters = [\n",
         );
         for ((name, &dim), t) in names.iter().zip(&self.dims).zip(&self.tolerances) {
-            let dimension = match dim {
-                Dimension::Length => "length",
-                Dimension::Angle => "angle",
-            };
+            let dimension = dim.word();
             let tolerance = t.map_or("\"exact\"".to_string(), |t| quantity(t, dim));
             let _ = writeln!(
                 out,
@@ -277,18 +271,12 @@ impl ChainSpec {
         );
         let mut out =
             String::from("name = \"chain\"\n[units]\nlength = \"m\"\nangle = \"rad\"\n\n[chain]\n");
-        let convention = match chain.convention {
-            Convention::Modified => "modified",
-            Convention::Standard => "standard",
-        };
+        let convention = chain.convention.word();
         let _ = writeln!(out, "convention = \"{convention}\"");
         let _ = writeln!(out, "base = {}", frame(&chain.base));
         let _ = writeln!(out, "tool = {}", frame(&chain.tool));
         for link in &chain.links {
-            let joint = match link.joint {
-                JointKind::Revolute => "revolute",
-                JointKind::Prismatic => "prismatic",
-            };
+            let joint = link.joint.word();
             let _ = writeln!(
                 out,
                 "[[chain.links]]\nalpha = \"{:?} rad\"\na = \"{:?} m\"\nd = \"{:?} m\"\ntheta = \"{:?} rad\"\njoint = \"{joint}\"",

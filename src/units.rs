@@ -15,6 +15,8 @@ pub enum Dimension {
     Angle,
 }
 
+crate::keyword::keywords!(Dimension "dimension": Length "length", Angle "angle");
+
 /// A length unit for input and display.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum LengthUnit {
@@ -218,35 +220,28 @@ impl FromStr for Unit {
     }
 }
 
-impl FromStr for LengthUnit {
-    type Err = QuantityError;
+/// `FromStr` for the unit type of one dimension: a unit of the other dimension is a
+/// [`QuantityError::WrongDimension`].
+macro_rules! unit_of_dimension {
+    ($ty:ident, $dim:ident) => {
+        impl FromStr for $ty {
+            type Err = QuantityError;
 
-    /// A length unit symbol; an angle unit is a [`QuantityError::WrongDimension`].
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s.parse::<Unit>()? {
-            Unit::Length(u) => Ok(u),
-            Unit::Angle(_) => Err(QuantityError::WrongDimension {
-                expected: Dimension::Length,
-                unit: s.to_string(),
-            }),
+            /// A unit symbol of this dimension.
+            fn from_str(s: &str) -> Result<Self, Self::Err> {
+                match s.parse::<Unit>()? {
+                    Unit::$dim(u) => Ok(u),
+                    _ => Err(QuantityError::WrongDimension {
+                        expected: Dimension::$dim,
+                        unit: s.to_string(),
+                    }),
+                }
+            }
         }
-    }
+    };
 }
-
-impl FromStr for AngleUnit {
-    type Err = QuantityError;
-
-    /// An angle unit symbol; a length unit is a [`QuantityError::WrongDimension`].
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s.parse::<Unit>()? {
-            Unit::Angle(u) => Ok(u),
-            Unit::Length(_) => Err(QuantityError::WrongDimension {
-                expected: Dimension::Angle,
-                unit: s.to_string(),
-            }),
-        }
-    }
-}
+unit_of_dimension!(LengthUnit, Length);
+unit_of_dimension!(AngleUnit, Angle);
 
 impl DisplayUnits {
     /// The default unit of dimension `dim`: what a bare number in a file is taken to be in.
@@ -316,10 +311,7 @@ impl std::error::Error for QuantityError {}
 
 /// `"length"` or `"angle"`.
 pub fn dimension_name(dim: Dimension) -> &'static str {
-    match dim {
-        Dimension::Length => "length",
-        Dimension::Angle => "angle",
-    }
+    crate::keyword::Keyword::word(dim)
 }
 
 /// `"a length"` or `"an angle"`, for messages.

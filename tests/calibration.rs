@@ -16,53 +16,9 @@ const FULL: &str = "problems/puma560_calibrated.toml";
 const NONE: &str = "problems/puma560_uncalibrated.toml";
 
 /// A 3R arm with a tool offset, every source toleranced.
-const ARM: &str = r#"
-[units]
-length = "mm"
-angle = "deg"
-[chain]
-convention = "modified"
-tool = { xyz = [0, 0, 50] }
-[[chain.links]]
-alpha = 0
-a = 0
-d = 0
-theta = 0
-limits = ["-170 deg", "170 deg"]
-[[chain.links]]
-alpha = -90
-a = 0
-d = 0
-theta = 0
-limits = ["-170 deg", "170 deg"]
-[[chain.links]]
-alpha = 0
-a = 400
-d = 0
-theta = 0
-limits = ["-170 deg", "170 deg"]
-[tolerances]
-length = "0.05 mm"
-angle = "0.01 deg"
-joint_offset = "0.01 deg"
-joint_resolution = "exact"
-[poses.random]
-count = 20
-seed = 3
-"#;
+const ARM: &str = include_str!("fixtures/arm_3r.toml");
 
-const CALIBRATION: &str = r#"
-[calibration]
-sources = "theta"
-measure = "position"
-rank_tolerance = 1e-9
-[calibration.poses.random]
-count = 10
-seed = 5
-[calibration.noise]
-kind = "bound"
-position = "0.01 mm"
-"#;
+const CALIBRATION: &str = include_str!("fixtures/arm_3r_calibration.toml");
 
 fn problem(text: &str) -> Result<Problem, Error> {
     Problem::from_toml_str(text, "test.toml")
@@ -599,19 +555,7 @@ fn pareto_of_a_calibrated_problem_is_its_allocation_at_each_target() {
 }
 
 /// An `[allocation]` for `ARM`: every static source free, reciprocal costs.
-const ARM_ALLOCATION: &str = r#"
-[allocation]
-measure = "worst-case"
-target = "0.3 mm"
-[allocation.bounds]
-length = ["0.001 mm", "1 mm"]
-angle = ["0.0001 deg", "0.5 deg"]
-joint_offset = ["0.0001 deg", "0.5 deg"]
-[allocation.cost]
-length = { model = "reciprocal", b = 0.05, unit = "mm" }
-angle = { model = "reciprocal", b = 0.002, unit = "deg" }
-joint_offset = { model = "reciprocal", b = 0.002, unit = "deg" }
-"#;
+const ARM_ALLOCATION: &str = include_str!("fixtures/arm_3r_allocation.toml");
 
 /// The calibrated arm with an allocation; `poses` replaces the 20 random work poses.
 fn calibrated_arm(poses: Option<&str>, noise: &str) -> Problem {

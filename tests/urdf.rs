@@ -43,27 +43,7 @@ fn folder(files: &[(&str, &str)]) -> tempfile::TempDir {
 }
 
 /// A two-joint URDF: a fixed riser, a revolute joint with an oblique axis, a prismatic one.
-const ARM: &str = r#"<?xml version="1.0"?>
-<robot name="arm">
-  <link name="base"/><link name="riser"/><link name="upper"/><link name="slider"/>
-  <joint name="mount" type="fixed">
-    <parent link="base"/><child link="riser"/>
-    <origin xyz="0 0 0.4" rpy="0 0 0.3"/>
-  </joint>
-  <joint name="turn" type="revolute">
-    <parent link="riser"/><child link="upper"/>
-    <origin xyz="0.1 0 0.2" rpy="0.2 0 0"/>
-    <axis xyz="0 0.6 0.8"/>
-    <limit lower="-2" upper="2" effort="1" velocity="1"/>
-  </joint>
-  <joint name="slide" type="prismatic">
-    <parent link="upper"/><child link="slider"/>
-    <origin xyz="0.5 0 0" rpy="0 0 0"/>
-    <axis xyz="1 0 0"/>
-    <limit lower="0" upper="0.3" effort="1" velocity="1"/>
-  </joint>
-</robot>
-"#;
+const ARM: &str = include_str!("fixtures/arm_oblique.urdf");
 
 /// A problem on [`ARM`], with `extra` appended.
 fn arm_problem(extra: &str) -> String {

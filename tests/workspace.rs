@@ -6,34 +6,7 @@ use serde_json::Value;
 
 /// A planar 2R arm (500 and 400 mm, joint limits ±90° and ±150°) with two sampled poses, a
 /// worst-case target of 0.5 mm and a `[workspace]` over its joint limits.
-const PLANAR: &str = r#"name = "Planar 2R over its joint box"
-[units]
-length = "mm"
-angle = "deg"
-[chain]
-convention = "standard"
-links = [
-    { alpha = 0, a = 500, d = 0, theta = 0, limits = [-90, 90] },
-    { alpha = 0, a = 400, d = 0, theta = 0, limits = [-150, 150] },
-]
-[tolerances]
-length = "0.1 mm"
-angle = "0.01 deg"
-joint_resolution = "0.005 deg"
-[poses.named]
-stretched = [0, 0]
-elbow = [10, 90]
-[allocation]
-measure = "worst-case"
-target = "0.5 mm"
-[allocation.bounds]
-length = ["0.001 mm", "1 mm"]
-angle = ["0.0001 deg", "0.1 deg"]
-[allocation.cost]
-length = { model = "reciprocal", b = 0.05, unit = "mm" }
-angle = { model = "reciprocal", b = 0.002, unit = "deg" }
-[workspace]
-"#;
+const PLANAR: &str = include_str!("fixtures/planar_2r_workspace.toml");
 
 /// The same robot judged at `count` random poses of its joint box, without a `[workspace]`.
 fn dense(count: usize) -> String {

@@ -809,33 +809,15 @@ fn a_cost_near_the_largest_float_is_refused() {
 /// tolerance, and the allocation is certified.
 #[test]
 fn rss_programs_solve_to_full_accuracy() {
+    const RSS_200: &str = include_str!("../../tests/fixtures/puma560_rss_200.toml");
     let bundled = include_str!("../../problems/puma560_alloc.toml");
     let tool = "tool = { xyz = [\"0 mm\", \"0 mm\", \"100 mm\"], rpy = [0, 0, 0] }\n";
     assert!(bundled.contains(tool));
     let chain = &bundled[..bundled.find("[tolerances]").unwrap()].replace(tool, "");
     for seed in 1..=4 {
         let text = format!(
-            r#"{chain}
-[tolerances]
-length = "0.127 mm"
-angle = "0.005 deg"
-joint_offset = "0.005 deg"
-joint_resolution = "exact"
-[poses.random]
-count = 200
-seed = {seed}
-[allocation]
-measure = "rss"
-target = "0.5 mm"
-[allocation.bounds]
-length = ["0.005 mm", "0.5 mm"]
-angle = ["0.0005 deg", "0.1 deg"]
-joint_offset = ["0.0005 deg", "0.1 deg"]
-[allocation.cost]
-length = {{ model = "reciprocal", b = 1, unit = "mm" }}
-angle = {{ model = "reciprocal", b = 1, unit = "deg" }}
-joint_offset = {{ model = "reciprocal", b = 1, unit = "deg" }}
-"#
+            "{chain}\n{}",
+            RSS_200.replace("seed = 1", &format!("seed = {seed}"))
         );
         let p = Problem::from_toml_str(&text, "rss.toml").unwrap();
         assert_eq!(p.sources().iter().filter(|s| s.is_free()).count(), 24);

@@ -88,6 +88,8 @@ pub enum Measured {
     Pose,
 }
 
+crate::keyword::keywords!(Measured "measurement": Position "position", Pose "pose");
+
 impl Measured {
     /// Rows of the parameter Jacobian measured at each pose.
     pub fn rows(self) -> usize {
@@ -99,10 +101,7 @@ impl Measured {
 
     /// The name used in files and reports.
     pub fn name(self) -> &'static str {
-        match self {
-            Measured::Position => "position",
-            Measured::Pose => "pose",
-        }
+        crate::keyword::Keyword::word(self)
     }
 }
 
@@ -115,6 +114,8 @@ pub enum NoiseKind {
     /// Independent normal with this σ on every axis.
     Sigma,
 }
+
+crate::keyword::keywords!(NoiseKind "noise": Bound "bound", Sigma "sigma");
 
 /// The measurement noise per axis (SI).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]

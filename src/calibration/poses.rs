@@ -35,20 +35,7 @@ pub enum Criterion {
     MinSingular,
 }
 
-impl std::str::FromStr for Criterion {
-    type Err = String;
-
-    /// `d-optimal` or `min-singular`.
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "d-optimal" => Ok(Criterion::DOptimal),
-            "min-singular" => Ok(Criterion::MinSingular),
-            other => Err(format!(
-                "unknown criterion {other:?}: expected d-optimal or min-singular"
-            )),
-        }
-    }
-}
+crate::keyword::keywords!(Criterion "criterion": DOptimal "d-optimal", MinSingular "min-singular");
 
 /// The observability of a set of poses.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]

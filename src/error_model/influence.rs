@@ -28,62 +28,47 @@ use nalgebra::Matrix4;
 ///                             0.0,  0.0, 0.0, 0.0);
 /// assert_eq!(t_theta, expected); // eq. (6)
 /// ```
-#[rustfmt::skip]
-pub fn influence_matrix(convention: Convention, param: DhParam, link: &Link, q: f64) -> Matrix4<f64> {
+pub fn influence_matrix(
+    convention: Convention,
+    param: DhParam,
+    link: &Link,
+    q: f64,
+) -> Matrix4<f64> {
     let (theta, d) = link.joint_values(q);
     let (st, ct) = theta.sin_cos();
     let (sa, ca) = link.alpha.sin_cos();
     let a = link.a;
-    match (convention, param) {
+    // (rotation axis ω, translation v) of the twist in frame i.
+    let (w, v) = match (convention, param) {
         // Rz(θ) Tz(d) is last: rotation about z_i through o_i (eq. 6).
-        (Convention::Modified, DhParam::Theta) => Matrix4::new(
-            0.0, -1.0, 0.0, 0.0,
-            1.0,  0.0, 0.0, 0.0,
-            0.0,  0.0, 0.0, 0.0,
-            0.0,  0.0, 0.0, 0.0),
+        (Convention::Modified, DhParam::Theta) => ([0.0, 0.0, 1.0], [0.0; 3]),
         // Translation along z_i (eq. 7).
-        (Convention::Modified, DhParam::D) => Matrix4::new(
-            0.0, 0.0, 0.0, 0.0,
-            0.0, 0.0, 0.0, 0.0,
-            0.0, 0.0, 0.0, 1.0,
-            0.0, 0.0, 0.0, 0.0),
+        (Convention::Modified, DhParam::D) => ([0.0; 3], [0.0, 0.0, 1.0]),
         // Translation along x_{i-1} = (cos θ, −sin θ, 0) in frame i (the paper prints this as T*_α).
-        (Convention::Modified, DhParam::A) => Matrix4::new(
-            0.0, 0.0, 0.0,  ct,
-            0.0, 0.0, 0.0, -st,
-            0.0, 0.0, 0.0, 0.0,
-            0.0, 0.0, 0.0, 0.0),
+        (Convention::Modified, DhParam::A) => ([0.0; 3], [ct, -st, 0.0]),
         // Rotation about x_{i-1}, which passes through (0, 0, −d) of frame i (printed as T*_a).
-        (Convention::Modified, DhParam::Alpha) => Matrix4::new(
-            0.0, 0.0, -st, -d * st,
-            0.0, 0.0, -ct, -d * ct,
-             st,  ct, 0.0, 0.0,
-            0.0, 0.0, 0.0, 0.0),
+        (Convention::Modified, DhParam::Alpha) => ([ct, -st, 0.0], [-d * st, -d * ct, 0.0]),
         // Rx(α) is last: rotation about x_i through o_i.
-        (Convention::Standard, DhParam::Alpha) => Matrix4::new(
-            0.0, 0.0,  0.0, 0.0,
-            0.0, 0.0, -1.0, 0.0,
-            0.0, 1.0,  0.0, 0.0,
-            0.0, 0.0,  0.0, 0.0),
+        (Convention::Standard, DhParam::Alpha) => ([1.0, 0.0, 0.0], [0.0; 3]),
         // Translation along x_i.
-        (Convention::Standard, DhParam::A) => Matrix4::new(
-            0.0, 0.0, 0.0, 1.0,
-            0.0, 0.0, 0.0, 0.0,
-            0.0, 0.0, 0.0, 0.0,
-            0.0, 0.0, 0.0, 0.0),
+        (Convention::Standard, DhParam::A) => ([0.0; 3], [1.0, 0.0, 0.0]),
         // Translation along z_{i-1} = (0, sin α, cos α) in frame i.
-        (Convention::Standard, DhParam::D) => Matrix4::new(
-            0.0, 0.0, 0.0, 0.0,
-            0.0, 0.0, 0.0,  sa,
-            0.0, 0.0, 0.0,  ca,
-            0.0, 0.0, 0.0, 0.0),
+        (Convention::Standard, DhParam::D) => ([0.0; 3], [0.0, sa, ca]),
         // Rotation about z_{i-1}, which passes through (−a, 0, 0) of frame i.
-        (Convention::Standard, DhParam::Theta) => Matrix4::new(
-            0.0, -ca,  sa, 0.0,
-             ca, 0.0, 0.0, a * ca,
-            -sa, 0.0, 0.0, -a * sa,
-            0.0, 0.0, 0.0, 0.0),
-    }
+        (Convention::Standard, DhParam::Theta) => ([0.0, sa, ca], [0.0, a * ca, -a * sa]),
+    };
+    twist_matrix(w, v)
+}
+
+/// The 4 × 4 matrix of the twist (ω, v): the skew-symmetric `[ω]×` and the column `v`.
+#[rustfmt::skip]
+fn twist_matrix([wx, wy, wz]: [f64; 3], [vx, vy, vz]: [f64; 3]) -> Matrix4<f64> {
+    Matrix4::new(
+        0.0, -wz,  wy, vx,
+         wz, 0.0, -wx, vy,
+        -wy,  wx, 0.0, vz,
+        0.0, 0.0, 0.0, 0.0,
+    )
 }
 
 #[cfg(test)]

@@ -31,6 +31,8 @@ pub enum Convention {
     Standard,
 }
 
+crate::keyword::keywords!(Convention "convention": Modified "modified", Standard "standard");
+
 /// The kind of a joint: which DH parameter its joint variable adds to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -40,6 +42,8 @@ pub enum JointKind {
     /// The joint variable adds to d (metres).
     Prismatic,
 }
+
+crate::keyword::keywords!(JointKind "joint": Revolute "revolute", Prismatic "prismatic");
 
 /// One link of a chain: its four DH parameters and its joint.
 ///

@@ -36,6 +36,42 @@ const ROUND: f64 = 6_755_399_441_055_744.0;
 /// Arguments evaluated side by side.
 pub const BATCH: usize = 8;
 
+/// The Taylor coefficients of `(sin r − r) / r³` in `z = r²`, highest power first (to `r¹⁷`).
+const SIN: [f64; 8] = [
+    1.0 / 355_687_428_096_000.0,
+    -1.0 / 1_307_674_368_000.0,
+    1.0 / 6_227_020_800.0,
+    -1.0 / 39_916_800.0,
+    1.0 / 362_880.0,
+    -1.0 / 5040.0,
+    1.0 / 120.0,
+    -1.0 / 6.0,
+];
+
+/// The Taylor coefficients of `(cos r − 1) / r²` in `z = r²`, highest power first (to `r¹⁸`).
+const COS: [f64; 9] = [
+    -1.0 / 6_402_373_705_728_000.0,
+    1.0 / 20_922_789_888_000.0,
+    -1.0 / 87_178_291_200.0,
+    1.0 / 479_001_600.0,
+    -1.0 / 3_628_800.0,
+    1.0 / 40_320.0,
+    -1.0 / 720.0,
+    1.0 / 24.0,
+    -0.5,
+];
+
+/// `(sin r, cos r)` by the last `terms` coefficients of [`SIN`] and `terms + 1` of [`COS`]
+/// (Horner's rule in `r²`).
+#[inline(always)]
+fn series(r: f64, terms: usize) -> (f64, f64) {
+    let z = r * r;
+    let horner = |c: &[f64]| c[1..].iter().fold(c[0], |acc, &c| z * acc + c);
+    let s = horner(&SIN[SIN.len() - terms..]);
+    let c = horner(&COS[COS.len() - terms - 1..]);
+    (r + r * (z * s), 1.0 + z * c)
+}
+
 /// `x.sin_cos()` for the small angles of joint errors, by the Taylor series to x⁹ (sine) and
 /// x¹⁰ (cosine): for |x| ≤ 0.1 the first omitted terms are below 3·10⁻¹⁹ x and 3·10⁻²¹, far under
 /// the rounding of the result, so this agrees with the library function to an ulp or two;
@@ -45,41 +81,13 @@ pub fn sin_cos_small(x: f64) -> (f64, f64) {
     if x.abs() > 0.1 {
         return x.sin_cos();
     }
-    let x2 = x * x;
-    let s = x2 * (1.0 / 362_880.0) - 1.0 / 5040.0;
-    let s = x2 * s + 1.0 / 120.0;
-    let s = x2 * s - 1.0 / 6.0;
-    let s = x + x * (x2 * s);
-    let c = x2 * (-1.0 / 3_628_800.0) + 1.0 / 40_320.0;
-    let c = x2 * c - 1.0 / 720.0;
-    let c = x2 * c + 1.0 / 24.0;
-    let c = x2 * c - 0.5;
-    let c = 1.0 + x2 * c;
-    (s, c)
+    series(x, 4)
 }
 
 /// `(sin, cos)` of one reduced argument `|r| ≤ π/4`.
 #[inline(always)]
 fn kernel(r: f64) -> (f64, f64) {
-    let z = r * r;
-    let s = z * (1.0 / 355_687_428_096_000.0) - 1.0 / 1_307_674_368_000.0;
-    let s = z * s + 1.0 / 6_227_020_800.0;
-    let s = z * s - 1.0 / 39_916_800.0;
-    let s = z * s + 1.0 / 362_880.0;
-    let s = z * s - 1.0 / 5040.0;
-    let s = z * s + 1.0 / 120.0;
-    let s = z * s - 1.0 / 6.0;
-    let s = r + r * (z * s);
-    let c = z * (-1.0 / 6_402_373_705_728_000.0) + 1.0 / 20_922_789_888_000.0;
-    let c = z * c - 1.0 / 87_178_291_200.0;
-    let c = z * c + 1.0 / 479_001_600.0;
-    let c = z * c - 1.0 / 3_628_800.0;
-    let c = z * c + 1.0 / 40_320.0;
-    let c = z * c - 1.0 / 720.0;
-    let c = z * c + 1.0 / 24.0;
-    let c = z * c - 0.5;
-    let c = 1.0 + z * c;
-    (s, c)
+    series(r, SIN.len())
 }
 
 /// `(sin x, cos x)` of every lane of `x`, each loop over the lanes one vector operation where

@@ -16,21 +16,7 @@ pub enum Measure {
     Rss,
 }
 
-impl std::str::FromStr for Measure {
-    type Err = String;
-
-    /// `paper`, `worst-case` or `rss`.
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "paper" => Ok(Measure::Paper),
-            "worst-case" => Ok(Measure::WorstCase),
-            "rss" => Ok(Measure::Rss),
-            other => Err(format!(
-                "unknown measure {other:?}: expected paper, worst-case or rss"
-            )),
-        }
-    }
-}
+crate::keyword::keywords!(Measure "measure": Paper "paper", WorstCase "worst-case", Rss "rss");
 
 /// A distribution as a caller names it, before its coverage factor is resolved
 /// ([`Distribution::resolve`]).
@@ -42,20 +28,7 @@ pub enum DistributionKind {
     Normal,
 }
 
-impl std::str::FromStr for DistributionKind {
-    type Err = String;
-
-    /// `uniform` or `normal`.
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "uniform" => Ok(DistributionKind::Uniform),
-            "normal" => Ok(DistributionKind::Normal),
-            other => Err(format!(
-                "unknown distribution {other:?}: expected uniform or normal"
-            )),
-        }
-    }
-}
+crate::keyword::keywords!(DistributionKind "distribution": Uniform "uniform", Normal "normal");
 
 /// The distribution of each source error assumed by the RSS measure.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -155,10 +128,6 @@ pub struct Settings {
 impl Measure {
     /// The name used on the command line and in JSON.
     pub fn name(self) -> &'static str {
-        match self {
-            Measure::Paper => "paper",
-            Measure::WorstCase => "worst-case",
-            Measure::Rss => "rss",
-        }
+        crate::keyword::Keyword::word(self)
     }
 }

@@ -4,6 +4,7 @@
 //! values that need a line number in a later message are kept [`Spanned`]. Quantities stay
 //! strings or numbers until validation knows which dimension and default unit they take.
 
+use crate::keyword::{Keyword, keywords};
 use crate::kinematics::{Convention, JointKind};
 use crate::measures::Measure;
 use crate::units::Dimension;
@@ -225,38 +226,6 @@ impl<'de> Deserialize<'de> for RawPose {
     }
 }
 
-/// A word from a fixed list (`convention = "modified"`), read from a string only.
-///
-/// Deriving `Deserialize` on an enum would also take a TOML table (`{ modified = ... }`) and
-/// answer other types in serde's words ("wanted string or table"); a keyword is only ever a
-/// string, and a message lists the words.
-pub(crate) trait Keyword: Sized + Copy + 'static {
-    /// Each word and its value, in the order a message lists them.
-    const WORDS: &'static [(&'static str, Self)];
-}
-
-impl Keyword for Convention {
-    const WORDS: &'static [(&'static str, Self)] = &[
-        ("modified", Convention::Modified),
-        ("standard", Convention::Standard),
-    ];
-}
-
-impl Keyword for JointKind {
-    const WORDS: &'static [(&'static str, Self)] = &[
-        ("revolute", JointKind::Revolute),
-        ("prismatic", JointKind::Prismatic),
-    ];
-}
-
-impl Keyword for Measure {
-    const WORDS: &'static [(&'static str, Self)] = &[
-        ("paper", Measure::Paper),
-        ("worst-case", Measure::WorstCase),
-        ("rss", Measure::Rss),
-    ];
-}
-
 /// The shape of a task region's point set.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum TaskShape {
@@ -265,13 +234,7 @@ pub(crate) enum TaskShape {
     Sphere,
 }
 
-impl Keyword for TaskShape {
-    const WORDS: &'static [(&'static str, Self)] = &[
-        ("box", TaskShape::Box),
-        ("cylinder", TaskShape::Cylinder),
-        ("sphere", TaskShape::Sphere),
-    ];
-}
+keywords!(TaskShape "shape": Box "box", Cylinder "cylinder", Sphere "sphere");
 
 /// How a task region constrains the tool's orientation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -281,20 +244,13 @@ pub(crate) enum TaskOrientation {
     Cone,
 }
 
-impl Keyword for TaskOrientation {
-    const WORDS: &'static [(&'static str, Self)] = &[
-        ("free", TaskOrientation::Free),
-        ("fixed", TaskOrientation::Fixed),
-        ("cone", TaskOrientation::Cone),
-    ];
-}
+keywords!(TaskOrientation "orientation": Free "free", Fixed "fixed", Cone "cone");
 
-impl Keyword for Dimension {
-    const WORDS: &'static [(&'static str, Self)] =
-        &[("length", Dimension::Length), ("angle", Dimension::Angle)];
-}
-
-/// A [`Keyword`] as read from the file.
+/// A [`Keyword`] as read from the file: from a string only.
+///
+/// Deriving `Deserialize` on an enum would also take a TOML table (`{ modified = ... }`) and
+/// answer other types in serde's words ("wanted string or table"); a keyword is only ever a
+/// string, and a message lists the words.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Word<T>(pub T);
 
@@ -305,21 +261,11 @@ impl<'de, T: Keyword> Deserialize<'de> for Word<T> {
             type Value = Word<T>;
             /// "`paper`, `worst-case` or `rss`".
             fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-                for (i, (word, _)) in T::WORDS.iter().enumerate() {
-                    let sep = match i {
-                        0 => "",
-                        i if i + 1 == T::WORDS.len() => " or ",
-                        _ => ", ",
-                    };
-                    write!(f, "{sep}`{word}`")?;
-                }
-                Ok(())
+                f.write_str(&T::listed("`"))
             }
             fn visit_str<E: de::Error>(self, v: &str) -> Result<Word<T>, E> {
-                T::WORDS
-                    .iter()
-                    .find(|(word, _)| *word == v)
-                    .map(|&(_, value)| Word(value))
+                T::from_word(v)
+                    .map(Word)
                     .ok_or_else(|| E::invalid_value(de::Unexpected::Str(v), &self))
             }
         }
@@ -550,12 +496,7 @@ pub(crate) enum RawDistribution {
     Normal,
 }
 
-impl Keyword for RawDistribution {
-    const WORDS: &'static [(&'static str, Self)] = &[
-        ("uniform", RawDistribution::Uniform),
-        ("normal", RawDistribution::Normal),
-    ];
-}
+keywords!(RawDistribution "distribution": Uniform "uniform", Normal "normal");
 
 #[derive(Debug, Deserialize)]
 #[serde(remote = "Self", deny_unknown_fields)]
@@ -667,14 +608,8 @@ pub(crate) enum RawCostModel {
     MichaelSiddall,
 }
 
-impl Keyword for RawCostModel {
-    const WORDS: &'static [(&'static str, Self)] = &[
-        ("reciprocal", RawCostModel::Reciprocal),
-        ("reciprocal-power", RawCostModel::ReciprocalPower),
-        ("exponential", RawCostModel::Exponential),
-        ("michael-siddall", RawCostModel::MichaelSiddall),
-    ];
-}
+keywords!(RawCostModel "cost model": Reciprocal "reciprocal", ReciprocalPower "reciprocal-power",
+    Exponential "exponential", MichaelSiddall "michael-siddall");
 
 #[derive(Debug, Deserialize)]
 #[serde(remote = "Self", deny_unknown_fields)]
@@ -778,20 +713,6 @@ pub(crate) struct RawCalibration {
     pub measure: Option<Word<crate::calibration::Measured>>,
     pub rank_tolerance: Option<Spanned<f64>>,
     pub noise: Option<Spanned<RawNoise>>,
-}
-
-impl Keyword for crate::calibration::Measured {
-    const WORDS: &'static [(&'static str, Self)] = &[
-        ("position", crate::calibration::Measured::Position),
-        ("pose", crate::calibration::Measured::Pose),
-    ];
-}
-
-impl Keyword for crate::calibration::NoiseKind {
-    const WORDS: &'static [(&'static str, Self)] = &[
-        ("bound", crate::calibration::NoiseKind::Bound),
-        ("sigma", crate::calibration::NoiseKind::Sigma),
-    ];
 }
 
 /// `[calibration.noise]`: per axis, as a bound or a σ.

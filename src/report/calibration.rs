@@ -51,10 +51,7 @@ pub fn identification_json(problem: &Problem) -> Value {
         "poses": l.poses,
         "measure": l.measured.name(),
         "noise": {
-            "kind": match l.noise.kind {
-                crate::calibration::NoiseKind::Bound => "bound",
-                crate::calibration::NoiseKind::Sigma => "sigma",
-            },
+            "kind": crate::keyword::Keyword::word(l.noise.kind),
             "position": length(problem, l.noise.position),
             "orientation": angle(problem, l.noise.orientation),
         },
