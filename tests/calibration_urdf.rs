@@ -174,11 +174,7 @@ fn a_dh_chain_and_its_urdf_conversion_calibrate_alike() {
     close(a.position.max, b.position.max, "simulated max");
     close(a.position.rms, b.position.rms, "simulated rms");
     close(a.linear_position.max, b.linear_position.max, "linear max");
-    close(
-        a.orientation.p95,
-        b.orientation.p95,
-        "simulated orientation",
-    );
+    close(a.orientation.p95, b.orientation.p95, "orientation p95");
 }
 
 /// The UR5e's URDF with tiny tolerances, every static source calibrated from the full pose at

@@ -437,11 +437,7 @@ fn a_dh_chain_and_its_urdf_conversion_give_the_same_accuracy() {
         );
         close(x.position.max, y.position.max, "Monte Carlo max");
         close(x.position.mean, y.position.mean, "Monte Carlo mean");
-        close(
-            x.orientation.rms,
-            y.orientation.rms,
-            "Monte Carlo orientation rms",
-        );
+        close(x.orientation.rms, y.orientation.rms, "orientation rms");
     }
 }
 

@@ -84,14 +84,15 @@ def test_from_dict_takes_rows_or_tables_and_bare_numbers(puma):
 
 
 def test_from_dh_joint_kinds_limits_and_pose_lists():
+    tolerances = {
+        "length": "0.1 mm",
+        "angle": "0.01 deg",
+        "joint_resolution": "0.01 deg",
+        "joint_resolution_linear": "0.01 mm",
+    }
     p = tolalloc.Problem.from_dh(
         [[0, 0, 0, 0], [-90, 0, "100 mm", 0]],
-        {
-            "length": "0.1 mm",
-            "angle": "0.01 deg",
-            "joint_resolution": "0.01 deg",
-            "joint_resolution_linear": "0.01 mm",
-        },
+        tolerances,
         convention="modified",
         joints="RP",
         limits=[None, ["0 mm", "300 mm"]],

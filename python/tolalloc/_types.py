@@ -74,14 +74,19 @@ class ToleranceEntry(TypedDict, total=False):
     bounds: Optional[List[float]]
 
 
-class AnalysisDocument(TypedDict, total=False):
-    """What :func:`tolalloc.analyze` returns."""
+class _Document(TypedDict, total=False):
+    """What every document of a problem holds: its name, the measure and the display units."""
 
     problem: str
-    file: str
     measure: str
-    distribution: Any
     units: Units
+
+
+class AnalysisDocument(_Document, total=False):
+    """What :func:`tolalloc.analyze` returns."""
+
+    file: str
+    distribution: Any
     repeatability: Dict[str, Any]
     accuracy: Dict[str, Any]
     static_accuracy: Dict[str, Any]
@@ -101,14 +106,11 @@ class AnalysisDocument(TypedDict, total=False):
     calibration: Optional[Dict[str, Any]]
 
 
-class AllocationDocument(TypedDict, total=False):
+class AllocationDocument(_Document, total=False):
     """What :func:`tolalloc.allocate` returns."""
 
-    problem: str
     status: str
     status_detail: Optional[str]
-    measure: str
-    units: Units
     targets: Dict[str, Optional[float]]
     total_cost: Optional[float]
     tolerances: List[ToleranceEntry]
@@ -137,12 +139,9 @@ class ParetoPoint(TypedDict, total=False):
     tolerances: Optional[List[ToleranceEntry]]
 
 
-class ParetoDocument(TypedDict, total=False):
+class ParetoDocument(_Document, total=False):
     """What :func:`tolalloc.pareto` returns."""
 
-    problem: str
-    measure: str
-    units: Units
     unit: str
     points: List[ParetoPoint]
     per_point: Dict[str, Any]

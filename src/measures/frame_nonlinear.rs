@@ -15,17 +15,16 @@
 use super::Measure;
 use super::Settings;
 use super::nonlinear::{
-    Nonlinear, PoseStream, SIGNED_LANES, SetLanes, VERTICES, combine, fixed_sign, vertex_count,
+    LanePlan, Nonlinear, PoseStream, Run, SIGNED_LANES, SetLanes, VERTICES, deviations, fixed_sign,
 };
 use crate::error_model::frames::source_count;
 use crate::error_model::lanes::as_built_frame_lane;
 use crate::kinematics::Frame;
 use crate::kinematics::frames::{FrameChain, axis_rotation};
-use crate::kinematics::lanes::dh::{ToolPose, lane_pose, pose_deviation};
 use crate::kinematics::lanes::frames::{
     FrameLanes, PoseMotion, frame_tool_pose, pose_motions_into,
 };
-use crate::kinematics::lanes::{Isa, LaneKernel, Simd};
+use crate::kinematics::lanes::{Isa, Simd};
 use nalgebra::Vector3;
 
 /// One joint of one tolerance set: its as-built origin for every sign pattern of its rotation
@@ -107,10 +106,6 @@ impl SetTable {
         SetTable { h, varied, joints }
     }
 
-    fn vertices(&self, measure: Measure) -> usize {
-        vertex_count(measure, self.varied.len())
-    }
-
     /// Sets lane `lane` of `copies` to the chain shifted by `σₛ hₛ`, `sigma(s)` the sign of
     /// source `s`: ±1 (any where `hₛ = 0`), as in a worst-case vertex.
     #[inline]
@@ -153,12 +148,7 @@ impl<'a> FrameNonlinear<'a> {
     /// does not vary).
     pub fn new(settings: &Settings, chain: &'a FrameChain, sets: &[&[f64]]) -> Self {
         debug_assert!(sets.iter().all(|t| t.len() == source_count(chain)));
-        let layout = SetLanes::new(
-            settings,
-            sets,
-            |h| SetTable::new(chain, h),
-            SetTable::vertices,
-        );
+        let layout = SetLanes::new(settings, sets, |h| SetTable::new(chain, h));
         FrameNonlinear { chain, layout }
     }
 
@@ -192,8 +182,8 @@ impl<'a> FrameNonlinear<'a> {
             return;
         }
         let mut delta = exact;
-        for (set, &offset) in self.layout.sets.iter().zip(&self.layout.offsets) {
-            for v in 0..set.vertices(self.layout.measure) {
+        for (set, offset, vertices) in self.layout.placed() {
+            for v in 0..vertices {
                 for (s, d) in delta.iter_mut().enumerate() {
                     *d = f64::from(fixed_sign(self.layout.measure, &set.h, &set.varied, v, s))
                         * set.h[s];
@@ -211,57 +201,34 @@ impl<'a> FrameNonlinear<'a> {
     }
 }
 
-/// [`FrameNonlinear::run`] as a lane kernel.
-struct Run<'p, 's> {
-    plan: &'p FrameNonlinear<'p>,
-    poses: &'s mut dyn PoseStream,
-}
-
-impl LaneKernel for Run<'_, '_> {
-    type Output = ();
-
+impl LanePlan for FrameNonlinear<'_> {
     #[inline(always)]
-    fn run<const N: usize, V: Simd<N>>(self) {
-        let plan = self.plan;
-        let chain = plan.chain;
-        let mut groups: Vec<FrameLanes<N>> = (0..plan.layout.lanes.div_ceil(N))
+    fn run_lanes<const N: usize, V: Simd<N>>(&self, poses: &mut dyn PoseStream) {
+        let chain = self.chain;
+        let layout = &self.layout;
+        let mut groups: Vec<FrameLanes<N>> = (0..layout.lanes.div_ceil(N))
             .map(|_| FrameLanes::new(chain.joints.len()))
             .collect();
-        plan.fill_fixed(&mut groups);
+        self.fill_fixed(&mut groups);
         let mut motions = vec![PoseMotion::Fixed; chain.joints.len()];
         let mut sign = vec![[0.0; SIGNED_LANES]; source_count(chain)];
         let mut dev = vec![[[0.0; N]; 6]; groups.len()];
-        let mut out = vec![(0.0, 0.0); plan.layout.sets.len()];
-        let base = chain.base.r;
-        while let Some(input) = self.poses.next_pose() {
+        let mut out = vec![(0.0, 0.0); layout.sets.len()];
+        while let Some(input) = poses.next_pose() {
             pose_motions_into(chain, input.q, &mut motions);
-            if plan.layout.measure == Measure::WorstCase {
+            if layout.measure == Measure::WorstCase {
                 Nonlinear::signs(&input, &mut sign);
-                for (set, &offset) in plan.layout.sets.iter().zip(&plan.layout.offsets) {
+                for (set, &offset) in layout.sets.iter().zip(&layout.offsets) {
                     for (v, lane) in (offset..offset + VERTICES).enumerate() {
                         set.fill(chain, |s| sign[s][v], lane % N, &mut groups[lane / N]);
                     }
                 }
             }
-            let mut nominal = ToolPose {
-                r: [[0.0; 3]; 3],
-                p: [0.0; 3],
-            };
-            for (g, (dev, copies)) in dev.iter_mut().zip(&groups).enumerate() {
-                let actual = frame_tool_pose::<N, V>(copies, &motions);
-                if g == 0 {
-                    nominal = lane_pose(&actual, 0);
-                }
-                *dev = pose_deviation(&actual, &nominal, &base);
-            }
-            let sets = plan
-                .layout
-                .sets
-                .iter()
-                .zip(&plan.layout.offsets)
-                .map(|(set, &offset)| (offset, set.vertices(plan.layout.measure)));
-            combine(plan.layout.measure, sets, &dev, &mut out);
-            self.poses.values(&out);
+            deviations(&mut dev, &chain.base.r, |g| {
+                frame_tool_pose::<N, V>(&groups[g], &motions)
+            });
+            layout.combine(&layout.offsets, &dev, &mut out);
+            poses.values(&out);
         }
     }
 }
@@ -274,7 +241,7 @@ mod tests {
     use crate::kinematics::frames::testing::chain_and_pose;
     use crate::measures::Distribution;
     use crate::measures::nonlinear::nonlinear_scalar;
-    use crate::measures::nonlinear::tests::Poses;
+    use crate::measures::nonlinear::tests::{Poses, random_sets};
     use rand::{Rng, SeedableRng};
     use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -291,20 +258,7 @@ mod tests {
             seed in 0u64..1_000_000,
         ) {
             let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
-            let s = source_count(&chain);
-            let sets: Vec<Vec<f64>> = (0..rng.random_range(1..=3))
-                .map(|k| {
-                    (0..s)
-                        .map(|_| {
-                            if rng.random_bool(0.3) {
-                                0.0
-                            } else {
-                                1e-4 * rng.random_range(0.1..2.0) * (k + 1) as f64
-                            }
-                        })
-                        .collect()
-                })
-                .collect();
+            let sets = random_sets(&mut rng, source_count(&chain));
             let set_refs: Vec<&[f64]> = sets.iter().map(Vec::as_slice).collect();
             let scale = rng.random_range(0.2..1.5);
             let qs: Vec<Vec<f64>> = vec![q.clone(), q.iter().map(|x| x * scale).collect()];

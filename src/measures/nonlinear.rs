@@ -28,12 +28,12 @@ use crate::error_model::Robot;
 use crate::error_model::lanes::as_built_lane;
 use crate::error_model::source_count;
 use crate::kinematics::lanes::dh::{
-    Copies, LaneLink, LaneTool, LinkLanes, PoseLink, ToolPose, lane_pose, pose_deviation,
+    Copies, LaneLink, LanePose, LaneTool, LinkLanes, PoseLink, lane_pose, pose_deviation,
     pose_links_into, tool_pose, tool_pose_of,
 };
 use crate::kinematics::lanes::{Isa, LaneKernel, Simd};
 use crate::kinematics::{Chain, Convention, JointKind};
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, Matrix3};
 
 /// One pose handed to [`Nonlinear::run`]: its joint values and the position and orientation rows
 /// (3 × S each) of its parameter Jacobian, whose signs the worst-case measure reads.
@@ -181,11 +181,6 @@ impl SetTable {
         }
     }
 
-    /// Vertices (lanes) of this set under `measure`.
-    fn vertices(&self, measure: Measure) -> usize {
-        vertex_count(measure, self.varied.len())
-    }
-
     /// Sets lane `lane` of `links` and `tool` to the chain perturbed by `σₛ hₛ`, where
     /// `slot(s)` is the index ([`slot`]) of `σₛ`, which must be 0 wherever `hₛ = 0`.
     #[inline]
@@ -291,30 +286,55 @@ pub(super) struct SetLanes<T> {
     pub sets: Vec<T>,
     /// The first lane of each set's vertices.
     pub offsets: Vec<usize>,
+    /// The vertices of each set under the measure.
+    pub vertices: Vec<usize>,
     /// Lanes in all.
     pub lanes: usize,
 }
 
 impl<T> SetLanes<T> {
     /// The tolerance vectors `sets` under `settings`, each tabulated by `table` from its
-    /// amplitudes ([`amplitudes`]) and taking `vertices(table)` lanes.
-    pub fn new(
-        settings: &Settings,
-        sets: &[&[f64]],
-        table: impl Fn(Vec<f64>) -> T,
-        vertices: impl Fn(&T, Measure) -> usize,
-    ) -> Self {
-        let sets: Vec<T> = sets
+    /// amplitudes ([`amplitudes`]).
+    pub fn new(settings: &Settings, sets: &[&[f64]], table: impl Fn(Vec<f64>) -> T) -> Self {
+        let measure = settings.measure;
+        let (sets, vertices): (Vec<T>, Vec<usize>) = sets
             .iter()
-            .map(|t| table(amplitudes(settings, t)))
-            .collect();
-        let (offsets, lanes) = lane_offsets(sets.iter().map(|s| vertices(s, settings.measure)));
+            .map(|t| {
+                let h = amplitudes(settings, t);
+                let varied = h.iter().filter(|&&h| h > 0.0).count();
+                (table(h), vertex_count(measure, varied))
+            })
+            .unzip();
+        let (offsets, lanes) = lane_offsets(vertices.iter().copied());
         SetLanes {
-            measure: settings.measure,
+            measure,
             sets,
             offsets,
+            vertices,
             lanes,
         }
+    }
+
+    /// Each set with its first lane and its vertices under the measure.
+    pub fn placed(&self) -> impl Iterator<Item = (&T, usize, usize)> {
+        let lanes = self.offsets.iter().zip(&self.vertices);
+        self.sets
+            .iter()
+            .zip(lanes)
+            .map(|(set, (&o, &v))| (set, o, v))
+    }
+
+    /// The values of every set from the deviations of every lane ([`combine`]), each set's
+    /// first lane at `offsets`.
+    #[inline(always)]
+    pub fn combine<const N: usize>(
+        &self,
+        offsets: &[usize],
+        dev: &[[[f64; N]; 6]],
+        out: &mut [(f64, f64)],
+    ) {
+        let sets = offsets.iter().copied().zip(self.vertices.iter().copied());
+        combine(self.measure, sets, dev, out);
     }
 }
 
@@ -329,12 +349,7 @@ impl<'a> Nonlinear<'a> {
     /// does not vary).
     pub fn new(settings: &Settings, chain: &'a Chain, sets: &[&[f64]]) -> Self {
         debug_assert!(sets.iter().all(|t| t.len() == source_count(chain.dof())));
-        let layout = SetLanes::new(
-            settings,
-            sets,
-            |h| SetTable::new(chain, h),
-            SetTable::vertices,
-        );
+        let layout = SetLanes::new(settings, sets, |h| SetTable::new(chain, h));
         Nonlinear { chain, layout }
     }
 
@@ -353,6 +368,73 @@ impl<'a> Nonlinear<'a> {
     /// [`Self::run`] with lanes `isa` (which must be supported); every choice gives the same bits.
     pub fn run_on(&self, isa: Isa, poses: &mut dyn PoseStream) {
         isa.run(Run { plan: self, poses })
+    }
+
+    /// The paper and rss measures, whose lanes are filled once.
+    #[inline(always)]
+    fn run_fixed<const MODIFIED: bool, const N: usize, V: Simd<N>>(
+        &self,
+        poses: &mut dyn PoseStream,
+    ) {
+        let chain = self.chain;
+        let n = chain.dof();
+        let groups = self.layout.lanes.div_ceil(N);
+        let mut links = vec![LaneLink::<N>::default(); groups * n];
+        let mut tools = vec![[[0.0; N]; 3]; groups];
+        self.fill_fixed(&mut links, &mut tools);
+        let mut pose = vec![PoseLink::default(); n];
+        let mut dev = vec![[[0.0; N]; 6]; groups];
+        let mut out = vec![(0.0, 0.0); self.layout.sets.len()];
+        while let Some(input) = poses.next_pose() {
+            pose_links_into(chain, input.q, &mut pose);
+            deviations(&mut dev, &chain.base.r, |g| {
+                tool_pose::<MODIFIED, N, V>(&links[g * n..(g + 1) * n], &tools[g], &pose)
+            });
+            self.layout.combine(&self.layout.offsets, &dev, &mut out);
+            poses.values(&out);
+        }
+    }
+
+    /// The worst case: group 0 the nominal chain, then each set's vertices, made in the kernel
+    /// from the pose's signs ([`Signed`]).
+    #[inline(always)]
+    fn run_worst<const MODIFIED: bool, const N: usize, V: Simd<N>>(
+        &self,
+        poses: &mut dyn PoseStream,
+    ) {
+        let chain = self.chain;
+        let n = chain.dof();
+        let per_set = worst_stride::<N>() / N;
+        let groups = 1 + self.layout.sets.len() * per_set;
+        let offsets = worst_offsets::<N>(self.layout.sets.len());
+        let exact = vec![0.0; source_count(n)];
+        let mut nominal_links = vec![LaneLink::<N>::default(); n];
+        let mut nominal_tool = [[0.0; N]; 3];
+        for lane in 0..N {
+            as_built_lane(chain, &exact, lane, &mut nominal_links, &mut nominal_tool);
+        }
+        let mut pose = vec![PoseLink::default(); n];
+        let mut sign = vec![[0.0; SIGNED_LANES]; source_count(n)];
+        let mut dev = vec![[[0.0; N]; 6]; groups];
+        let mut out = vec![(0.0, 0.0); self.layout.sets.len()];
+        let base = chain.base.r;
+        while let Some(input) = poses.next_pose() {
+            pose_links_into(chain, input.q, &mut pose);
+            Nonlinear::signs(&input, &mut sign);
+            let actual = tool_pose::<MODIFIED, N, V>(&nominal_links, &nominal_tool, &pose);
+            let nominal = lane_pose(&actual, 0);
+            for (g, dev) in dev.iter_mut().enumerate().skip(1) {
+                let copies = Signed {
+                    set: &self.layout.sets[(g - 1) / per_set],
+                    sign: &sign,
+                    start: (g - 1) % per_set * N,
+                };
+                let actual = tool_pose_of::<MODIFIED, N, V, _>(&copies, &pose);
+                *dev = pose_deviation(&actual, &nominal, &base);
+            }
+            self.layout.combine(&offsets, &dev, &mut out);
+            poses.values(&out);
+        }
     }
 
     /// The sign of source `s` in vertex `v` of `set` under the paper or rss measure, whose
@@ -380,8 +462,8 @@ impl<'a> Nonlinear<'a> {
             let l = &mut links[g * n..(g + 1) * n];
             as_built_lane(self.chain, &exact, lane % N, l, &mut tools[g]);
         }
-        for (set, &offset) in self.layout.sets.iter().zip(&self.layout.offsets) {
-            for v in 0..set.vertices(self.layout.measure) {
+        for (set, offset, vertices) in self.layout.placed() {
+            for v in 0..vertices {
                 let (lane, g) = (offset + v, (offset + v) / N);
                 let l = &mut links[g * n..(g + 1) * n];
                 set.fill(
@@ -412,30 +494,13 @@ impl<'a> Nonlinear<'a> {
             }
         }
     }
-
-    /// The values of every set from the deviations of every lane ([`combine`]); `offsets` is
-    /// the first lane of each set.
-    fn combine<const N: usize>(
-        &self,
-        offsets: &[usize],
-        dev: &[[[f64; N]; 6]],
-        out: &mut [(f64, f64)],
-    ) {
-        let sets = self
-            .layout
-            .sets
-            .iter()
-            .zip(offsets)
-            .map(|(set, &offset)| (offset, set.vertices(self.layout.measure)));
-        combine(self.layout.measure, sets, dev, out);
-    }
 }
 
 /// The values of `measure` for every set from the deviations of every lane (rows 0-2 position,
 /// 3-5 rotation vector, base frame): `sets` gives each set's first lane and its number of
 /// vertices, in the order of the measure's vertices (paper: `+t`, `−t`; worst case: per axis the
 /// vertex and its mirror; rss: per varied source `+σ`, `−σ`).
-pub(super) fn combine<const N: usize>(
+fn combine<const N: usize>(
     measure: Measure,
     sets: impl Iterator<Item = (usize, usize)>,
     dev: &[[[f64; N]; 6]],
@@ -445,27 +510,12 @@ pub(super) fn combine<const N: usize>(
     for ((offset, vertices), out) in sets.zip(out.iter_mut()) {
         *out = match measure {
             Measure::Paper => {
-                let norm = |rows: std::ops::Range<usize>| {
-                    rows.map(|r| {
-                        let v = at(offset, r).abs().max(at(offset + 1, r).abs());
-                        v * v
-                    })
-                    .sum::<f64>()
-                    .sqrt()
-                };
-                (norm(0..3), norm(3..6))
+                let lane = |_| offset;
+                (pair_norm(dev, 0..3, lane), pair_norm(dev, 3..6, lane))
             }
             Measure::WorstCase => {
-                let norm = |rows: std::ops::Range<usize>| {
-                    rows.map(|a| {
-                        let lane = offset + 2 * a;
-                        let v = at(lane, a).abs().max(at(lane + 1, a).abs());
-                        v * v
-                    })
-                    .sum::<f64>()
-                    .sqrt()
-                };
-                (norm(0..3), norm(3..6))
+                let lane = |a| offset + 2 * a;
+                (pair_norm(dev, 0..3, lane), pair_norm(dev, 3..6, lane))
             }
             Measure::Rss => {
                 let (mut p2, mut o2) = (0.0, 0.0);
@@ -482,6 +532,23 @@ pub(super) fn combine<const N: usize>(
     }
 }
 
+/// `√Σᵣ max(|dev(lane(r), r)|, |dev(lane(r) + 1, r)|)²` over `rows`: a vertex and its mirror
+/// per row.
+#[inline(always)]
+fn pair_norm<const N: usize>(
+    dev: &[[[f64; N]; 6]],
+    rows: std::ops::Range<usize>,
+    lane: impl Fn(usize) -> usize,
+) -> f64 {
+    let at = |lane: usize, row: usize| dev[lane / N][row][lane % N];
+    rows.map(|r| {
+        let v = at(lane(r), r).abs().max(at(lane(r) + 1, r).abs());
+        v * v
+    })
+    .sum::<f64>()
+    .sqrt()
+}
+
 /// Per source the amplitude of a measure's vertices for tolerances `t`: the tolerance, or under
 /// rss its standard deviation.
 fn amplitudes(settings: &Settings, t: &[f64]) -> Vec<f64> {
@@ -492,7 +559,7 @@ fn amplitudes(settings: &Settings, t: &[f64]) -> Vec<f64> {
 }
 
 /// The vertices of a set with `varied` varying sources under `measure`.
-pub(super) fn vertex_count(measure: Measure, varied: usize) -> usize {
+fn vertex_count(measure: Measure, varied: usize) -> usize {
     match measure {
         Measure::Paper => 2,
         Measure::WorstCase => VERTICES,
@@ -525,97 +592,53 @@ fn lane_offsets(counts: impl Iterator<Item = usize>) -> (Vec<usize>, usize) {
     (offsets, lanes)
 }
 
-/// [`Nonlinear::run`] as a lane kernel.
-struct Run<'p, 's> {
-    plan: &'p Nonlinear<'p>,
-    poses: &'s mut dyn PoseStream,
+/// A plan evaluated in lanes: [`Run`] compiles its [`LanePlan::run_lanes`] with the lanes of
+/// the processor.
+pub(super) trait LanePlan {
+    /// Evaluates every pose of `poses` with `N` lanes of type `V`.
+    fn run_lanes<const N: usize, V: Simd<N>>(&self, poses: &mut dyn PoseStream);
 }
 
-impl LaneKernel for Run<'_, '_> {
+impl LanePlan for Nonlinear<'_> {
+    #[inline(always)]
+    fn run_lanes<const N: usize, V: Simd<N>>(&self, poses: &mut dyn PoseStream) {
+        match (self.chain.convention, self.layout.measure) {
+            (Convention::Modified, Measure::WorstCase) => self.run_worst::<true, N, V>(poses),
+            (Convention::Standard, Measure::WorstCase) => self.run_worst::<false, N, V>(poses),
+            (Convention::Modified, _) => self.run_fixed::<true, N, V>(poses),
+            (Convention::Standard, _) => self.run_fixed::<false, N, V>(poses),
+        }
+    }
+}
+
+/// A [`LanePlan`] and its poses as a lane kernel.
+pub(super) struct Run<'p, 's, P> {
+    pub plan: &'p P,
+    pub poses: &'s mut dyn PoseStream,
+}
+
+impl<P: LanePlan> LaneKernel for Run<'_, '_, P> {
     type Output = ();
 
     #[inline(always)]
     fn run<const N: usize, V: Simd<N>>(self) {
-        match (self.plan.chain.convention, self.plan.layout.measure) {
-            (Convention::Modified, Measure::WorstCase) => self.run_worst::<true, N, V>(),
-            (Convention::Standard, Measure::WorstCase) => self.run_worst::<false, N, V>(),
-            (Convention::Modified, _) => self.run_fixed::<true, N, V>(),
-            (Convention::Standard, _) => self.run_fixed::<false, N, V>(),
-        }
+        self.plan.run_lanes::<N, V>(self.poses)
     }
 }
 
-impl Run<'_, '_> {
-    /// The paper and rss measures, whose lanes are filled once.
-    #[inline(always)]
-    fn run_fixed<const MODIFIED: bool, const N: usize, V: Simd<N>>(self) {
-        let plan = self.plan;
-        let chain = plan.chain;
-        let n = chain.dof();
-        let groups = plan.layout.lanes.div_ceil(N);
-        let mut links = vec![LaneLink::<N>::default(); groups * n];
-        let mut tools = vec![[[0.0; N]; 3]; groups];
-        plan.fill_fixed(&mut links, &mut tools);
-        let mut pose = vec![PoseLink::default(); n];
-        let mut dev = vec![[[0.0; N]; 6]; groups];
-        let mut out = vec![(0.0, 0.0); plan.layout.sets.len()];
-        let base = chain.base.r;
-        while let Some(input) = self.poses.next_pose() {
-            pose_links_into(chain, input.q, &mut pose);
-            let mut nominal = ToolPose {
-                r: [[0.0; 3]; 3],
-                p: [0.0; 3],
-            };
-            for (g, (dev, tool)) in dev.iter_mut().zip(&tools).enumerate() {
-                let actual = tool_pose::<MODIFIED, N, V>(&links[g * n..(g + 1) * n], tool, &pose);
-                if g == 0 {
-                    nominal = lane_pose(&actual, 0);
-                }
-                *dev = pose_deviation(&actual, &nominal, &base);
-            }
-            plan.combine(&plan.layout.offsets, &dev, &mut out);
-            self.poses.values(&out);
-        }
-    }
-
-    /// The worst case: group 0 the nominal chain, then each set's vertices, made in the kernel
-    /// from the pose's signs ([`Signed`]).
-    #[inline(always)]
-    fn run_worst<const MODIFIED: bool, const N: usize, V: Simd<N>>(self) {
-        let plan = self.plan;
-        let chain = plan.chain;
-        let n = chain.dof();
-        let per_set = worst_stride::<N>() / N;
-        let groups = 1 + plan.layout.sets.len() * per_set;
-        let offsets = worst_offsets::<N>(plan.layout.sets.len());
-        let exact = vec![0.0; source_count(n)];
-        let mut nominal_links = vec![LaneLink::<N>::default(); n];
-        let mut nominal_tool = [[0.0; N]; 3];
-        for lane in 0..N {
-            as_built_lane(chain, &exact, lane, &mut nominal_links, &mut nominal_tool);
-        }
-        let mut pose = vec![PoseLink::default(); n];
-        let mut sign = vec![[0.0; SIGNED_LANES]; source_count(n)];
-        let mut dev = vec![[[0.0; N]; 6]; groups];
-        let mut out = vec![(0.0, 0.0); plan.layout.sets.len()];
-        let base = chain.base.r;
-        while let Some(input) = self.poses.next_pose() {
-            pose_links_into(chain, input.q, &mut pose);
-            Nonlinear::signs(&input, &mut sign);
-            let actual = tool_pose::<MODIFIED, N, V>(&nominal_links, &nominal_tool, &pose);
-            let nominal = lane_pose(&actual, 0);
-            for (g, dev) in dev.iter_mut().enumerate().skip(1) {
-                let copies = Signed {
-                    set: &plan.layout.sets[(g - 1) / per_set],
-                    sign: &sign,
-                    start: (g - 1) % per_set * N,
-                };
-                let actual = tool_pose_of::<MODIFIED, N, V, _>(&copies, &pose);
-                *dev = pose_deviation(&actual, &nominal, &base);
-            }
-            plan.combine(&offsets, &dev, &mut out);
-            self.poses.values(&out);
-        }
+/// Every group's deviations (`dev[g]`) from the nominal chain, lane 0 of group 0, at one pose:
+/// `pose(g)` is the tool pose of group `g`'s lanes.
+#[inline(always)]
+pub(super) fn deviations<const N: usize, V: Simd<N>>(
+    dev: &mut [[[f64; N]; 6]],
+    base: &Matrix3<f64>,
+    mut pose: impl FnMut(usize) -> LanePose<V>,
+) {
+    let mut nominal = None;
+    for (g, dev) in dev.iter_mut().enumerate() {
+        let actual = pose(g);
+        let nominal = nominal.get_or_insert_with(|| lane_pose(&actual, 0));
+        *dev = pose_deviation(&actual, &*nominal, base);
     }
 }
 
@@ -817,10 +840,12 @@ pub(super) mod tests {
         }
     }
 
-    /// Tolerance sets of a random chain: some sources exact, lengths to 0.1 mm and angles to
-    /// 0.1 mrad, scaled per set.
-    fn random_sets(rng: &mut Xoshiro256PlusPlus, chain: &Chain) -> Vec<Vec<f64>> {
-        let s = source_count(chain.dof());
+    /// Tolerance sets of `s` sources: some exact, lengths to 0.1 mm and angles to 0.1 mrad,
+    /// scaled per set.
+    pub(in crate::measures) fn random_sets(
+        rng: &mut Xoshiro256PlusPlus,
+        s: usize,
+    ) -> Vec<Vec<f64>> {
         (0..rng.random_range(1..=3))
             .map(|k| {
                 (0..s)
@@ -847,7 +872,7 @@ pub(super) mod tests {
         let isas = Isa::vector_or_skip();
         for case in 0..60 {
             let chain = random_chain(&mut rng);
-            let sets = random_sets(&mut rng, &chain);
+            let sets = random_sets(&mut rng, source_count(chain.dof()));
             let set_refs: Vec<&[f64]> = sets.iter().map(|t| t.as_slice()).collect();
             let qs: Vec<Vec<f64>> = (0..rng.random_range(1..=5))
                 .map(|_| {

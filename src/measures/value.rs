@@ -385,17 +385,22 @@ mod tests {
     use rand::{Rng, SeedableRng};
     use rand_xoshiro::Xoshiro256PlusPlus;
 
+    /// A Jacobian entry or tolerance over eleven orders of magnitude, zeros of both signs among
+    /// them.
+    fn value(rng: &mut Xoshiro256PlusPlus) -> f64 {
+        match rng.random_range(0..6) {
+            0 => 0.0,
+            1 => -0.0,
+            _ => rng.random_range(-2.0..2.0) * 10f64.powi(rng.random_range(-8..3)),
+        }
+    }
+
     /// The three-row form gives the row-by-row bits, signed zeros and every measure included.
     #[test]
     fn three_rows_side_by_side_give_the_row_by_row_bits() {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
         for case in 0..500 {
             let s = rng.random_range(1..40);
-            let value = |rng: &mut Xoshiro256PlusPlus| match rng.random_range(0..6) {
-                0 => 0.0,
-                1 => -0.0,
-                _ => rng.random_range(-2.0..2.0) * 10f64.powi(rng.random_range(-8..3)),
-            };
             let rows = DMatrix::from_fn(3, s, |_, _| value(&mut rng));
             let t: Vec<f64> = (0..s).map(|_| value(&mut rng).abs()).collect();
             for measure in [Measure::Paper, Measure::WorstCase, Measure::Rss] {
@@ -422,11 +427,6 @@ mod tests {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(12);
         for case in 0..300usize {
             let s = rng.random_range(1..40);
-            let value = |rng: &mut Xoshiro256PlusPlus| match rng.random_range(0..6) {
-                0 => 0.0,
-                1 => -0.0,
-                _ => rng.random_range(-2.0..2.0) * 10f64.powi(rng.random_range(-8..3)),
-            };
             let position = DMatrix::from_fn(3, s, |_, _| value(&mut rng));
             let orientation = DMatrix::from_fn(3, s, |_, _| value(&mut rng));
             let t: Vec<f64> = (0..s).map(|_| value(&mut rng).abs()).collect();

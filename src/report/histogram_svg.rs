@@ -1,16 +1,15 @@
 //! A hand-written SVG histogram of the Monte Carlo position error.
 
-use super::svg::{label, nice_step, open};
+use super::svg::{Canvas, label, nice_step, open};
 use crate::units::LengthUnit;
 use crate::verify::MonteCarloReport;
 use std::fmt::Write;
 
-const WIDTH: f64 = 760.0;
-const HEIGHT: f64 = 440.0;
-const LEFT: f64 = 70.0;
-const RIGHT: f64 = 20.0;
-const TOP: f64 = 40.0;
-const BOTTOM: f64 = 60.0;
+const CANVAS: Canvas = Canvas {
+    width: 760.0,
+    height: 440.0,
+    margins: [70.0, 20.0, 40.0, 60.0],
+};
 
 /// The histogram of the overall position error as an SVG document: bars, axes with ticks and
 /// labels in `units`, vertical lines for `target` (m) and for the linear worst-case bound and RSS
@@ -35,16 +34,16 @@ pub fn histogram_svg(report: &MonteCarloReport, target: Option<f64>, units: Leng
     let peak = h.counts.iter().copied().max().unwrap_or(0).max(1) as f64;
     let y_step = nice_step(peak, 5).max(1.0);
     let y_max = (peak / y_step).ceil() * y_step;
-    let (pw, ph) = (WIDTH - LEFT - RIGHT, HEIGHT - TOP - BOTTOM);
-    let sx = |x: f64| LEFT + x / x_max * pw;
-    let sy = |y: f64| TOP + ph - y / y_max * ph;
+    let (width, height, left, top, pw, ph) = CANVAS.layout();
+    let sx = |x: f64| left + x / x_max * pw;
+    let sy = |y: f64| top + ph - y / y_max * ph;
 
     let title = format!(
         "Tool position error: {} robots × {} poses",
         report.samples,
         report.poses.len()
     );
-    let mut s = open(WIDTH, HEIGHT, &title, 22.0, 14);
+    let mut s = open(width, height, &title, 22.0, 14);
     // Bars.
     let bw = u(h.bin_width);
     for (i, &c) in h.counts.iter().enumerate() {
@@ -57,15 +56,15 @@ pub fn histogram_svg(report: &MonteCarloReport, target: Option<f64>, units: Leng
             s,
             r##"<rect x="{x0:.2}" y="{y:.2}" width="{:.2}" height="{:.2}" fill="#9ab8d8" stroke="#4a6f96" stroke-width="0.5"/>"##,
             (x1 - x0).max(0.5),
-            TOP + ph - y
+            top + ph - y
         );
     }
     // Axes, ticks, labels.
     let _ = writeln!(
         s,
-        r#"<path d="M{LEFT},{TOP} V{} H{}" fill="none" stroke="black"/>"#,
-        TOP + ph,
-        LEFT + pw
+        r#"<path d="M{left},{top} V{} H{}" fill="none" stroke="black"/>"#,
+        top + ph,
+        left + pw
     );
     let mut x = 0.0;
     while x <= x_max * (1.0 + 1e-9) {
@@ -73,9 +72,9 @@ pub fn histogram_svg(report: &MonteCarloReport, target: Option<f64>, units: Leng
         let _ = writeln!(
             s,
             r#"<line x1="{px:.2}" y1="{}" x2="{px:.2}" y2="{}" stroke="black"/><text x="{px:.2}" y="{}" text-anchor="middle">{}</text>"#,
-            TOP + ph,
-            TOP + ph + 5.0,
-            TOP + ph + 18.0,
+            top + ph,
+            top + ph + 5.0,
+            top + ph + 18.0,
             label(x, x_step)
         );
         x += x_step;
@@ -85,9 +84,9 @@ pub fn histogram_svg(report: &MonteCarloReport, target: Option<f64>, units: Leng
         let py = sy(y);
         let _ = writeln!(
             s,
-            r#"<line x1="{}" y1="{py:.2}" x2="{LEFT}" y2="{py:.2}" stroke="black"/><text x="{}" y="{:.2}" text-anchor="end">{}</text>"#,
-            LEFT - 5.0,
-            LEFT - 8.0,
+            r#"<line x1="{}" y1="{py:.2}" x2="{left}" y2="{py:.2}" stroke="black"/><text x="{}" y="{:.2}" text-anchor="end">{}</text>"#,
+            left - 5.0,
+            left - 8.0,
             py + 4.0,
             y
         );
@@ -96,14 +95,14 @@ pub fn histogram_svg(report: &MonteCarloReport, target: Option<f64>, units: Leng
     let _ = writeln!(
         s,
         r#"<text x="{}" y="{}" text-anchor="middle">position error ({units})</text>"#,
-        LEFT + pw / 2.0,
-        HEIGHT - 18.0
+        left + pw / 2.0,
+        height - 18.0
     );
     let _ = writeln!(
         s,
         r#"<text x="16" y="{}" text-anchor="middle" transform="rotate(-90 16 {})">(robot, pose) pairs per bin</text>"#,
-        TOP + ph / 2.0,
-        TOP + ph / 2.0
+        top + ph / 2.0,
+        top + ph / 2.0
     );
     // Vertical lines and the legend.
     let mut lines = vec![
@@ -122,21 +121,21 @@ pub fn histogram_svg(report: &MonteCarloReport, target: Option<f64>, units: Leng
         let px = sx(u(value));
         let _ = writeln!(
             s,
-            r#"<line x1="{px:.2}" y1="{TOP}" x2="{px:.2}" y2="{}" stroke="{colour}" stroke-width="1.5" stroke-dasharray="{dash}"/>"#,
-            TOP + ph
+            r#"<line x1="{px:.2}" y1="{top}" x2="{px:.2}" y2="{}" stroke="{colour}" stroke-width="1.5" stroke-dasharray="{dash}"/>"#,
+            top + ph
         );
     }
     // The legend sits on a white box so the lines it names don't cross its text.
-    let legend_x = LEFT + pw - 190.0;
+    let legend_x = left + pw - 190.0;
     let _ = writeln!(
         s,
         r##"<rect x="{}" y="{}" width="188" height="{}" fill="white" fill-opacity="0.9" stroke="#999999"/>"##,
         legend_x - 8.0,
-        TOP + 2.0,
+        top + 2.0,
         18.0 * lines.len() as f64 + 6.0
     );
     for (k, (name, value, colour, dash)) in lines.into_iter().enumerate() {
-        let ly = TOP + 14.0 + 18.0 * k as f64;
+        let ly = top + 14.0 + 18.0 * k as f64;
         let _ = writeln!(
             s,
             r#"<line x1="{legend_x}" y1="{ly}" x2="{}" y2="{ly}" stroke="{colour}" stroke-width="1.5" stroke-dasharray="{dash}"/><text x="{}" y="{}">{name} {} {units}</text>"#,
@@ -150,8 +149,8 @@ pub fn histogram_svg(report: &MonteCarloReport, target: Option<f64>, units: Leng
         let _ = writeln!(
             s,
             r#"<text x="{}" y="{}" text-anchor="end">{} beyond the last bar</text>"#,
-            LEFT + pw,
-            TOP + ph - 6.0,
+            left + pw,
+            top + ph - 6.0,
             h.overflow
         );
     }

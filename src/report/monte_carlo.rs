@@ -47,29 +47,30 @@ pub fn write_table(report: &MonteCarloReport, units: DisplayUnits, out: &mut dyn
         report.seed
     );
     type Pick = fn(&ErrorStats) -> f64;
-    /// One of the two tables: what it shows and where its numbers live.
-    struct Quantity<'r> {
-        title: &'static str,
-        dim: Dimension,
-        pick: fn(&PoseReport) -> &ErrorStats,
-        overall: &'r ErrorStats,
-        linear: fn(&LinearPrediction) -> (f64, f64),
-    }
-    let quantities = [
-        Quantity {
-            title: "position",
-            dim: Dimension::Length,
-            pick: |p| &p.position,
-            overall: &report.position,
-            linear: |l| (l.position_worst_case, l.position_rss),
-        },
-        Quantity {
-            title: "orientation",
-            dim: Dimension::Angle,
-            pick: |p| &p.orientation,
-            overall: &report.orientation,
-            linear: |l| (l.orientation_worst_case, l.orientation_rss),
-        },
+    /// One of the two tables: its title and dimension, its statistics per pose and over all
+    /// poses, and its linear predictions (worst case, RSS).
+    type Quantity<'r> = (
+        &'static str,
+        Dimension,
+        fn(&PoseReport) -> &ErrorStats,
+        &'r ErrorStats,
+        fn(&LinearPrediction) -> (f64, f64),
+    );
+    let quantities: [Quantity; 2] = [
+        (
+            "position",
+            Dimension::Length,
+            |p| &p.position,
+            &report.position,
+            |l| (l.position_worst_case, l.position_rss),
+        ),
+        (
+            "orientation",
+            Dimension::Angle,
+            |p| &p.orientation,
+            &report.orientation,
+            |l| (l.orientation_worst_case, l.orientation_rss),
+        ),
     ];
     let columns: [(&str, Pick); 6] = [
         ("max", |s| s.max),
@@ -86,14 +87,7 @@ pub fn write_table(report: &MonteCarloReport, units: DisplayUnits, out: &mut dyn
         .chain([9])
         .max()
         .unwrap_or(9);
-    for Quantity {
-        title,
-        dim,
-        pick,
-        overall,
-        linear,
-    } in quantities
-    {
+    for (title, dim, pick, overall, linear) in quantities {
         let conv = |x: f64| sig(units.from_si(dim, x));
         let _ = writeln!(out, "\n{title} error ({})", units.symbol(dim));
         let _ = write!(out, "{:<name_width$}", "pose");

@@ -4,17 +4,16 @@
 
 pub use super::svg::ticks;
 
-use super::svg::{label, open};
+use super::svg::{Canvas, label, open};
 use crate::allocate::ParetoPoint;
 use crate::units::LengthUnit;
 use std::fmt::Write;
 
-const WIDTH: f64 = 640.0;
-const HEIGHT: f64 = 420.0;
-const LEFT: f64 = 80.0;
-const RIGHT: f64 = 24.0;
-const TOP: f64 = 48.0;
-const BOTTOM: f64 = 64.0;
+const CANVAS: Canvas = Canvas {
+    width: 640.0,
+    height: 420.0,
+    margins: [80.0, 24.0, 48.0, 64.0],
+};
 
 /// The SVG document of `points` (targets in m), the target axis in `unit`.
 pub fn pareto_svg(points: &[ParetoPoint], unit: LengthUnit, title: &str) -> String {
@@ -53,11 +52,11 @@ pub fn pareto_svg(points: &[ParetoPoint], unit: LengthUnit, title: &str) -> Stri
     };
     let (x0, x1) = pad(x0, x1);
     let (y0, y1) = pad(y0.min(y1), y1);
-    let (pw, ph) = (WIDTH - LEFT - RIGHT, HEIGHT - TOP - BOTTOM);
-    let sx = |x: f64| LEFT + (x - x0) / (x1 - x0) * pw;
-    let sy = |y: f64| TOP + ph - (y - y0) / (y1 - y0) * ph;
+    let (width, height, left, top, pw, ph) = CANVAS.layout();
+    let sx = |x: f64| left + (x - x0) / (x1 - x0) * pw;
+    let sy = |y: f64| top + ph - (y - y0) / (y1 - y0) * ph;
 
-    let mut o = open(WIDTH, HEIGHT, title, 28.0, 16);
+    let mut o = open(width, height, title, 28.0, 16);
     // Grid, ticks and labels.
     let xt = ticks(x0, x1, 6);
     let xstep = if xt.len() > 1 { xt[1] - xt[0] } else { 1.0 };
@@ -65,19 +64,19 @@ pub fn pareto_svg(points: &[ParetoPoint], unit: LengthUnit, title: &str) -> Stri
         let px = sx(x);
         let _ = writeln!(
             o,
-            r##"<line x1="{px:.1}" y1="{TOP}" x2="{px:.1}" y2="{:.1}" stroke="#e5e5e5"/>"##,
-            TOP + ph
+            r##"<line x1="{px:.1}" y1="{top}" x2="{px:.1}" y2="{:.1}" stroke="#e5e5e5"/>"##,
+            top + ph
         );
         let _ = writeln!(
             o,
             r#"<line x1="{px:.1}" y1="{:.1}" x2="{px:.1}" y2="{:.1}" stroke="black"/>"#,
-            TOP + ph,
-            TOP + ph + 5.0
+            top + ph,
+            top + ph + 5.0
         );
         let _ = writeln!(
             o,
             r#"<text x="{px:.1}" y="{:.1}" text-anchor="middle">{}</text>"#,
-            TOP + ph + 19.0,
+            top + ph + 19.0,
             label(x, xstep)
         );
     }
@@ -87,37 +86,37 @@ pub fn pareto_svg(points: &[ParetoPoint], unit: LengthUnit, title: &str) -> Stri
         let py = sy(y);
         let _ = writeln!(
             o,
-            r##"<line x1="{LEFT}" y1="{py:.1}" x2="{:.1}" y2="{py:.1}" stroke="#e5e5e5"/>"##,
-            LEFT + pw
+            r##"<line x1="{left}" y1="{py:.1}" x2="{:.1}" y2="{py:.1}" stroke="#e5e5e5"/>"##,
+            left + pw
         );
         let _ = writeln!(
             o,
-            r#"<line x1="{:.1}" y1="{py:.1}" x2="{LEFT}" y2="{py:.1}" stroke="black"/>"#,
-            LEFT - 5.0
+            r#"<line x1="{:.1}" y1="{py:.1}" x2="{left}" y2="{py:.1}" stroke="black"/>"#,
+            left - 5.0
         );
         let _ = writeln!(
             o,
             r#"<text x="{:.1}" y="{:.1}" text-anchor="end">{}</text>"#,
-            LEFT - 8.0,
+            left - 8.0,
             py + 4.0,
             label(y, ystep)
         );
     }
     let _ = writeln!(
         o,
-        r#"<rect x="{LEFT}" y="{TOP}" width="{pw}" height="{ph}" fill="none" stroke="black"/>"#
+        r#"<rect x="{left}" y="{top}" width="{pw}" height="{ph}" fill="none" stroke="black"/>"#
     );
     let _ = writeln!(
         o,
         r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">position target ({})</text>"#,
-        LEFT + pw / 2.0,
-        HEIGHT - 18.0,
+        left + pw / 2.0,
+        height - 18.0,
         unit.symbol()
     );
     let _ = writeln!(
         o,
         r#"<text transform="translate(20 {:.1}) rotate(-90)" text-anchor="middle">total cost</text>"#,
-        TOP + ph / 2.0
+        top + ph / 2.0
     );
     // The curve.
     if solved.len() > 1 {
@@ -143,7 +142,7 @@ pub fn pareto_svg(points: &[ParetoPoint], unit: LengthUnit, title: &str) -> Stri
         );
     }
     for &x in &unsolved {
-        let (px, py) = (sx(x), TOP + ph - 6.0);
+        let (px, py) = (sx(x), top + ph - 6.0);
         let _ = writeln!(
             o,
             r##"<path d="M{:.1} {:.1} l8 8 m0 -8 l-8 8" stroke="#b22222" stroke-width="2"><title>{} {}: no solution</title></path>"##,
@@ -157,8 +156,8 @@ pub fn pareto_svg(points: &[ParetoPoint], unit: LengthUnit, title: &str) -> Stri
         let _ = writeln!(
             o,
             r##"<text x="{:.1}" y="{:.1}" text-anchor="end" fill="#b22222">× no solution</text>"##,
-            LEFT + pw - 6.0,
-            TOP + 16.0
+            left + pw - 6.0,
+            top + 16.0
         );
     }
     o.push_str("</svg>\n");

@@ -10,6 +10,24 @@ pub fn escape(s: &str) -> String {
         .replace('>', "&gt;")
 }
 
+/// A figure's size and the margins around its plot area (px).
+pub struct Canvas {
+    pub width: f64,
+    pub height: f64,
+    /// Left, right, top and bottom margins.
+    pub margins: [f64; 4],
+}
+
+impl Canvas {
+    /// `(width, height, left, top, plot width, plot height)`: the figure's size, the plot area's
+    /// top left corner and its size.
+    pub fn layout(&self) -> (f64, f64, f64, f64, f64, f64) {
+        let [left, right, top, bottom] = self.margins;
+        let (w, h) = (self.width, self.height);
+        (w, h, left, top, w - left - right, h - top - bottom)
+    }
+}
+
 /// The opening of a `width` × `height` plot on white, with `title` centred at height `y` in
 /// `size`-point type.
 pub fn open(width: f64, height: f64, title: &str, y: f64, size: u32) -> String {
