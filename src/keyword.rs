@@ -52,8 +52,18 @@ pub(crate) trait Keyword: Sized + Copy + PartialEq + 'static {
 }
 
 /// `keywords!(Measure "measure": Paper "paper", WorstCase "worst-case", Rss "rss")`: the
-/// [`Keyword`] table of an enum and its `FromStr` by it.
+/// [`Keyword`] table of an enum and its `FromStr` by it; `keywords!(display Group ...)` also
+/// displays each value as its word.
 macro_rules! keywords {
+    (display $ty:ident $what:literal: $($rest:tt)*) => {
+        $crate::keyword::keywords!($ty $what: $($rest)*);
+
+        impl std::fmt::Display for $ty {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str($crate::keyword::Keyword::word(*self))
+            }
+        }
+    };
     ($ty:ident $what:literal: $($variant:ident $word:literal),+ $(,)?) => {
         impl $crate::keyword::Keyword for $ty {
             const WHAT: &'static str = $what;

@@ -4,7 +4,7 @@
 //! round-trip formatting, so the problem holds exactly the numbers given.
 
 use crate::cost::CostModel;
-use crate::error_model::{Group, sources};
+use crate::error_model::{Group, Robot, sources};
 use crate::keyword::Keyword;
 use crate::kinematics::{Chain, Convention, Frame, JointKind, Link};
 use crate::measures::Measure;
@@ -405,6 +405,13 @@ pub(crate) fn dh_chain_and_pose(
             chain.tool = tool;
             (chain, q)
         })
+}
+
+/// Asserts that the parameter Jacobian of `robot` at `q` is the derivative of its as-built
+/// forward kinematics ([`Robot::as_built_fk`]), every column against central differences.
+pub fn assert_jacobian_is_the_derivative(robot: &Robot, q: &[f64]) {
+    let j = robot.parameter_jacobian(q);
+    assert_columns_are_central_differences(&j, &robot.fk(q), |delta| robot.as_built_fk(q, delta));
 }
 
 /// Asserts that every column of the parameter Jacobian `j` is the central difference (step

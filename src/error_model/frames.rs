@@ -31,7 +31,6 @@ use crate::kinematics::Frame;
 use crate::kinematics::frames::{FrameChain, Motion, axis_rotation, link_frames};
 use nalgebra::{Matrix6xX, Vector3};
 use serde::{Deserialize, Serialize};
-use std::fmt;
 
 /// Which quantity of a joint a source perturbs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -134,21 +133,12 @@ impl FrameGroup {
 
     /// The name used in files and reports.
     pub fn name(self) -> &'static str {
-        match self {
-            FrameGroup::Translation => "translation",
-            FrameGroup::Rotation => "rotation",
-            FrameGroup::Offset => "offset",
-            FrameGroup::Tool => "tool",
-            FrameGroup::Resolution => "resolution",
-        }
+        crate::keyword::Keyword::word(self)
     }
 }
 
-impl fmt::Display for FrameGroup {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
+crate::keyword::keywords!(display FrameGroup "group": Translation "translation",
+    Rotation "rotation", Offset "offset", Tool "tool", Resolution "resolution");
 
 /// One error source of a frame chain.
 #[derive(Clone, Debug, PartialEq)]
@@ -412,7 +402,7 @@ mod tests {
     use super::*;
     use crate::kinematics::frames::fk;
     use crate::kinematics::frames::testing::chain_and_pose;
-    use crate::test_support::assert_columns_are_central_differences;
+    use crate::test_support::assert_jacobian_is_the_derivative;
     use approx::assert_relative_eq;
     use proptest::prelude::*;
 
@@ -424,11 +414,7 @@ mod tests {
         /// tool) and poses.
         #[test]
         fn jacobian_matches_central_differences((chain, q) in chain_and_pose()) {
-            let j = parameter_jacobian(&chain, &q);
-            assert_columns_are_central_differences(&j, &fk(&chain, &q), |delta| {
-                let (built, q) = perturb(&chain, &q, delta);
-                fk(&built, &q)
-            });
+            assert_jacobian_is_the_derivative(&crate::error_model::Robot::Frames(chain), &q);
         }
 
         /// The offset and resolution columns are the geometric Jacobian's joint columns.

@@ -132,9 +132,9 @@ pub fn parameter_jacobian_into(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::error_model::{SourceKind, influence_matrix, perturb, sources};
+    use crate::error_model::{SourceKind, influence_matrix, sources};
     use crate::kinematics::fk;
-    use crate::test_support::assert_columns_are_central_differences;
+    use crate::test_support::assert_jacobian_is_the_derivative;
     use approx::assert_relative_eq;
     use proptest::prelude::*;
 
@@ -148,11 +148,7 @@ mod tests {
         /// chains (both conventions, revolute and prismatic joints, random base and tool) and poses.
         #[test]
         fn jacobian_matches_central_differences((chain, q) in chain_strategy()) {
-            let j = parameter_jacobian(&chain, &q);
-            assert_columns_are_central_differences(&j, &fk(&chain, &q), |delta| {
-                let (built, q) = perturb(&chain, &q, delta);
-                fk(&built, &q)
-            });
+            assert_jacobian_is_the_derivative(&crate::error_model::Robot::Dh(chain), &q);
         }
 
         /// The Jacobian equals the influence-matrix product of eq. (9), ∂T = ⁰Tᵢ · T*ₓ · ⁱTₙ, read

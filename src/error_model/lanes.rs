@@ -153,39 +153,113 @@ mod tests {
             .collect()
     }
 
-    /// The DH kernel on `copies` perturbed copies of a chain at one pose: every tool pose, error and
-    /// deviation, as bits.
-    struct DhKernel<'a> {
-        chain: &'a Chain,
+    /// A chain model whose as-built copies the lane kernels evaluate.
+    trait LaneChain {
+        /// Its sources.
+        fn sources(&self) -> usize;
+        /// The tool poses (base left out) of `group`'s copies at `q`, lanes past the group
+        /// exact.
+        fn group_pose<const N: usize, V: Simd<N>>(
+            &self,
+            q: &[f64],
+            group: &[Vec<f64>],
+        ) -> LanePose<V>;
+        /// The base, and the tool's rotation.
+        fn ends(&self) -> (Frame, Frame);
+        /// The forward kinematics of the copy shifted by `delta`.
+        fn fk_of(&self, q: &[f64], delta: &[f64]) -> Frame;
+    }
+
+    impl LaneChain for Chain {
+        fn sources(&self) -> usize {
+            source_count(self.dof())
+        }
+
+        #[inline(always)]
+        fn group_pose<const N: usize, V: Simd<N>>(
+            &self,
+            q: &[f64],
+            group: &[Vec<f64>],
+        ) -> LanePose<V> {
+            let mut pose = vec![PoseLink::default(); self.dof()];
+            pose_links_into(self, q, &mut pose);
+            let mut links = vec![LaneLink::<N>::default(); self.dof()];
+            let mut tool: LaneTool<N> = [[0.0; N]; 3];
+            let zero = vec![0.0; self.sources()];
+            for lane in 0..N {
+                let delta = group.get(lane).unwrap_or(&zero);
+                as_built_lane(self, delta, lane, &mut links, &mut tool);
+            }
+            match self.convention {
+                Convention::Modified => tool_pose::<true, N, V>(&links, &tool, &pose),
+                Convention::Standard => tool_pose::<false, N, V>(&links, &tool, &pose),
+            }
+        }
+
+        fn ends(&self) -> (Frame, Frame) {
+            (self.base, Frame::from_rotation(self.tool.r))
+        }
+
+        fn fk_of(&self, q: &[f64], delta: &[f64]) -> Frame {
+            let (built, q) = perturb(self, q, delta);
+            fk(&built, &q)
+        }
+    }
+
+    impl LaneChain for FrameChain {
+        fn sources(&self) -> usize {
+            frames::source_count(self)
+        }
+
+        #[inline(always)]
+        fn group_pose<const N: usize, V: Simd<N>>(
+            &self,
+            q: &[f64],
+            group: &[Vec<f64>],
+        ) -> LanePose<V> {
+            let mut motions = vec![PoseMotion::Fixed; self.joints.len()];
+            pose_motions_into(self, q, &mut motions);
+            let mut scratch = self.clone();
+            let mut copies = FrameLanes::<N>::new(self.joints.len());
+            let zero = vec![0.0; self.sources()];
+            for lane in 0..N {
+                let delta = group.get(lane).unwrap_or(&zero);
+                as_built_frame_lane(self, delta, &mut scratch, lane, &mut copies);
+            }
+            frame_tool_pose(&copies, &motions)
+        }
+
+        fn ends(&self) -> (Frame, Frame) {
+            (self.base, Frame::from_rotation(self.tool.r))
+        }
+
+        fn fk_of(&self, q: &[f64], delta: &[f64]) -> Frame {
+            let (built, q) = frames::perturb(self, q, delta);
+            frames_fk(&built, &q)
+        }
+    }
+
+    /// A lane kernel on `deltas` as-built copies of a chain at one pose: every tool pose, error
+    /// and deviation against copy 0 (the exact chain), as bits.
+    struct Kernel<'a, C> {
+        chain: &'a C,
         q: &'a [f64],
         deltas: &'a [Vec<f64>],
     }
 
-    impl LaneKernel for DhKernel<'_> {
+    impl<C: LaneChain> LaneKernel for Kernel<'_, C> {
         type Output = Vec<u64>;
 
         #[inline(always)]
         fn run<const N: usize, V: Simd<N>>(self) -> Vec<u64> {
-            let n = self.chain.dof();
-            let mut pose = vec![PoseLink::default(); n];
-            pose_links_into(self.chain, self.q, &mut pose);
             let mut out = Vec::new();
             let mut nominal = None;
+            let base = self.chain.ends().0.r;
             for group in self.deltas.chunks(N) {
-                let mut links = vec![LaneLink::<N>::default(); n];
-                let mut tool: LaneTool<N> = [[0.0; N]; 3];
-                for lane in 0..N {
-                    let zero = vec![0.0; self.deltas[0].len()];
-                    let delta = group.get(lane).unwrap_or(&zero);
-                    as_built_lane(self.chain, delta, lane, &mut links, &mut tool);
-                }
-                let actual: LanePose<V> = match self.chain.convention {
-                    Convention::Modified => tool_pose::<true, N, V>(&links, &tool, &pose),
-                    Convention::Standard => tool_pose::<false, N, V>(&links, &tool, &pose),
-                };
+                let actual: LanePose<V> = self.chain.group_pose(self.q, group);
                 let nominal = *nominal.get_or_insert(lane_pose(&actual, 0));
                 let (pos, ori) = pose_error(&actual, &nominal);
-                let dev = pose_deviation(&actual, &nominal, &self.chain.base.r);
+                let dev = pose_deviation(&actual, &nominal, &base);
                 for lane in 0..group.len() {
                     let t = lane_pose(&actual, lane);
                     out.extend(t.r.as_flattened().iter().chain(&t.p).map(|x| x.to_bits()));
@@ -198,13 +272,45 @@ mod tests {
         }
     }
 
+    /// `deltas` random copies (see [`random_delta`]) of `chain` at `q`: every lane type gives the
+    /// portable bits, and those equal the forward kinematics of the perturbed chain (T = base ·
+    /// T_lanes · tool rotation) to 1e-12, the errors and deviations too.
+    fn assert_kernel_matches_portable_and_fk<C: LaneChain>(
+        chain: &C,
+        q: &[f64],
+        deltas: &[Vec<f64>],
+        what: &str,
+    ) {
+        let kernel = || Kernel { chain, q, deltas };
+        let portable = Isa::Portable.run(kernel());
+        for isa in Isa::vector_or_skip() {
+            assert_eq!(isa.run(kernel()), portable, "{isa:?}, {what}");
+        }
+        let nominal = chain.fk_of(q, &vec![0.0; chain.sources()]);
+        let (base, tool) = chain.ends();
+        for (delta, bits) in deltas.iter().zip(portable.chunks_exact(20)) {
+            let x: Vec<f64> = bits.iter().map(|&b| f64::from_bits(b)).collect();
+            let r = Matrix3::from_fn(|i, k| x[3 * k + i]);
+            let p = Vector3::new(x[9], x[10], x[11]);
+            let got = base * Frame { r, p } * tool;
+            let expected = chain.fk_of(q, delta);
+            assert_relative_eq!(got.r, expected.r, epsilon = 1e-12);
+            assert_relative_eq!(got.p, expected.p, epsilon = 1e-12);
+            let dp = expected.p - nominal.p;
+            let rv = expected.rotation_error(&nominal);
+            assert_relative_eq!(x[12], dp.norm(), epsilon = 1e-12);
+            assert_relative_eq!(x[13], rv.norm(), epsilon = 1e-12);
+            assert_relative_eq!(Vector3::new(x[14], x[15], x[16]), dp, epsilon = 1e-12);
+            assert_relative_eq!(Vector3::new(x[17], x[18], x[19]), rv, epsilon = 1e-12);
+        }
+    }
+
     /// Over random chains, poses and perturbations, every lane type gives the portable bits for the
     /// tool poses, the errors and the deviations, and those equal the crate's forward kinematics of
     /// the perturbed chain: positions and rotation vectors to 1e-12, the error norms to 1e-12 too.
     #[test]
     fn dh_kernel_matches_portable_and_fk() {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
-        let isas = Isa::vector_or_skip();
         for case in 0..200 {
             let convention = if case % 2 == 0 {
                 Convention::Modified
@@ -219,38 +325,7 @@ mod tests {
             let deltas: Vec<Vec<f64>> = (0..copies)
                 .map(|c| random_delta(&mut rng, sources, c))
                 .collect();
-            let kernel = || DhKernel {
-                chain: &chain,
-                q: &q,
-                deltas: &deltas,
-            };
-            let portable = Isa::Portable.run(kernel());
-            for &isa in &isas {
-                assert_eq!(isa.run(kernel()), portable, "{isa:?}, case {case}");
-            }
-            // Against fk: T = base · T_lanes · tool rotation.
-            let nominal = fk(&chain, &q);
-            let per_copy = portable.len() / copies;
-            for (delta, bits) in deltas.iter().zip(portable.chunks_exact(per_copy)) {
-                let x: Vec<f64> = bits.iter().map(|&b| f64::from_bits(b)).collect();
-                let r = Matrix3::from_fn(|i, k| x[3 * k + i]);
-                let got = chain.base
-                    * Frame {
-                        r,
-                        p: Vector3::new(x[9], x[10], x[11]),
-                    }
-                    * Frame::from_rotation(chain.tool.r);
-                let (pc, pq) = perturb(&chain, &q, delta);
-                let expected = fk(&pc, &pq);
-                assert_relative_eq!(got.r, expected.r, epsilon = 1e-12);
-                assert_relative_eq!(got.p, expected.p, epsilon = 1e-12);
-                let dp = expected.p - nominal.p;
-                let rv = expected.rotation_error(&nominal);
-                assert_relative_eq!(x[12], dp.norm(), epsilon = 1e-12);
-                assert_relative_eq!(x[13], rv.norm(), epsilon = 1e-12);
-                assert_relative_eq!(Vector3::new(x[14], x[15], x[16]), dp, epsilon = 1e-12);
-                assert_relative_eq!(Vector3::new(x[17], x[18], x[19]), rv, epsilon = 1e-12);
-            }
+            assert_kernel_matches_portable_and_fk(&chain, &q, &deltas, &format!("case {case}"));
         }
     }
 
@@ -273,7 +348,7 @@ mod tests {
             .collect();
         for isa in [Isa::Portable].into_iter().chain(Isa::vector_or_skip()) {
             let x: Vec<f64> = isa
-                .run(DhKernel {
+                .run(Kernel {
                     chain: &chain,
                     q: &[0.3],
                     deltas: &deltas,
@@ -289,45 +364,6 @@ mod tests {
         }
     }
 
-    /// The frame kernel on `deltas` as-built copies of a frame chain at one pose: every tool pose
-    /// and error against copy 0 (the exact chain), as bits.
-    struct FrameKernel<'a> {
-        chain: &'a FrameChain,
-        q: &'a [f64],
-        deltas: &'a [Vec<f64>],
-    }
-
-    impl LaneKernel for FrameKernel<'_> {
-        type Output = Vec<u64>;
-
-        #[inline(always)]
-        fn run<const N: usize, V: Simd<N>>(self) -> Vec<u64> {
-            let mut motions = vec![PoseMotion::Fixed; self.chain.joints.len()];
-            pose_motions_into(self.chain, self.q, &mut motions);
-            let mut scratch = self.chain.clone();
-            let zero = vec![0.0; self.deltas[0].len()];
-            let mut out = Vec::new();
-            let mut nominal = None;
-            for group in self.deltas.chunks(N) {
-                let mut copies = FrameLanes::<N>::new(self.chain.joints.len());
-                for lane in 0..N {
-                    let delta = group.get(lane).unwrap_or(&zero);
-                    as_built_frame_lane(self.chain, delta, &mut scratch, lane, &mut copies);
-                }
-                let actual: LanePose<V> = frame_tool_pose(&copies, &motions);
-                let nominal = *nominal.get_or_insert(lane_pose(&actual, 0));
-                let (pos, ori) = pose_error(&actual, &nominal);
-                for lane in 0..group.len() {
-                    let t = lane_pose(&actual, lane);
-                    out.extend(t.r.as_flattened().iter().chain(&t.p).map(|x| x.to_bits()));
-                    out.push(pos.store()[lane].to_bits());
-                    out.push(ori.store()[lane].to_bits());
-                }
-            }
-            out
-        }
-    }
-
     proptest::proptest! {
         #![proptest_config(proptest::prelude::ProptestConfig::with_cases(96))]
 
@@ -335,7 +371,7 @@ mod tests {
         /// random origins, base and tool), poses and as-built copies (exact, tiny, small and
         /// large errors, resolutions included): every lane type gives the portable bits, and
         /// those equal the forward kinematics of the perturbed chain to 1e-12, its position and
-        /// orientation errors too.
+        /// orientation errors and deviations too.
         #[test]
         fn frame_kernel_matches_portable_and_fk(
             (chain, q) in crate::kinematics::frames::testing::chain_and_pose(),
@@ -347,27 +383,7 @@ mod tests {
             let deltas: Vec<Vec<f64>> = (0..copies)
                 .map(|c| random_delta(&mut rng, sources, c))
                 .collect();
-            let kernel = || FrameKernel { chain: &chain, q: &q, deltas: &deltas };
-            let portable = Isa::Portable.run(kernel());
-            for isa in Isa::vector_or_skip() {
-                proptest::prop_assert_eq!(&isa.run(kernel()), &portable, "{:?}", isa);
-            }
-            // Against fk: T = base · T_lanes · tool rotation.
-            let nominal = frames_fk(&chain, &q);
-            let per_copy = portable.len() / copies;
-            for (delta, bits) in deltas.iter().zip(portable.chunks_exact(per_copy)) {
-                let x: Vec<f64> = bits.iter().map(|&b| f64::from_bits(b)).collect();
-                let r = Matrix3::from_fn(|i, k| x[3 * k + i]);
-                let got = chain.base
-                    * Frame { r, p: Vector3::new(x[9], x[10], x[11]) }
-                    * Frame::from_rotation(chain.tool.r);
-                let (built, qb) = frames::perturb(&chain, &q, delta);
-                let expected = frames_fk(&built, &qb);
-                assert_relative_eq!(got.r, expected.r, epsilon = 1e-12);
-                assert_relative_eq!(got.p, expected.p, epsilon = 1e-12);
-                assert_relative_eq!(x[12], (expected.p - nominal.p).norm(), epsilon = 1e-12);
-                assert_relative_eq!(x[13], expected.rotation_error(&nominal).norm(), epsilon = 1e-12);
-            }
+            assert_kernel_matches_portable_and_fk(&chain, &q, &deltas, &format!("seed {seed}"));
         }
     }
 }

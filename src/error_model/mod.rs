@@ -25,7 +25,6 @@ pub use robot::Robot;
 use crate::kinematics::{Chain, Convention, JointKind};
 use crate::units::Dimension;
 use serde::{Deserialize, Serialize};
-use std::fmt;
 
 /// One of the four DH parameters of a link.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -125,26 +124,13 @@ impl Group {
 
     /// The name used in files and reports.
     pub fn name(self) -> &'static str {
-        match self {
-            Group::D => "d",
-            Group::A => "a",
-            Group::Alpha => "alpha",
-            Group::Theta => "theta",
-            Group::Tool => "tool",
-            Group::Joint => "joint",
-            Group::Parameter => "parameter",
-            Group::Translation => "translation",
-            Group::Rotation => "rotation",
-            Group::Offset => "offset",
-        }
+        crate::keyword::Keyword::word(self)
     }
 }
 
-impl fmt::Display for Group {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
+crate::keyword::keywords!(display Group "group": D "d", A "a", Alpha "alpha", Theta "theta",
+    Tool "tool", Joint "joint", Parameter "parameter", Translation "translation",
+    Rotation "rotation", Offset "offset");
 
 /// One error source of a chain.
 #[derive(Clone, Debug, PartialEq)]

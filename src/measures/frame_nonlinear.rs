@@ -240,7 +240,6 @@ mod tests {
     use crate::error_model::frames::parameter_jacobian;
     use crate::kinematics::frames::testing::chain_and_pose;
     use crate::measures::Distribution;
-    use crate::measures::nonlinear::nonlinear_scalar;
     use crate::measures::nonlinear::tests::{Poses, random_sets};
     use rand::{Rng, SeedableRng};
     use rand_xoshiro::Xoshiro256PlusPlus;
@@ -264,13 +263,6 @@ mod tests {
             let qs: Vec<Vec<f64>> = vec![q.clone(), q.iter().map(|x| x * scale).collect()];
             let robot = Robot::Frames(chain.clone());
             let poses = || Poses::with(qs.clone(), |q| parameter_jacobian(&chain, q));
-            let bits = |p: &Poses| -> Vec<u64> {
-                p.values
-                    .iter()
-                    .flatten()
-                    .flat_map(|&(a, b)| [a.to_bits(), b.to_bits()])
-                    .collect()
-            };
             for measure in [Measure::Paper, Measure::WorstCase, Measure::Rss] {
                 let settings = Settings {
                     measure,
@@ -282,19 +274,10 @@ mod tests {
                 for isa in Isa::vector_or_skip() {
                     let mut other = poses();
                     plan.run_on(isa, &mut other);
-                    proptest::prop_assert_eq!(bits(&other), bits(&portable), "{:?}", isa);
+                    proptest::prop_assert_eq!(other.bits(), portable.bits(), "{:?}", isa);
                 }
-                for ((q, position, orientation), values) in
-                    portable.poses.iter().zip(&portable.values)
-                {
-                    for (t, &(p, o)) in sets.iter().zip(values) {
-                        let (ep, eo) =
-                            nonlinear_scalar(&settings, &robot, q, position, orientation, t);
-                        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs() + 1e-16;
-                        proptest::prop_assert!(close(p, ep), "{:?}: position {} vs {}", measure, p, ep);
-                        proptest::prop_assert!(close(o, eo), "{:?}: orientation {} vs {}", measure, o, eo);
-                    }
-                }
+                let departure = portable.departure(&settings, &robot, &sets, 1e-16);
+                proptest::prop_assert_eq!(departure, None);
             }
         }
     }

@@ -19,8 +19,8 @@
 //! filled once; the worst case's take the signs of each pose's Jacobian rows, and the kernel
 //! makes their lanes from those signs and per-link sums ([`SignedLink`]). Nothing is allocated
 //! per pose. A frame chain's vertices go through the frame kernel the same way
-//! (`frame_nonlinear.rs`). [`nonlinear_reference`] is the same definition evaluated one perturbed
-//! chain at a time with [`crate::kinematics::fk`], the kernels' reference in tests.
+//! (`frame_nonlinear.rs`). [`nonlinear_scalar`] is the same definition evaluated one perturbed
+//! chain at a time, the kernels' reference in tests.
 
 use super::{Case, Measure, Settings};
 #[cfg(test)]
@@ -642,24 +642,6 @@ pub(super) fn deviations<const N: usize, V: Simd<N>>(
     }
 }
 
-/// The nonlinear value of the measure of `settings` at joint values `q`, for tolerances `t`,
-/// evaluated one perturbed chain at a time with [`crate::kinematics::fk`]; `position` and
-/// `orientation` are the pose's Jacobian rows (for the worst-case signs). Returns (position m,
-/// orientation rad). The definition [`Nonlinear`] implements with lanes, and its reference in
-/// tests.
-#[cfg(test)]
-pub(crate) fn nonlinear_reference(
-    settings: &Settings,
-    chain: &Chain,
-    q: &[f64],
-    position: &DMatrix<f64>,
-    orientation: &DMatrix<f64>,
-    t: &[f64],
-) -> (f64, f64) {
-    let robot = Robot::Dh(chain.clone());
-    nonlinear_scalar(settings, &robot, q, position, orientation, t)
-}
-
 /// The nonlinear value of the measure of `settings` at joint values `q` of any chain model, for
 /// tolerances `t`, one as-built robot at a time ([`Robot::as_built_fk`]); `position` and
 /// `orientation` are the pose's Jacobian rows (for the worst-case signs). Returns (position m,
@@ -824,6 +806,40 @@ pub(super) mod tests {
         }
     }
 
+    impl Poses {
+        /// Every value's bits, pose after pose.
+        pub(crate) fn bits(&self) -> Vec<u64> {
+            let values = self.values.iter().flatten();
+            values
+                .flat_map(|&(a, b)| [a.to_bits(), b.to_bits()])
+                .collect()
+        }
+
+        /// The first value that departs from the definition ([`nonlinear_scalar`] of `robot`
+        /// for tolerances `sets`) by more than 1e-9 of it plus `absolute`, if any.
+        pub(crate) fn departure(
+            &self,
+            settings: &Settings,
+            robot: &Robot,
+            sets: &[Vec<f64>],
+            absolute: f64,
+        ) -> Option<String> {
+            let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs() + absolute;
+            for ((q, position, orientation), values) in self.poses.iter().zip(&self.values) {
+                for (t, &(p, o)) in sets.iter().zip(values) {
+                    let (ep, eo) = nonlinear_scalar(settings, robot, q, position, orientation, t);
+                    if !close(p, ep) || !close(o, eo) {
+                        let measure = settings.measure;
+                        return Some(format!(
+                            "{measure:?} at {q:?}: ({p}, {o}) against ({ep}, {eo})"
+                        ));
+                    }
+                }
+            }
+            None
+        }
+    }
+
     impl PoseStream for Poses {
         fn next_pose(&mut self) -> Option<PoseInput<'_>> {
             let (q, position, orientation) = self.poses.get(self.next)?;
@@ -872,6 +888,7 @@ pub(super) mod tests {
         let isas = Isa::vector_or_skip();
         for case in 0..60 {
             let chain = random_chain(&mut rng);
+            let robot = Robot::Dh(chain.clone());
             let sets = random_sets(&mut rng, source_count(chain.dof()));
             let set_refs: Vec<&[f64]> = sets.iter().map(|t| t.as_slice()).collect();
             let qs: Vec<Vec<f64>> = (0..rng.random_range(1..=5))
@@ -889,17 +906,10 @@ pub(super) mod tests {
                 let plan = Nonlinear::new(&settings, &chain, &set_refs);
                 let mut portable = Poses::new(&chain, qs.clone());
                 plan.run_on(Isa::Portable, &mut portable);
-                let bits = |p: &Poses| -> Vec<u64> {
-                    p.values
-                        .iter()
-                        .flatten()
-                        .flat_map(|&(a, b)| [a.to_bits(), b.to_bits()])
-                        .collect()
-                };
                 for &isa in &isas {
                     let mut other = Poses::new(&chain, qs.clone());
                     plan.run_on(isa, &mut other);
-                    assert_eq!(bits(&other), bits(&portable), "{isa:?} {measure:?} {case}");
+                    assert_eq!(other.bits(), portable.bits(), "{isa:?} {measure:?} {case}");
                 }
                 // The lane layout of 8-lane groups (the AVX-512 width), on any processor.
                 let mut eight = Poses::new(&chain, qs.clone());
@@ -908,18 +918,9 @@ pub(super) mod tests {
                     poses: &mut eight,
                 }
                 .run::<8, Portable<8>>();
-                assert_eq!(bits(&eight), bits(&portable), "8 lanes {measure:?} {case}");
-                for ((q, position, orientation), values) in
-                    portable.poses.iter().zip(&portable.values)
-                {
-                    for (t, &(p, o)) in sets.iter().zip(values) {
-                        let (ep, eo) =
-                            nonlinear_reference(&settings, &chain, q, position, orientation, t);
-                        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs() + 1e-17;
-                        assert!(close(p, ep), "{measure:?} {case}: position {p} vs {ep}");
-                        assert!(close(o, eo), "{measure:?} {case}: orientation {o} vs {eo}");
-                    }
-                }
+                assert_eq!(eight.bits(), portable.bits(), "8 lanes {measure:?} {case}");
+                let departure = portable.departure(&settings, &robot, &sets, 1e-17);
+                assert_eq!(departure, None, "{case}");
             }
         }
     }

@@ -215,6 +215,19 @@ impl<'a> Ctx<'a> {
         self.error(Some(span), Some(key.into()), message.into())
     }
 
+    /// The elements of `list`, or "expected at least one {what}" at `key` when it has none.
+    pub(super) fn non_empty<'v, T>(
+        &self,
+        list: &'v Spanned<Vec<T>>,
+        key: impl Into<String>,
+        what: &str,
+    ) -> Result<&'v [T], Error> {
+        match list.get_ref().as_slice() {
+            [] => Err(self.at(list.span(), key, format!("expected at least one {what}"))),
+            elements => Ok(elements),
+        }
+    }
+
     /// A quantity in SI units displayed in the file's units, for messages.
     pub(super) fn show(&self, si: f64, dim: Dimension) -> String {
         format!(
@@ -567,13 +580,7 @@ fn chain_of(ctx: &Ctx<'_>, raw: &Spanned<RawChain>) -> Result<(Chain, LimitSpans
     let Some(links_raw) = &c.links else {
         return Err(ctx.at(raw.span(), "chain.links", "missing required key `links`"));
     };
-    if links_raw.get_ref().is_empty() {
-        return Err(ctx.at(
-            links_raw.span(),
-            "chain.links",
-            "expected at least one link ([[chain.links]])",
-        ));
-    }
+    ctx.non_empty(links_raw, "chain.links", "link ([[chain.links]])")?;
     let mut links = Vec::new();
     let mut limit_spans = Vec::new();
     for (i, l) in links_raw.get_ref().iter().enumerate() {
@@ -935,14 +942,7 @@ fn random_poses(
 
 fn linear(ctx: &Ctx<'_>, raw: &Spanned<RawLinear>) -> Result<LinearParts, Error> {
     let l = raw.get_ref();
-    let params = l.parameters.get_ref();
-    if params.is_empty() {
-        return Err(ctx.at(
-            l.parameters.span(),
-            "linear.parameters",
-            "expected at least one parameter",
-        ));
-    }
+    let params = ctx.non_empty(&l.parameters, "linear.parameters", "parameter")?;
     let mut srcs: Vec<Source> = Vec::new();
     let mut tol = Vec::new();
     for (i, p) in params.iter().enumerate() {
@@ -971,14 +971,7 @@ fn linear(ctx: &Ctx<'_>, raw: &Spanned<RawLinear>) -> Result<LinearParts, Error>
             dimension: p.dimension.0,
         });
     }
-    let cases = l.cases.get_ref();
-    if cases.is_empty() {
-        return Err(ctx.at(
-            l.cases.span(),
-            "linear.cases",
-            "expected at least one case ([[linear.cases]])",
-        ));
-    }
+    let cases = ctx.non_empty(&l.cases, "linear.cases", "case ([[linear.cases]])")?;
     let mut out: Vec<LinearCase> = Vec::new();
     for (c, case) in cases.iter().enumerate() {
         let case = case.get_ref();
@@ -990,14 +983,7 @@ fn linear(ctx: &Ctx<'_>, raw: &Spanned<RawLinear>) -> Result<LinearParts, Error>
                 format!("expected a unique, non-empty case name, found {name:?}"),
             ));
         }
-        let rows = case.rows.get_ref();
-        if rows.is_empty() {
-            return Err(ctx.at(
-                case.rows.span(),
-                format!("linear.cases[{c}].rows"),
-                "expected at least one row",
-            ));
-        }
+        let rows = ctx.non_empty(&case.rows, format!("linear.cases[{c}].rows"), "row")?;
         let mut data = Vec::with_capacity(rows.len() * srcs.len());
         for (r, row) in rows.iter().enumerate() {
             let key = format!("linear.cases[{c}].rows[{r}]");

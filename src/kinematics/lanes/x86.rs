@@ -28,15 +28,17 @@ pub(super) unsafe fn run_avx512<K: LaneKernel>(kernel: K) -> K::Output {
 }
 
 /// A lane type: `$name`, `$n` lanes in a `$reg` register, with the arithmetic operators and the
-/// methods of [`Simd`] that are one intrinsic each (given in the order of the pattern); the
-/// methods that differ between widths (`$rest`: truncation and comparisons) are written where the
-/// type is made, and so is its negation.
+/// methods of [`Simd`] that are one intrinsic each (given in the order of the pattern), and the
+/// truncation to 32-bit integers (`$cvtt`) stored by `$storei` (`$bytes` of them); the methods
+/// that differ between widths (`$rest`: comparisons) are written where the type is made, and so
+/// is its negation.
 macro_rules! lanes {
     (
         $(#[$doc:meta])*
         $name:ident, $n:literal, $reg:ty,
         [$add:ident, $sub:ident, $mul:ident, $set1:ident, $loadu:ident, $storeu:ident,
          $sqrt:ident, $fmadd:ident, $fmsub:ident, $fnmadd:ident, $min:ident, $max:ident];
+        [$cvtt:ident, $storei:ident, $bytes:literal];
         $($rest:tt)*
     ) => {
         $(#[$doc])*
@@ -119,6 +121,13 @@ macro_rules! lanes {
                 // SAFETY: see the module docs.
                 $name(unsafe { $max(self.0, lo.0) })
             }
+            #[inline(always)]
+            fn truncate(self) -> [u32; $n] {
+                let mut out = [0; $n];
+                // SAFETY: see the module docs; `out` is `$bytes` writable bytes.
+                unsafe { $storei(out.as_mut_ptr().cast(), $cvtt(self.0)) };
+                out
+            }
             $($rest)*
         }
     };
@@ -130,13 +139,7 @@ lanes! {
     [_mm256_add_pd, _mm256_sub_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_loadu_pd,
      _mm256_storeu_pd, _mm256_sqrt_pd, _mm256_fmadd_pd, _mm256_fmsub_pd, _mm256_fnmadd_pd,
      _mm256_min_pd, _mm256_max_pd];
-    #[inline(always)]
-    fn truncate(self) -> [u32; 4] {
-        let mut out = [0; 4];
-        // SAFETY: see the module docs; `out` is 16 writable bytes.
-        unsafe { _mm_storeu_si128(out.as_mut_ptr().cast(), _mm256_cvttpd_epi32(self.0)) };
-        out
-    }
+    [_mm256_cvttpd_epi32, _mm_storeu_si128, 16];
     #[inline(always)]
     fn lt(self, o: Self) -> u32 {
         // SAFETY: see the module docs.
@@ -165,13 +168,7 @@ lanes! {
     [_mm512_add_pd, _mm512_sub_pd, _mm512_mul_pd, _mm512_set1_pd, _mm512_loadu_pd,
      _mm512_storeu_pd, _mm512_sqrt_pd, _mm512_fmadd_pd, _mm512_fmsub_pd, _mm512_fnmadd_pd,
      _mm512_min_pd, _mm512_max_pd];
-    #[inline(always)]
-    fn truncate(self) -> [u32; 8] {
-        let mut out = [0; 8];
-        // SAFETY: see the module docs; `out` is 32 writable bytes.
-        unsafe { _mm256_storeu_si256(out.as_mut_ptr().cast(), _mm512_cvttpd_epi32(self.0)) };
-        out
-    }
+    [_mm512_cvttpd_epi32, _mm256_storeu_si256, 32];
     #[inline(always)]
     fn lt(self, o: Self) -> u32 {
         // SAFETY: see the module docs.
