@@ -20,7 +20,7 @@ use crate::allocate::{Allocation, Status};
 use crate::analysis::{Analysis, PerCase, analyze as analyze_problem};
 use crate::calibration::poses::{Candidates, Criterion, Observability, Selection};
 use crate::calibration::{NoiseFigure, NoiseRange, combine};
-use crate::error::{Error, InputError};
+use crate::error::Error;
 use crate::error_model::JacobianWorkspace;
 use crate::measures::{ErrorValue, Measure, Settings, linear_error};
 use crate::problem::Problem;
@@ -49,12 +49,8 @@ pub struct CalibratedAnalysis {
 
 fn require(problem: &Problem) -> Result<(), Error> {
     if problem.calibration().is_none() {
-        return Err(InputError::at_key(
-            problem.file(),
-            "calibration",
-            format!("problem {:?} has no [calibration] section", problem.name()),
-        )
-        .into());
+        let message = format!("problem {:?} has no [calibration] section", problem.name());
+        return Err(problem.missing("calibration", message));
     }
     Ok(())
 }
@@ -227,14 +223,12 @@ impl CalibratedOutcome {
 /// (see the module documentation).
 pub fn allocate(problem: &Problem, request: &Request) -> Result<CalibratedOutcome, Error> {
     require(problem)?;
-    let Some(spec) = problem.allocation() else {
-        return Err(InputError::at_key(
-            problem.file(),
+    let spec = problem.allocation().ok_or_else(|| {
+        problem.missing(
             "allocation",
             "there is nothing to allocate without an [allocation] section",
         )
-        .into());
-    };
+    })?;
     let simulation = request.simulation;
     if simulation.is_some() {
         crate::verify::simulated_chain(problem)?;

@@ -11,7 +11,7 @@
 //! calibrated sources of a `[calibration]` are renamed the same way; `theta` (the zero offsets),
 //! `static` and `tool` name the same kind of sources in both models.
 
-use crate::error::{Error, InputError};
+use crate::error::Error;
 use crate::error_model::Robot;
 use crate::kinematics::convert::{dh_to_frames, frames_to_dh};
 use crate::kinematics::frames::{FrameChain, rpy_from_rotation};
@@ -49,7 +49,7 @@ pub struct Converted {
 }
 
 fn conversion_error(problem: &Problem, message: String) -> Error {
-    InputError::at_key(problem.file(), "chain", message).into()
+    problem.missing("chain", message)
 }
 
 fn frame_table(f: &Frame) -> Value {
@@ -92,14 +92,9 @@ pub fn convert(
     target: Target,
     stem: &str,
 ) -> Result<Converted, Error> {
-    let Some(robot) = problem.robot() else {
-        return Err(InputError::at_key(
-            problem.file(),
-            "linear",
-            "a linear model has no kinematic chain to convert",
-        )
-        .into());
-    };
+    let robot = (problem.robot()).ok_or_else(|| {
+        problem.missing("linear", "a linear model has no kinematic chain to convert")
+    })?;
     let mut doc: Table = toml::from_str(text)
         .map_err(|e| conversion_error(problem, format!("the file's text does not parse: {e}")))?;
     let mut notes = Vec::new();

@@ -137,15 +137,13 @@ enum Prepared<'a> {
 fn region_of(problem: &Problem) -> Result<(&Chain, &WorkspaceSpec), Error> {
     match (problem.robot(), problem.workspace()) {
         (Some(chain), Some(spec)) => Ok((chain, spec)),
-        _ => Err(InputError::at_key(
-            problem.file(),
+        _ => Err(problem.missing(
             "workspace",
             format!(
                 "problem {:?} has no [workspace] section: give the region the targets must hold over",
                 problem.name()
             ),
-        )
-        .into()),
+        )),
     }
 }
 

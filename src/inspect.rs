@@ -7,7 +7,7 @@
 //! rad or m) and checks them first: the right count, every value finite. Joint limits are not
 //! enforced, since checking a model outside its pose set is the point.
 
-use crate::error::{Error, InputError};
+use crate::error::Error;
 use crate::error_model::{JacobianWorkspace, Robot};
 use crate::kinematics::Frame;
 use crate::measures::{Measure, Settings};
@@ -21,15 +21,10 @@ use nalgebra::Matrix6xX;
 /// The robot of `problem` (either model), or an input error naming the `[linear]` model.
 fn chain(problem: &Problem) -> Result<&Robot, Error> {
     problem.robot().ok_or_else(|| {
-        InputError::at_key(
-            problem.file(),
-            "linear",
-            format!(
-                "problem {:?} is a linear model; this needs a kinematic chain ([chain])",
-                problem.name()
-            ),
-        )
-        .into()
+        let name = problem.name();
+        let message =
+            format!("problem {name:?} is a linear model; this needs a kinematic chain ([chain])");
+        problem.missing("linear", message)
     })
 }
 

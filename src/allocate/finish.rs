@@ -214,16 +214,7 @@ fn achieved(pre: &Presolved, values: &[CaseValues]) -> Achieved {
             pose: pre.problem.case_name(case),
         }
     };
-    Achieved {
-        position: worst_of(TargetKind::Position),
-        orientation: eval
-            .orientation_targeted()
-            .then(|| worst_of(TargetKind::Orientation)),
-        repeatability: eval
-            .targets
-            .repeatability
-            .map(|_| worst_of(TargetKind::Repeatability)),
-    }
+    eval.per_target(worst_of)
 }
 
 /// Per-source rows of the result, with the bound multipliers of the program when there is one.

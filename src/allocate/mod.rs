@@ -108,17 +108,21 @@ impl Default for AllocateOptions {
     }
 }
 
+/// One figure per target ([`TargetKind`]): position accuracy (m), orientation accuracy (rad)
+/// and repeatability (m), the last two when targeted.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PerTarget<T> {
+    /// Position accuracy.
+    pub position: T,
+    /// Orientation accuracy, if targeted.
+    pub orientation: Option<T>,
+    /// Repeatability, if targeted.
+    pub repeatability: Option<T>,
+}
+
 /// The targets of an allocation (SI), as stated: for a calibrated problem they bound the residual
 /// and the noise combined at every pose.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Targets {
-    /// Position accuracy (m).
-    pub position: f64,
-    /// Orientation accuracy (rad).
-    pub orientation: Option<f64>,
-    /// Repeatability (m).
-    pub repeatability: Option<f64>,
-}
+pub type Targets = PerTarget<f64>;
 
 /// How an allocation ended.
 #[derive(Clone, Debug, PartialEq)]
@@ -228,17 +232,10 @@ pub struct Worst {
     pub pose: String,
 }
 
-/// The achieved measures of an allocation over every case (linear model), each the figure its
-/// target bounds: for a calibrated problem the residual combined with the pose's noise.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Achieved {
-    /// Position accuracy (m) and the worst pose.
-    pub position: Worst,
-    /// Orientation accuracy (rad), if targeted.
-    pub orientation: Option<Worst>,
-    /// Repeatability (m), if targeted.
-    pub repeatability: Option<Worst>,
-}
+/// The achieved measures of an allocation over every case (linear model) and their worst
+/// poses, each the figure its target bounds: for a calibrated problem the residual combined with
+/// the pose's noise.
+pub type Achieved = PerTarget<Worst>;
 
 /// A constraint of the final program with a nonzero multiplier.
 #[derive(Clone, Debug, PartialEq)]
@@ -277,12 +274,9 @@ pub struct Infeasibility {
     /// The calibration's noise figure of that measure at that case, when calibrated with noise:
     /// the target is out of reach there when it alone reaches it.
     pub noise: Option<f64>,
-    /// The best achievable position accuracy over the case set (max over cases, at `t_min`).
-    pub best_position: f64,
-    /// The same for orientation, if targeted.
-    pub best_orientation: Option<f64>,
-    /// The same for repeatability, if targeted.
-    pub best_repeatability: Option<f64>,
+    /// The best achievable value of each targeted measure over the case set (max over cases, at
+    /// `t_min`).
+    pub best_over_cases: PerTarget<f64>,
     /// True when the solver, not the lower-bound evaluation, found the infeasibility.
     pub from_solver: bool,
 }

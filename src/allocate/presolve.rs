@@ -11,7 +11,7 @@ use super::build::Layout;
 use super::lagrangian::Variable;
 use super::rows::{CaseValues, Evaluator};
 use super::{AllocateOptions, Infeasibility, SolverStats, TargetKind, Targets};
-use crate::error::{Error, InputError};
+use crate::error::Error;
 use crate::measures::{Measure, Settings};
 use crate::problem::Problem;
 use std::time::Instant;
@@ -48,15 +48,11 @@ pub(crate) enum Settled {
 impl<'a> Presolved<'a> {
     pub fn new(problem: &'a Problem, options: &'a AllocateOptions) -> Result<Self, Error> {
         let Some(spec) = problem.allocation() else {
-            return Err(InputError::at_key(
-                problem.file(),
-                "allocation",
-                format!(
-                    "problem {:?} has no [allocation] section, so there is nothing to allocate; add one with a target, bounds and cost models (problems/README.md)",
-                    problem.name()
-                ),
-            )
-            .into());
+            let message = format!(
+                "problem {:?} has no [allocation] section, so there is nothing to allocate; add one with a target, bounds and cost models (problems/README.md)",
+                problem.name()
+            );
+            return Err(problem.missing("allocation", message));
         };
         let settings = Settings {
             measure: options.measure.unwrap_or(spec.measure),
@@ -237,14 +233,7 @@ impl<'a> Presolved<'a> {
             best: eval.combined(worst, kind, value),
             target: eval.stated(kind).unwrap_or(eval.targets.position),
             noise: noise.filter(|_| kind != TargetKind::Repeatability),
-            best_position: max(TargetKind::Position),
-            best_orientation: eval
-                .orientation_targeted()
-                .then(|| max(TargetKind::Orientation)),
-            best_repeatability: eval
-                .targets
-                .repeatability
-                .map(|_| max(TargetKind::Repeatability)),
+            best_over_cases: eval.per_target(max),
             from_solver,
         }
     }

@@ -5,7 +5,7 @@
 //! 100,000-pose set is never stored as Jacobians: each pass recomputes them, chunk by chunk, on
 //! every core.
 
-use super::{TargetKind, Targets};
+use super::{PerTarget, TargetKind, Targets};
 use crate::calibration::{self, NoiseFigure};
 use crate::error_model::Robot;
 use crate::measures::{Measure, RowBuffer, Settings, linear_error};
@@ -206,6 +206,17 @@ impl<'a> Evaluator<'a> {
             }
         }
         worst.map(|(_, c, kind)| (c, kind))
+    }
+
+    /// `figure(kind)` of every targeted measure.
+    pub fn per_target<T>(&self, figure: impl Fn(TargetKind) -> T) -> PerTarget<T> {
+        PerTarget {
+            position: figure(TargetKind::Position),
+            orientation: self
+                .orientation_targeted()
+                .then(|| figure(TargetKind::Orientation)),
+            repeatability: (self.targets.repeatability).map(|_| figure(TargetKind::Repeatability)),
+        }
     }
 
     /// Whether orientation rows exist and are targeted.

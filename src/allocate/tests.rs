@@ -443,7 +443,7 @@ fn infeasible_target_reports_best_achievable() {
         .iter()
         .enumerate()
         .fold((0, 0.0), |m, (i, &v)| if v > m.1 { (i, v) } else { m });
-    assert_relative_eq!(inf.best_position, best, max_relative = 1e-12);
+    assert_relative_eq!(inf.best_over_cases.position, best, max_relative = 1e-12);
     assert_eq!(
         (inf.case, inf.pose.as_str(), inf.kind),
         (

@@ -330,6 +330,11 @@ impl Problem {
         &self.file
     }
 
+    /// An input error at `key` of this problem's file: a part the caller needs is missing.
+    pub fn missing(&self, key: &str, message: impl Into<String>) -> Error {
+        crate::error::InputError::at_key(&self.file, key, message).into()
+    }
+
     /// The file it was read from, if it was read from a file.
     pub fn path(&self) -> Option<&Path> {
         self.path.as_deref()

@@ -1427,6 +1427,11 @@ fn cost(
             ),
         ))
     };
+    // A coefficient of t_u^(−k): times unitᵏ.
+    let per_power = |letter: &str, x: f64| {
+        let formula = format!("{letter}·{sym}^k = {} × {u:e}^{}", num(x), num(k));
+        si(letter, x, x * u.powf(k), formula)
+    };
     Ok(match c.model.0 {
         RawCostModel::Reciprocal => CostModel::Reciprocal {
             a,
@@ -1434,12 +1439,7 @@ fn cost(
         },
         RawCostModel::ReciprocalPower => CostModel::ReciprocalPower {
             a,
-            b: si(
-                "b",
-                b,
-                b * u.powf(k),
-                format!("b·{sym}^k = {} × {u:e}^{}", num(b), num(k)),
-            )?,
+            b: per_power("b", b)?,
             k,
         },
         RawCostModel::Exponential => CostModel::Exponential {
@@ -1448,12 +1448,7 @@ fn cost(
             m: si("m", m, m / u, format!("m/{sym} = {} / {u:e}", num(m)))?,
         },
         RawCostModel::MichaelSiddall => CostModel::MichaelSiddall {
-            a: si(
-                "a",
-                a,
-                a * u.powf(k),
-                format!("a·{sym}^k = {} × {u:e}^{}", num(a), num(k)),
-            )?,
+            a: per_power("a", a)?,
             b: si("b", b, b / u, format!("b/{sym} = {} / {u:e}", num(b)))?,
             k,
         },

@@ -380,9 +380,9 @@ pub fn document<'a>(problem: &'a Problem, outcome: &'a Outcome) -> AllocationDoc
             best: u.of(i.kind, i.best),
             target: u.of(i.kind, i.target),
             noise: i.noise.map(|n| u.of(i.kind, n)),
-            best_position: u.len(i.best_position),
-            best_orientation: i.best_orientation.map(|v| u.ang(v)),
-            best_repeatability: i.best_repeatability.map(|v| u.len(v)),
+            best_position: u.len(i.best_over_cases.position),
+            best_orientation: i.best_over_cases.orientation.map(|v| u.ang(v)),
+            best_repeatability: i.best_over_cases.repeatability.map(|v| u.len(v)),
             from_solver: i.from_solver,
         }),
         solver: JsonSolver {
@@ -539,7 +539,7 @@ pub fn table(problem: &Problem, outcome: &Outcome) -> String {
         let _ = writeln!(
             o,
             "best achievable position accuracy over all poses: {} {ls}",
-            num(u.len(inf.best_position))
+            num(u.len(inf.best_over_cases.position))
         );
     }
 

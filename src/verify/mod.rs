@@ -43,7 +43,7 @@ mod stream;
 #[cfg(test)]
 mod tests;
 
-use crate::error::{Error, InputError};
+use crate::error::Error;
 use crate::error_model::{JacobianWorkspace, Robot};
 use crate::kinematics::lanes::Isa;
 use crate::kinematics::lanes::dh::{PoseLink, pose_links_into};
@@ -293,15 +293,13 @@ pub fn range_factor(distribution: Distribution) -> f64 {
 pub fn simulated_chain(problem: &Problem) -> Result<(&Robot, &PoseSet), Error> {
     match (problem.robot(), problem.poses()) {
         (Some(chain), Some(poses)) => Ok((chain, poses)),
-        _ => Err(InputError::at_key(
-            problem.file(),
-            "linear",
-            format!(
-                "problem {:?} is a linear model; the Monte Carlo needs a kinematic chain ([chain])",
-                problem.name()
-            ),
-        )
-        .into()),
+        _ => {
+            let name = problem.name();
+            let message = format!(
+                "problem {name:?} is a linear model; the Monte Carlo needs a kinematic chain ([chain])"
+            );
+            Err(problem.missing("linear", message))
+        }
     }
 }
 

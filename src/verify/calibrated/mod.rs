@@ -49,7 +49,7 @@ use super::{
     max_prediction, plot_histogram, range, range_factor, stream,
 };
 use crate::calibration::{LinearCalibration, combine};
-use crate::error::{Error, InputError};
+use crate::error::Error;
 use crate::error_model::{JacobianWorkspace, Robot};
 use crate::kinematics::Chain;
 use crate::kinematics::lanes::Isa;
@@ -195,14 +195,12 @@ pub fn calibrated_monte_carlo(
     options: &CalibratedOptions,
 ) -> Result<CalibratedReport, Error> {
     let (robot, poses) = super::simulated_chain(problem)?;
-    let Some(spec) = problem.calibration() else {
-        return Err(InputError::at_key(
-            problem.file(),
+    let spec = problem.calibration().ok_or_else(|| {
+        problem.missing(
             "calibration",
             "the calibrated Monte Carlo needs a [calibration] section",
         )
-        .into());
-    };
+    })?;
     super::check_samples(options.samples)?;
     if poses.len() > MAX_WORK_POSES {
         return Err(Error::argument(
