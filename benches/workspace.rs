@@ -18,6 +18,9 @@ use tolalloc::workspace::{
     SearchOptions, Target, Tolerances, certify, solve_ik, worst_pose,
 };
 
+/// The unit of the groups' warm-up and measurement times.
+const SECOND: Duration = Duration::from_secs(1);
+
 fn settings(measure: Measure) -> Settings {
     Settings {
         measure,
@@ -35,13 +38,7 @@ fn worst_pose_starts(c: &mut Criterion) {
     let chain = puma560();
     let objective = puma_objective(&chain);
     let region = JointBox::full(&chain).unwrap();
-    let mut group = common::group(
-        c,
-        "worst_pose/starts",
-        10,
-        Duration::from_secs(1),
-        Duration::from_secs(5),
-    );
+    let mut group = common::group(c, "worst_pose/starts", 10, SECOND, 5 * SECOND);
     for starts in [250, 1_000, 4_000] {
         let options = SearchOptions {
             starts,
@@ -82,13 +79,7 @@ fn three_joint_arm() -> Chain {
 /// One target per chain (position only below 6 joints, full pose for the PUMA), solved from 32
 /// space-filling starts: every solution is found and de-duplicated.
 fn ik_joints(c: &mut Criterion) {
-    let mut group = common::group(
-        c,
-        "ik/joints",
-        20,
-        Duration::from_millis(500),
-        Duration::from_secs(3),
-    );
+    let mut group = common::group(c, "ik/joints", 20, SECOND / 2, 3 * SECOND);
     group.throughput(Throughput::Elements(1));
     for chain in chains() {
         let n = chain.dof();
@@ -124,13 +115,7 @@ fn bound_three_joints(c: &mut Criterion) {
         max_time: Duration::from_secs(60),
         ..BoundOptions::default()
     };
-    let mut group = common::group(
-        c,
-        "bound/3 joints",
-        10,
-        Duration::from_secs(1),
-        Duration::from_secs(10),
-    );
+    let mut group = common::group(c, "bound/3 joints", 10, SECOND, 10 * SECOND);
     for measure in [Measure::Paper, Measure::WorstCase, Measure::Rss] {
         let objective = Objective::new(&arm, settings(measure), Target::Position, &tol).unwrap();
         let first = certify(&arm, &region, &objective, &options).unwrap();
@@ -156,13 +141,7 @@ fn bound_three_joints(c: &mut Criterion) {
 /// the exchange rounds (allocation, worst-pose search, coverage sample), the check; the PUMA 560
 /// over its joint limits and over a task box with the tool pointing down.
 fn region_allocation(c: &mut Criterion) {
-    let mut group = common::group(
-        c,
-        "allocate over a region",
-        10,
-        Duration::from_secs(1),
-        Duration::from_secs(20),
-    );
+    let mut group = common::group(c, "allocate over a region", 10, SECOND, 20 * SECOND);
     for name in ["puma560_workspace.toml", "puma560_task.toml"] {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("problems")

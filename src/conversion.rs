@@ -208,7 +208,7 @@ fn dh_to_frame_names(chain: &Chain) -> Vec<(String, String)> {
         ));
         out.push((format!("q{}", k + 1), format!("joint{}.resolution", k + 1)));
     }
-    for t in ["tool_x", "tool_y", "tool_z"] {
+    for t in crate::error_model::TOOL_SOURCES {
         out.push((t.to_string(), t.to_string()));
     }
     out
@@ -272,7 +272,7 @@ fn frames_to_dh_table(
             format!("q{}", k + 1),
         ));
     }
-    for tool in ["tool_x", "tool_y", "tool_z"] {
+    for tool in crate::error_model::TOOL_SOURCES {
         names.push((tool.to_string(), tool.to_string()));
     }
     t.insert("links".into(), Value::Array(links));

@@ -367,14 +367,7 @@ pub fn parse_quantity(
     let unit = if rest.is_empty() {
         defaults.unit(expected)
     } else {
-        let unit: Unit = rest.parse()?;
-        if unit.dimension() != expected {
-            return Err(QuantityError::WrongDimension {
-                expected,
-                unit: rest.to_string(),
-            });
-        }
-        unit
+        unit_of(rest, expected)?
     };
     finite(value * unit.si())
 }
@@ -403,19 +396,7 @@ pub fn parse_sensitivity(
     } else {
         let (num, den) = rest.split_once('/').ok_or(QuantityError::BadRatio)?;
         let (num, den): (Unit, Unit) = (num.trim().parse()?, den.trim().parse()?);
-        if num.dimension() != Dimension::Length {
-            return Err(QuantityError::WrongDimension {
-                expected: Dimension::Length,
-                unit: num.symbol().to_string(),
-            });
-        }
-        if den.dimension() != parameter {
-            return Err(QuantityError::WrongDimension {
-                expected: parameter,
-                unit: den.symbol().to_string(),
-            });
-        }
-        (num, den)
+        (of_dimension(num, Dimension::Length)?, of_dimension(den, parameter)?)
     };
     finite(value * output.si() / input.si())
 }
@@ -427,6 +408,24 @@ pub fn bare_sensitivity_to_si(
     defaults: &DisplayUnits,
 ) -> Result<f64, QuantityError> {
     finite(value * defaults.unit(Dimension::Length).si() / defaults.unit(parameter).si())
+}
+
+/// The unit `symbol` if it is of dimension `expected`.
+fn unit_of(symbol: &str, expected: Dimension) -> Result<Unit, QuantityError> {
+    let unit: Unit = symbol.parse()?;
+    if unit.dimension() == expected {
+        Ok(unit)
+    } else {
+        Err(QuantityError::WrongDimension {
+            expected,
+            unit: symbol.to_string(),
+        })
+    }
+}
+
+/// `unit` if it is of dimension `expected`, named by its symbol otherwise.
+fn of_dimension(unit: Unit, expected: Dimension) -> Result<Unit, QuantityError> {
+    unit_of(unit.symbol(), expected)
 }
 
 fn finite(value: f64) -> Result<f64, QuantityError> {

@@ -243,15 +243,10 @@ fn tolerances_of_an_unsolved_or_foreign_allocation_are_refused() {
     assert_eq!(run.status.code(), Some(3));
     let infeasible = dir.write("infeasible.json", &run.stdout);
     let inf = infeasible.to_str().unwrap();
-    let refused = tolalloc(&["analyze", tight.to_str().unwrap(), "--tolerances", inf]);
+    let tight = tight.to_str().unwrap();
+    let refused = tolalloc(&["analyze", tight, "--tolerances", inf]);
     assert_refused(&refused, "infeasible, not solved");
-    let forced = tolalloc(&[
-        "analyze",
-        tight.to_str().unwrap(),
-        "--tolerances",
-        inf,
-        "--force",
-    ]);
+    let forced = tolalloc(&["analyze", tight, "--tolerances", inf, "--force"]);
     assert_eq!(forced.status.code(), Some(0), "{}", stderr(&forced));
 
     // A solved allocation of the PUMA given to another robot's file with the same sources.

@@ -578,14 +578,8 @@ fn convert_through_the_command_line_and_back() {
     // files written.
     let convert = |file: &std::path::Path, model: &str, folder: &str| -> Vec<std::path::PathBuf> {
         let out = dir.path().join(folder);
-        let run = tolalloc(&[
-            "convert",
-            file.to_str().unwrap(),
-            "--to",
-            model,
-            "--out",
-            out.to_str().unwrap(),
-        ]);
+        let (from, to) = (file.to_str().unwrap(), out.to_str().unwrap());
+        let run = tolalloc(&["convert", from, "--to", model, "--out", to]);
         assert_eq!(
             run.status.code(),
             Some(0),

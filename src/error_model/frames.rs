@@ -196,6 +196,12 @@ pub fn sources(chain: &FrameChain) -> Vec<FrameSource> {
         group,
         dimension,
     };
+    let tool_source = |axis: usize| FrameSource {
+        kind: FrameSourceKind::Tool { axis },
+        name: super::TOOL_SOURCES[axis].to_string(),
+        group: FrameGroup::Tool,
+        dimension: Dimension::Length,
+    };
     let motion_dimension = |motion: &Motion| match motion {
         Motion::Prismatic(_) => Dimension::Length,
         _ => Dimension::Angle,
@@ -219,14 +225,7 @@ pub fn sources(chain: &FrameChain) -> Vec<FrameSource> {
             ));
         }
     }
-    for (axis, name) in ["tool_x", "tool_y", "tool_z"].into_iter().enumerate() {
-        out.push(FrameSource {
-            kind: FrameSourceKind::Tool { axis },
-            name: name.to_string(),
-            group: FrameGroup::Tool,
-            dimension: Dimension::Length,
-        });
-    }
+    out.extend((0..3).map(tool_source));
     for (j, joint) in chain.joints.iter().enumerate() {
         if joint.motion.is_moving() {
             out.push(joint_source(
@@ -402,20 +401,11 @@ mod tests {
     use super::*;
     use crate::kinematics::frames::fk;
     use crate::kinematics::frames::testing::chain_and_pose;
-    use crate::test_support::assert_jacobian_is_the_derivative;
     use approx::assert_relative_eq;
     use proptest::prelude::*;
 
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(64))]
-
-        /// Every column against central differences of the forward kinematics of the as-built
-        /// chain, over random chains (oblique axes, prismatic and fixed joints, random base and
-        /// tool) and poses.
-        #[test]
-        fn jacobian_matches_central_differences((chain, q) in chain_and_pose()) {
-            assert_jacobian_is_the_derivative(&crate::error_model::Robot::Frames(chain), &q);
-        }
 
         /// The offset and resolution columns are the geometric Jacobian's joint columns.
         #[test]

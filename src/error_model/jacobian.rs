@@ -134,7 +134,6 @@ mod tests {
     use super::*;
     use crate::error_model::{SourceKind, influence_matrix, sources};
     use crate::kinematics::fk;
-    use crate::test_support::assert_jacobian_is_the_derivative;
     use approx::assert_relative_eq;
     use proptest::prelude::*;
 
@@ -144,13 +143,6 @@ mod tests {
     }
 
     proptest! {
-        /// Every column against central differences of the nonlinear forward kinematics, over random
-        /// chains (both conventions, revolute and prismatic joints, random base and tool) and poses.
-        #[test]
-        fn jacobian_matches_central_differences((chain, q) in chain_strategy()) {
-            assert_jacobian_is_the_derivative(&crate::error_model::Robot::Dh(chain), &q);
-        }
-
         /// The Jacobian equals the influence-matrix product of eq. (9), ∂T = ⁰Tᵢ · T*ₓ · ⁱTₙ, read
         /// as a base-frame twist: the two derivations agree column by column.
         #[test]

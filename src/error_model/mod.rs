@@ -152,6 +152,10 @@ impl Source {
     }
 }
 
+/// The names of the tool offset's sources, by axis (x, y, z of the flange or tip link), in
+/// either chain model.
+pub const TOOL_SOURCES: [&str; 3] = ["tool_x", "tool_y", "tool_z"];
+
 /// Number of sources of a chain with `dof` joints.
 pub fn source_count(dof: usize) -> usize {
     5 * dof + 3
@@ -209,7 +213,7 @@ pub fn sources(chain: &Chain) -> Vec<Source> {
             });
         }
     }
-    for (axis, name) in ["tool_x", "tool_y", "tool_z"].into_iter().enumerate() {
+    for (axis, name) in TOOL_SOURCES.into_iter().enumerate() {
         out.push(Source {
             kind: SourceKind::Tool { axis },
             name: name.to_string(),

@@ -198,3 +198,32 @@ impl Robot {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_support::assert_jacobian_is_the_derivative;
+    use proptest::prelude::*;
+
+    /// A random robot of either model with a pose: DH chains of 1 to 6 links (both conventions,
+    /// revolute and prismatic joints), frame chains (oblique axes, prismatic and fixed joints),
+    /// each with a random base and tool.
+    fn robot_and_pose() -> impl Strategy<Value = (Robot, Vec<f64>)> {
+        prop_oneof![
+            crate::test_support::dh_chain_and_pose(1..7).prop_map(|(c, q)| (Robot::Dh(c), q)),
+            crate::kinematics::frames::testing::chain_and_pose()
+                .prop_map(|(c, q)| (Robot::Frames(c), q)),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(320))]
+
+        /// Every column of either model's parameter Jacobian against central differences of the
+        /// forward kinematics of the as-built robot, over random robots and poses.
+        #[test]
+        fn jacobian_is_the_derivative_of_the_as_built_fk((robot, q) in robot_and_pose()) {
+            assert_jacobian_is_the_derivative(&robot, &q);
+        }
+    }
+}

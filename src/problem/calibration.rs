@@ -56,14 +56,9 @@ pub(super) fn validate(
     raw: &Spanned<RawCalibration>,
     problem: &super::Problem,
 ) -> Result<CalibrationSpec, Error> {
-    let Some(robot) = problem.robot() else {
-        return Err(ctx.at(
-            raw.span(),
-            "calibration",
-            "a [linear] problem has no kinematics to calibrate; [calibration] needs a [chain]",
-        ));
-    };
-    let chain = robot;
+    let message =
+        "a [linear] problem has no kinematics to calibrate; [calibration] needs a [chain]";
+    let chain = (problem.robot()).ok_or_else(|| ctx.at(raw.span(), "calibration", message))?;
     let srcs: Vec<Source> = problem
         .sources()
         .iter()
@@ -75,7 +70,7 @@ pub(super) fn validate(
     let limit_spans: LimitSpans = vec![None; chain.dof()];
     let limit_spans = &limit_spans;
     let r = raw.get_ref();
-    let (calibrated, sources_text) = calibrated_sources(ctx, &r.sources, srcs, robot.frames())?;
+    let (calibrated, sources_text) = calibrated_sources(ctx, &r.sources, srcs, chain.frames())?;
     let poses = poses_at(
         ctx,
         Some(&r.poses),

@@ -34,13 +34,8 @@ pub(super) fn workspace(
     raw: &Spanned<RawWorkspace>,
     problem: &Problem,
 ) -> Result<WorkspaceSpec, Error> {
-    let Some(chain) = problem.robot() else {
-        return Err(ctx.at(
-            raw.span(),
-            "workspace",
-            "a [linear] problem has no workspace: [workspace] needs a [chain]",
-        ));
-    };
+    let message = "a [linear] problem has no workspace: [workspace] needs a [chain]";
+    let chain = (problem.robot()).ok_or_else(|| ctx.at(raw.span(), "workspace", message))?;
     let w = raw.get_ref();
     let region_span = w.task.as_ref().map_or(raw.span(), |t| t.span());
     let region = match (&w.joints, &w.task) {
