@@ -38,12 +38,13 @@
 //!  kinematics/ · urdf/  DH and frame chains, forward kinematics, conversion; URDF files
 //!  units · limits · error · keyword
 //!                       quantities and units at the edges; magnitude limits; the error type;
-//!                       words from fixed lists
+//!                       words from fixed lists (one table per enum: parsing, file keys, names)
 //! ```
 //!
 //! | module | what it holds |
 //! |---|---|
 //! | [`units`] | quantity strings (`"0.005 in"`, `"0.005 deg"`) to SI, and SI back to display units |
+//! | `keyword` | (inside the crate) one table of words per enum: its `FromStr`, its reading from a problem file, its name in reports |
 //! | [`limits`] | the magnitudes a problem may hold, so that every figure stays finite |
 //! | [`kinematics`] | DH conventions and chains, frame (URDF-style) chains, forward kinematics, DH ⇄ frame conversion |
 //! | [`urdf`] | reading and writing URDF robot descriptions |
