@@ -396,7 +396,10 @@ pub fn parse_sensitivity(
     } else {
         let (num, den) = rest.split_once('/').ok_or(QuantityError::BadRatio)?;
         let (num, den): (Unit, Unit) = (num.trim().parse()?, den.trim().parse()?);
-        (of_dimension(num, Dimension::Length)?, of_dimension(den, parameter)?)
+        (
+            of_dimension(num, Dimension::Length)?,
+            of_dimension(den, parameter)?,
+        )
     };
     finite(value * output.si() / input.si())
 }

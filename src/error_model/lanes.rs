@@ -159,11 +159,7 @@ mod tests {
         fn sources(&self) -> usize;
         /// The tool poses (base left out) of `group`'s copies at `q`, lanes past the group
         /// exact.
-        fn group_pose<const N: usize, V: Simd<N>>(
-            &self,
-            q: &[f64],
-            group: &[Vec<f64>],
-        ) -> LanePose<V>;
+        fn pose<const N: usize, V: Simd<N>>(&self, q: &[f64], group: &[Vec<f64>]) -> LanePose<V>;
         /// The base, and the tool's rotation.
         fn ends(&self) -> (Frame, Frame);
         /// The forward kinematics of the copy shifted by `delta`.
@@ -176,11 +172,7 @@ mod tests {
         }
 
         #[inline(always)]
-        fn group_pose<const N: usize, V: Simd<N>>(
-            &self,
-            q: &[f64],
-            group: &[Vec<f64>],
-        ) -> LanePose<V> {
+        fn pose<const N: usize, V: Simd<N>>(&self, q: &[f64], group: &[Vec<f64>]) -> LanePose<V> {
             let mut pose = vec![PoseLink::default(); self.dof()];
             pose_links_into(self, q, &mut pose);
             let mut links = vec![LaneLink::<N>::default(); self.dof()];
@@ -212,11 +204,7 @@ mod tests {
         }
 
         #[inline(always)]
-        fn group_pose<const N: usize, V: Simd<N>>(
-            &self,
-            q: &[f64],
-            group: &[Vec<f64>],
-        ) -> LanePose<V> {
+        fn pose<const N: usize, V: Simd<N>>(&self, q: &[f64], group: &[Vec<f64>]) -> LanePose<V> {
             let mut motions = vec![PoseMotion::Fixed; self.joints.len()];
             pose_motions_into(self, q, &mut motions);
             let mut scratch = self.clone();
@@ -256,7 +244,7 @@ mod tests {
             let mut nominal = None;
             let base = self.chain.ends().0.r;
             for group in self.deltas.chunks(N) {
-                let actual: LanePose<V> = self.chain.group_pose(self.q, group);
+                let actual: LanePose<V> = self.chain.pose(self.q, group);
                 let nominal = *nominal.get_or_insert(lane_pose(&actual, 0));
                 let (pos, ori) = pose_error(&actual, &nominal);
                 let dev = pose_deviation(&actual, &nominal, &base);

@@ -372,10 +372,7 @@ impl<'a> Nonlinear<'a> {
 
     /// The paper and rss measures, whose lanes are filled once.
     #[inline(always)]
-    fn run_fixed<const MODIFIED: bool, const N: usize, V: Simd<N>>(
-        &self,
-        poses: &mut dyn PoseStream,
-    ) {
+    fn fixed<const MODIFIED: bool, const N: usize, V: Simd<N>>(&self, poses: &mut dyn PoseStream) {
         let chain = self.chain;
         let n = chain.dof();
         let groups = self.layout.lanes.div_ceil(N);
@@ -398,10 +395,7 @@ impl<'a> Nonlinear<'a> {
     /// The worst case: group 0 the nominal chain, then each set's vertices, made in the kernel
     /// from the pose's signs ([`Signed`]).
     #[inline(always)]
-    fn run_worst<const MODIFIED: bool, const N: usize, V: Simd<N>>(
-        &self,
-        poses: &mut dyn PoseStream,
-    ) {
+    fn worst<const MODIFIED: bool, const N: usize, V: Simd<N>>(&self, poses: &mut dyn PoseStream) {
         let chain = self.chain;
         let n = chain.dof();
         let per_set = worst_stride::<N>() / N;
@@ -603,10 +597,10 @@ impl LanePlan for Nonlinear<'_> {
     #[inline(always)]
     fn run_lanes<const N: usize, V: Simd<N>>(&self, poses: &mut dyn PoseStream) {
         match (self.chain.convention, self.layout.measure) {
-            (Convention::Modified, Measure::WorstCase) => self.run_worst::<true, N, V>(poses),
-            (Convention::Standard, Measure::WorstCase) => self.run_worst::<false, N, V>(poses),
-            (Convention::Modified, _) => self.run_fixed::<true, N, V>(poses),
-            (Convention::Standard, _) => self.run_fixed::<false, N, V>(poses),
+            (Convention::Modified, Measure::WorstCase) => self.worst::<true, N, V>(poses),
+            (Convention::Standard, Measure::WorstCase) => self.worst::<false, N, V>(poses),
+            (Convention::Modified, _) => self.fixed::<true, N, V>(poses),
+            (Convention::Standard, _) => self.fixed::<false, N, V>(poses),
         }
     }
 }
