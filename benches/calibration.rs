@@ -46,8 +46,8 @@ fn main() {
         }
         println!(
             "calibration/throughput threads={threads}: {:.0} calibrated robots/s ({} robots, {} calibration poses, {} sources calibrated, 3 steps, 10 work poses, best of 3: {:.3} s)",
-            options.samples as f64 / best,
-            options.samples,
+            options.draws.samples as f64 / best,
+            options.draws.samples,
             spec.poses().len(),
             spec.linear().calibrated.len(),
             best

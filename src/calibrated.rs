@@ -263,7 +263,7 @@ pub fn allocate(problem: &Problem, request: &Request) -> Result<CalibratedOutcom
         let allocated = working.with_tolerance_values(&outcome.allocation.tolerance_vector());
         let distribution = sim.distribution.unwrap_or(problem.analysis().distribution);
         let mut options = options_for(&allocated, sim.samples, sim.seed, distribution);
-        options.target_position = Some(target);
+        options.thresholds.position = Some(target);
         let mc = calibrated_monte_carlo(&allocated, &options)?;
         let figure = match measure {
             Measure::Paper | Measure::WorstCase => mc.position.max,

@@ -586,8 +586,7 @@ fn py_verify(
             return Ok(report::calibration::verify_json(p, &r).to_string());
         }
         let options = MonteCarloOptions {
-            progress: watch.progress,
-            cancel: watch.cancel,
+            watch,
             ..MonteCarloOptions::for_problem(p, samples, seed, distribution)
         };
         let mc = verify::monte_carlo(p, &options)?;

@@ -103,8 +103,7 @@ pub fn allocate(problem: &Problem, request: &Request, watch: Watch<'_>) -> Resul
             let allocated = judged.with_tolerance_values(&allocation.tolerance_vector());
             let distribution = sim.distribution.unwrap_or(problem.analysis().distribution);
             let options = MonteCarloOptions {
-                progress: watch.progress,
-                cancel: watch.cancel,
+                watch,
                 ..MonteCarloOptions::for_problem(judged, sim.samples, sim.seed, distribution)
             };
             Some(monte_carlo(&allocated, &options)?)

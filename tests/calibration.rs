@@ -9,6 +9,7 @@ use tolalloc::calibrated::{self, CandidateSource};
 use tolalloc::calibration::poses::Criterion;
 use tolalloc::measures::{Distribution, Measure, Settings};
 use tolalloc::verify::calibrated::{CalibratedOptions, calibrated_monte_carlo};
+use tolalloc::verify::{Draws, Thresholds};
 use tolalloc::{Error, Problem};
 
 const THETA: &str = "problems/puma560_calibrated_theta.toml";
@@ -238,12 +239,16 @@ fn simulated_calibration_agrees_with_the_linear_model_at_small_tolerances() {
     );
     let p = problem(&text).unwrap();
     let options = CalibratedOptions {
-        samples: 600,
-        seed: 9,
-        distribution: Distribution::Uniform,
+        draws: Draws {
+            samples: 600,
+            seed: 9,
+            distribution: Distribution::Uniform,
+        },
         iterations: 3,
-        target_position: Some(1e-4),
-        target_orientation: None,
+        thresholds: Thresholds {
+            position: Some(1e-4),
+            orientation: None,
+        },
     };
     let run = |threads: usize| {
         rayon::ThreadPoolBuilder::new()

@@ -12,6 +12,7 @@ use tolalloc::conversion::{Target, convert};
 use tolalloc::error_model::JacobianWorkspace;
 use tolalloc::measures::{Distribution, Measure, Settings};
 use tolalloc::verify::calibrated::{CalibratedOptions, calibrated_monte_carlo};
+use tolalloc::verify::{Draws, Thresholds};
 
 const BUNDLED: &str = "problems/ur5e_urdf_calibrated.toml";
 const UNCALIBRATED: &str = "problems/ur5e_urdf.toml";
@@ -244,12 +245,16 @@ fn a_full_static_calibration_of_a_urdf_robot_leaves_no_linear_error() {
     assert!(after.orientation.unwrap() < 1e-9 * before.orientation.unwrap());
 
     let options = CalibratedOptions {
-        samples: 200,
-        seed: 5,
-        distribution: Distribution::Uniform,
+        draws: Draws {
+            samples: 200,
+            seed: 5,
+            distribution: Distribution::Uniform,
+        },
         iterations: 3,
-        target_position: None,
-        target_orientation: None,
+        thresholds: Thresholds {
+            position: None,
+            orientation: None,
+        },
     };
     let r = calibrated_monte_carlo(&p, &options).unwrap();
     assert!(

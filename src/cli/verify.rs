@@ -71,10 +71,9 @@ pub fn run(args: &VerifyArgs) -> Result<u8, Error> {
     }
     let bar = progress_bar(args.samples);
     let progress = progress(&bar);
-    let options = MonteCarloOptions {
-        progress: bar.as_ref().map(|_| &progress as _),
-        ..MonteCarloOptions::for_problem(&problem, args.samples, args.seed, distribution)
-    };
+    let mut options =
+        MonteCarloOptions::for_problem(&problem, args.samples, args.seed, distribution);
+    options.watch.progress = bar.as_ref().map(|_| &progress as _);
     let mc = monte_carlo(&problem, &options);
     if let Some(bar) = &bar {
         bar.finish_and_clear();

@@ -250,8 +250,8 @@ fn percentiles_json(problem: &Problem, p: &Percentiles, dim: Dimension) -> Value
 pub fn monte_carlo_json(problem: &Problem, r: &CalibratedReport) -> Value {
     json!({
         "units": units_json(problem),
-        "samples": r.samples,
-        "seed": r.seed,
+        "samples": r.draws.samples,
+        "seed": r.draws.seed,
         "iterations": r.iterations,
         "poses": r.poses,
         "calibration_poses": r.calibration_poses,
@@ -259,8 +259,8 @@ pub fn monte_carlo_json(problem: &Problem, r: &CalibratedReport) -> Value {
         "orientation": percentiles_json(problem, &r.orientation, Dimension::Angle),
         "linear_position": percentiles_json(problem, &r.linear_position, Dimension::Length),
         "linear_orientation": percentiles_json(problem, &r.linear_orientation, Dimension::Angle),
-        "target_position": r.target_position.map(|t| length(problem, t)),
-        "target_orientation": r.target_orientation.map(|t| angle(problem, t)),
+        "target_position": r.thresholds.position.map(|t| length(problem, t)),
+        "target_orientation": r.thresholds.orientation.map(|t| angle(problem, t)),
         "within_target": r.within_target,
         "linear_within_target": r.linear_within_target,
         "robots_per_second": finite(r.robots_per_second),
@@ -273,7 +273,7 @@ pub fn monte_carlo_text(problem: &Problem, r: &CalibratedReport, out: &mut Strin
     let u = problem.units();
     out.push_str(&format!(
         "Monte Carlo with simulated calibration: {} robots (seed {}), each measured at {} calibration poses and identified by {} Gauss-Newton steps, evaluated at {} poses\n",
-        r.samples, r.seed, r.calibration_poses, r.iterations, r.poses
+        r.draws.samples, r.draws.seed, r.calibration_poses, r.iterations, r.poses
     ));
     out.push_str(&format!(
         "  {:<24} {:>12} {:>12} {:>12} {:>12} {:>12}\n",

@@ -40,7 +40,7 @@ pub fn histogram_svg(report: &MonteCarloReport, target: Option<f64>, units: Leng
 
     let title = format!(
         "Tool position error: {} robots × {} poses",
-        report.samples,
+        report.draws.samples,
         report.poses.len()
     );
     let mut s = open(width, height, &title, 22.0, 14);

@@ -34,17 +34,17 @@ pub fn format_table(report: &MonteCarloReport, units: DisplayUnits) -> String {
 /// [`format_table`] written to `out` line by line (a report of a million poses need not be held
 /// as text too). Errors of `out` are the writer's to keep.
 pub fn write_table(report: &MonteCarloReport, units: DisplayUnits, out: &mut dyn Write) {
-    let dist = match report.distribution {
+    let dist = match report.draws.distribution {
         Distribution::Uniform => "uniform on ±t".to_string(),
         Distribution::Normal { k } => format!("normal, t = {k}σ"),
     };
     let _ = writeln!(
         out,
         "Monte Carlo of the nonlinear kinematics: {} robots × {} poses = {} evaluations ({dist}, seed {})",
-        report.samples,
+        report.draws.samples,
         report.poses.len(),
         report.evaluations,
-        report.seed
+        report.draws.seed
     );
     type Pick = fn(&ErrorStats) -> f64;
     /// One of the two tables: its title and dimension, its statistics per pose and over all
@@ -118,20 +118,20 @@ pub fn write_table(report: &MonteCarloReport, units: DisplayUnits, out: &mut dyn
                 out,
                 "warning: {} errors beyond {} × the linear worst case; percentiles there are reported as the max",
                 overall.overflow,
-                crate::verify::range_factor(report.distribution)
+                crate::verify::range_factor(report.draws.distribution)
             );
         }
     }
     if let Some(f) = report.within_target {
         let mut targets = Vec::new();
-        if let Some(t) = report.target_position {
+        if let Some(t) = report.thresholds.position {
             targets.push(format!(
                 "position ≤ {} {}",
                 sig(units.from_si(Dimension::Length, t)),
                 units.length
             ));
         }
-        if let Some(t) = report.target_orientation {
+        if let Some(t) = report.thresholds.orientation {
             targets.push(format!(
                 "orientation ≤ {} {}",
                 sig(units.from_si(Dimension::Angle, t)),
@@ -244,8 +244,10 @@ pub fn document(report: &MonteCarloReport, units: DisplayUnits) -> MonteCarloDoc
     let scaled = MonteCarloReport {
         position: scale_stats(&report.position, length),
         orientation: scale_stats(&report.orientation, angle),
-        target_position: report.target_position.map(|t| t / length),
-        target_orientation: report.target_orientation.map(|t| t / angle),
+        thresholds: crate::verify::Thresholds {
+            position: report.thresholds.position.map(|t| t / length),
+            orientation: report.thresholds.orientation.map(|t| t / angle),
+        },
         linear: scale_linear(&report.linear, length, angle),
         poses: report
             .poses

@@ -94,25 +94,57 @@ impl fmt::Debug for Watch<'_> {
     }
 }
 
-/// Settings of one Monte Carlo run.
-#[derive(Clone, Copy)]
-pub struct MonteCarloOptions<'a> {
+/// The robots a Monte Carlo simulates: how many, from which seed, with which distribution of
+/// the source errors.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Draws {
     /// Number of simulated robots `N`; each is evaluated at every pose.
     pub samples: u64,
     /// Seed of the random streams.
     pub seed: u64,
     /// Distribution of every source error.
     pub distribution: Distribution,
-    /// Position target (m) for [`MonteCarloReport::within_target`].
-    pub target_position: Option<f64>,
-    /// Orientation target (rad) for [`MonteCarloReport::within_target`].
-    pub target_orientation: Option<f64>,
-    /// Called from worker threads with the number of robots simulated so far, after each chunk.
-    /// Calls from different threads may arrive slightly out of order.
-    pub progress: Option<&'a (dyn Fn(u64) + Sync)>,
-    /// Set by another thread to stop the run: it ends after the pieces under way, with
-    /// [`Error::Interrupted`].
-    pub cancel: Option<&'a AtomicBool>,
+}
+
+/// The targets (SI) the within-target fractions count against: a (robot, pose) pair is within
+/// when its position error is at most `position` and its orientation error at most
+/// `orientation`, each where given.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Thresholds {
+    /// Position target (m).
+    #[serde(rename = "target_position")]
+    pub position: Option<f64>,
+    /// Orientation target (rad).
+    #[serde(rename = "target_orientation")]
+    pub orientation: Option<f64>,
+}
+
+impl Thresholds {
+    /// The targets of `problem`'s `[allocation]`, if it has one.
+    pub fn of_allocation(problem: &Problem) -> Self {
+        let spec = problem.allocation();
+        Thresholds {
+            position: spec.map(|s| s.target_position),
+            orientation: spec.and_then(|s| s.target_orientation),
+        }
+    }
+
+    /// Whether any target is given.
+    pub fn any(&self) -> bool {
+        self.position.is_some() || self.orientation.is_some()
+    }
+}
+
+/// Settings of one Monte Carlo run.
+#[derive(Clone, Copy, Debug)]
+pub struct MonteCarloOptions<'a> {
+    /// The robots simulated.
+    pub draws: Draws,
+    /// The targets of [`MonteCarloReport::within_target`].
+    pub thresholds: Thresholds,
+    /// The progress callback (called from worker threads after each chunk, calls from different
+    /// threads possibly slightly out of order) and the flag that stops the run.
+    pub watch: Watch<'a>,
 }
 
 impl MonteCarloOptions<'_> {
@@ -124,32 +156,63 @@ impl MonteCarloOptions<'_> {
         seed: u64,
         distribution: Distribution,
     ) -> Self {
-        let spec = problem.allocation();
-        MonteCarloOptions {
-            distribution,
-            target_position: spec.map(|s| s.target_position),
-            target_orientation: spec.and_then(|s| s.target_orientation),
-            ..MonteCarloOptions::new(samples, seed)
-        }
+        let mut options = MonteCarloOptions::new(samples, seed);
+        options.draws.distribution = distribution;
+        options.thresholds = Thresholds::of_allocation(problem);
+        options
     }
 
     /// `samples` robots from `seed`, uniform distribution, no targets, no progress callback.
     ///
     /// ```
     /// use tolalloc::verify::MonteCarloOptions;
-    /// let options = MonteCarloOptions { target_position: Some(1e-4), ..MonteCarloOptions::new(10_000, 7) };
-    /// assert_eq!(options.samples, 10_000);
+    /// let mut options = MonteCarloOptions::new(10_000, 7);
+    /// options.thresholds.position = Some(1e-4);
+    /// assert_eq!(options.draws.samples, 10_000);
     /// ```
     pub fn new(samples: u64, seed: u64) -> Self {
         MonteCarloOptions {
-            samples,
-            seed,
-            distribution: Distribution::Uniform,
-            target_position: None,
-            target_orientation: None,
-            progress: None,
-            cancel: None,
+            draws: Draws {
+                samples,
+                seed,
+                distribution: Distribution::Uniform,
+            },
+            thresholds: Thresholds::default(),
+            watch: Watch::default(),
         }
+    }
+}
+
+impl<'a> MonteCarloOptions<'a> {
+    /// These options with source errors drawn from `distribution`.
+    pub fn with_distribution(mut self, distribution: Distribution) -> Self {
+        self.draws.distribution = distribution;
+        self
+    }
+
+    /// These options with another seed.
+    pub fn with_seed(mut self, seed: u64) -> Self {
+        self.draws.seed = seed;
+        self
+    }
+
+    /// These options with the within-target fractions counting the position target `target` (m).
+    pub fn with_target_position(mut self, target: f64) -> Self {
+        self.thresholds.position = Some(target);
+        self
+    }
+
+    /// These options with the within-target fractions counting the orientation target `target`
+    /// (rad).
+    pub fn with_target_orientation(mut self, target: f64) -> Self {
+        self.thresholds.orientation = Some(target);
+        self
+    }
+
+    /// These options followed by `watch` (progress callback, stop flag).
+    pub fn with_watch(mut self, watch: Watch<'a>) -> Self {
+        self.watch = watch;
+        self
     }
 }
 
@@ -157,20 +220,6 @@ impl Default for MonteCarloOptions<'_> {
     /// 100 000 robots from seed 1, the CLI's defaults.
     fn default() -> Self {
         MonteCarloOptions::new(100_000, 1)
-    }
-}
-
-impl fmt::Debug for MonteCarloOptions<'_> {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.debug_struct("MonteCarloOptions")
-            .field("samples", &self.samples)
-            .field("seed", &self.seed)
-            .field("distribution", &self.distribution)
-            .field("target_position", &self.target_position)
-            .field("target_orientation", &self.target_orientation)
-            .field("progress", &self.progress.map(|_| "callback"))
-            .field("cancel", &self.cancel)
-            .finish()
     }
 }
 
@@ -250,22 +299,18 @@ pub struct Histogram {
 /// What [`monte_carlo`] found.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct MonteCarloReport {
-    /// Number of simulated robots.
-    pub samples: u64,
-    /// The seed used.
-    pub seed: u64,
-    /// The distribution of the source errors.
-    pub distribution: Distribution,
+    /// The robots simulated.
+    #[serde(flatten)]
+    pub draws: Draws,
     /// Number of (robot, pose) pairs evaluated.
     pub evaluations: u64,
     /// Position error over all (robot, pose) pairs (m).
     pub position: ErrorStats,
     /// Orientation error over all (robot, pose) pairs (rad).
     pub orientation: ErrorStats,
-    /// The position target given, if any (m).
-    pub target_position: Option<f64>,
-    /// The orientation target given, if any (rad).
-    pub target_orientation: Option<f64>,
+    /// The targets given.
+    #[serde(flatten)]
+    pub thresholds: Thresholds,
     /// Fraction of (robot, pose) pairs meeting every given target; `None` without targets.
     pub within_target: Option<f64>,
     /// The linear model's predictions, each the maximum over poses.
@@ -344,7 +389,7 @@ pub fn monte_carlo(
 ) -> Result<MonteCarloReport, Error> {
     let (chain, poses) = simulated_chain(problem)?;
     let sim = Simulation::new(problem, chain, poses, options)?;
-    sim.run(Isa::detect(), options.progress, options.cancel)
+    sim.run(Isa::detect(), options.watch.progress, options.watch.cancel)
 }
 
 /// Everything a piece needs, fixed before sampling.
@@ -406,8 +451,8 @@ impl<'p> Simulation<'p> {
             .iter()
             .map(|t| t.unwrap_or(0.0))
             .collect();
-        check_samples(options.samples)?;
-        if let Distribution::Normal { k } = options.distribution {
+        check_samples(options.draws.samples)?;
+        if let Distribution::Normal { k } = options.draws.distribution {
             let (lo, hi) = crate::limits::COVERAGE_FACTOR;
             if !(lo..=hi).contains(&k) {
                 return Err(Error::argument(
@@ -419,8 +464,8 @@ impl<'p> Simulation<'p> {
             }
         }
         for (name, target) in [
-            ("target_position", options.target_position),
-            ("target_orientation", options.target_orientation),
+            ("target_position", options.thresholds.position),
+            ("target_orientation", options.thresholds.orientation),
         ] {
             if let Some(value) = target
                 && !(value.is_finite() && value > 0.0)
@@ -432,10 +477,13 @@ impl<'p> Simulation<'p> {
             }
         }
 
-        let sigma: Vec<f64> = t.iter().map(|&ti| options.distribution.sigma(ti)).collect();
+        let sigma: Vec<f64> = t
+            .iter()
+            .map(|&ti| options.draws.distribution.sigma(ti))
+            .collect();
         let drawn = (0..s)
             .filter(|&i| t[i] > 0.0)
-            .map(|i| match options.distribution {
+            .map(|i| match options.draws.distribution {
                 Distribution::Uniform => (i, t[i]),
                 Distribution::Normal { .. } => (i, sigma[i]),
             })
@@ -461,13 +509,16 @@ impl<'p> Simulation<'p> {
             )
             .map(|(_, _, worst)| worst)
             .reduce(|| max_prediction(&[]), |a, b| max_prediction(&[a, b]));
-        let factor = range_factor(options.distribution);
+        let factor = range_factor(options.draws.distribution);
         Ok(Simulation {
             chain,
             poses,
             // The callback's lifetime is not the problem's; pieces don't need it.
             options: MonteCarloOptions {
-                progress: None,
+                watch: Watch {
+                    progress: None,
+                    ..options.watch
+                },
                 ..*options
             },
             drawn,
@@ -492,7 +543,7 @@ impl<'p> Simulation<'p> {
     ) -> Result<MonteCarloReport, Error> {
         let cancelled = || cancel.is_some_and(|c| c.load(Ordering::Relaxed));
         let count = self.poses.len();
-        let samples = self.options.samples;
+        let samples = self.options.draws.samples;
         let chunks = samples.div_ceil(CHUNK);
         let pieces = count.div_ceil(BLOCK) as u64 * chunks;
         let threads = rayon::current_num_threads();
@@ -608,7 +659,7 @@ impl<'p> Simulation<'p> {
                 linear_prediction(&j, &self.t, &self.sigma)
             })
             .collect();
-        let factor = range_factor(self.options.distribution);
+        let factor = range_factor(self.options.draws.distribution);
         let bins = linear
             .iter()
             .map(|l| {
@@ -647,8 +698,7 @@ impl<'p> Simulation<'p> {
 
     /// The reports of a block whose every chunk is merged.
     fn finish(&self, acc: OpenBlock, block: &Block, totals: &mut Totals) {
-        let has_target =
-            self.options.target_position.is_some() || self.options.target_orientation.is_some();
+        let has_target = self.options.thresholds.any();
         let slots = self.pose_slots;
         for (k, counts) in acc.counts.chunks_exact(2 * slots).enumerate() {
             let [position, orientation] = &acc.moments[k];
@@ -672,14 +722,11 @@ impl<'p> Simulation<'p> {
     }
 
     fn report(&self, totals: Totals) -> MonteCarloReport {
-        let has_target =
-            self.options.target_position.is_some() || self.options.target_orientation.is_some();
-        let evaluations = self.options.samples * self.poses.len() as u64;
+        let has_target = self.options.thresholds.any();
+        let evaluations = self.options.draws.samples * self.poses.len() as u64;
         let [position, orientation] = &totals.moments;
         MonteCarloReport {
-            samples: self.options.samples,
-            seed: self.options.seed,
-            distribution: self.options.distribution,
+            draws: self.options.draws,
             evaluations,
             position: stream::stats(position, &totals.counts[0], &self.overall.0, evaluations),
             orientation: stream::stats(
@@ -688,8 +735,7 @@ impl<'p> Simulation<'p> {
                 &self.overall.1,
                 evaluations,
             ),
-            target_position: self.options.target_position,
-            target_orientation: self.options.target_orientation,
+            thresholds: self.options.thresholds,
             within_target: has_target.then(|| totals.within as f64 / evaluations.max(1) as f64),
             linear: self.worst,
             histogram: plot_histogram(&totals.counts[0], &self.overall.0),

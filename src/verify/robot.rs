@@ -60,7 +60,7 @@ impl Piece {
     /// Chunk `chunk`'s piece at `poses` poses, nothing counted yet.
     fn empty(sim: &Simulation<'_>, chunk: u64, poses: usize) -> Piece {
         Piece {
-            robots: (sim.options.samples - chunk * CHUNK).min(CHUNK),
+            robots: (sim.options.draws.samples - chunk * CHUNK).min(CHUNK),
             moments: vec![[Moments::default(); 2]; poses],
             counts: vec![0; 2 * sim.pose_slots * poses],
             within: vec![0; poses],
@@ -131,7 +131,10 @@ struct Targets {
 
 impl Targets {
     fn of(sim: &Simulation<'_>) -> Targets {
-        let (tp, to) = (sim.options.target_position, sim.options.target_orientation);
+        let (tp, to) = (
+            sim.options.thresholds.position,
+            sim.options.thresholds.orientation,
+        );
         Targets {
             any: tp.is_some() || to.is_some(),
             position: tp.unwrap_or(f64::INFINITY),
@@ -148,13 +151,13 @@ impl Targets {
 
 /// The random stream of chunk `chunk`, from which its robots are drawn one after another.
 fn stream(sim: &Simulation<'_>, chunk: u64) -> Xoshiro256PlusPlus {
-    Xoshiro256PlusPlus::seed_from_u64(mix(sim.options.seed) ^ chunk)
+    Xoshiro256PlusPlus::seed_from_u64(mix(sim.options.draws.seed) ^ chunk)
 }
 
 /// Draws one robot's sources from `rng` into `delta` (the sources not drawn are left alone).
 #[inline(always)]
 fn draw(sim: &Simulation<'_>, rng: &mut Xoshiro256PlusPlus, delta: &mut [f64]) {
-    let uniform = sim.options.distribution == Distribution::Uniform;
+    let uniform = sim.options.draws.distribution == Distribution::Uniform;
     for &(i, scale) in &sim.drawn {
         delta[i] = if uniform {
             scale * (2.0 * rng.random::<f64>() - 1.0)

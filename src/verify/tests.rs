@@ -168,9 +168,12 @@ fn linear_fourth_moment(j: &Matrix6xX<f64>, rows: usize, sigma: &[f64], m4: &[f6
 fn assert_rms_matches_rss(p: &Problem, report: &MonteCarloReport, fourth: impl Fn(f64) -> f64) {
     let (chain, poses) = chain_and_poses(p);
     let t: Vec<f64> = p.tolerances().iter().map(|t| t.unwrap_or(0.0)).collect();
-    let sigma: Vec<f64> = t.iter().map(|&t| report.distribution.sigma(t)).collect();
+    let sigma: Vec<f64> = t
+        .iter()
+        .map(|&t| report.draws.distribution.sigma(t))
+        .collect();
     let m4: Vec<f64> = t.iter().map(|&t| fourth(t)).collect();
-    let n = report.samples as f64;
+    let n = report.draws.samples as f64;
     for (q, pose) in poses.iter().zip(&report.poses) {
         let j = parameter_jacobian(chain, q);
         for (rows, stats, rss) in [
@@ -207,10 +210,7 @@ fn uniform_rms_matches_linear_rss() {
 fn normal_rms_matches_linear_rss() {
     let p = puma560();
     let k = 3.0;
-    let options = MonteCarloOptions {
-        distribution: Distribution::Normal { k },
-        ..MonteCarloOptions::new(20_000, 5)
-    };
+    let options = MonteCarloOptions::new(20_000, 5).with_distribution(Distribution::Normal { k });
     let report = monte_carlo(&p, &options).unwrap();
     assert_rms_matches_rss(&p, &report, |t| 3.0 * (t / k).powi(4));
     let uniform = monte_carlo(&p, &MonteCarloOptions::new(1, 5)).unwrap();
@@ -224,10 +224,7 @@ fn normal_rms_matches_linear_rss() {
 #[test]
 fn same_seed_same_report_whatever_the_threads() {
     let p = planar_3r(10e-6, 1e-4);
-    let options = MonteCarloOptions {
-        target_position: Some(80e-6),
-        ..MonteCarloOptions::new(3 * CHUNK + 17, 42)
-    };
+    let options = MonteCarloOptions::new(3 * CHUNK + 17, 42).with_target_position(80e-6);
     let run = |threads| {
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -247,16 +244,9 @@ fn same_seed_same_report_whatever_the_threads() {
             .install(|| monte_carlo(&many, &MonteCarloOptions::new(CHUNK + 1, 42)).unwrap())
     };
     assert_eq!(run_many(1), run_many(2));
-    assert_eq!(one.samples, 3 * CHUNK + 17);
+    assert_eq!(one.draws.samples, 3 * CHUNK + 17);
     // And a different seed gives different robots.
-    let other = monte_carlo(
-        &p,
-        &MonteCarloOptions {
-            seed: 43,
-            ..options
-        },
-    )
-    .unwrap();
+    let other = monte_carlo(&p, &options.with_seed(43)).unwrap();
     assert_ne!(one.position.mean, other.position.mean);
 }
 
@@ -268,10 +258,10 @@ fn progress_reaches_the_sample_count() {
     let progress = |n: u64| {
         last.fetch_max(n, Ordering::Relaxed);
     };
-    let options = MonteCarloOptions {
+    let options = MonteCarloOptions::new(2 * CHUNK + 5, 1).with_watch(Watch {
         progress: Some(&progress),
-        ..MonteCarloOptions::new(2 * CHUNK + 5, 1)
-    };
+        ..Watch::default()
+    });
     monte_carlo(&p, &options).unwrap();
     assert_eq!(last.load(Ordering::Relaxed), 2 * CHUNK + 5);
 }
@@ -288,18 +278,17 @@ fn a_cancelled_run_stops_early() {
         cancel.store(true, Ordering::Relaxed);
     };
     let samples = 400 * CHUNK;
-    let options = MonteCarloOptions {
+    let options = MonteCarloOptions::new(samples, 1).with_watch(Watch {
         progress: Some(&progress),
         cancel: Some(&cancel),
-        ..MonteCarloOptions::new(samples, 1)
-    };
+    });
     assert!(matches!(monte_carlo(&p, &options), Err(Error::Interrupted)));
     assert!(last.load(Ordering::Relaxed) < samples);
     let unset = AtomicBool::new(false);
-    let with_flag = MonteCarloOptions {
+    let with_flag = MonteCarloOptions::new(CHUNK + 5, 1).with_watch(Watch {
         cancel: Some(&unset),
-        ..MonteCarloOptions::new(CHUNK + 5, 1)
-    };
+        ..Watch::default()
+    });
     assert_eq!(
         monte_carlo(&p, &with_flag).unwrap(),
         monte_carlo(&p, &MonteCarloOptions::new(CHUNK + 5, 1)).unwrap()
@@ -312,10 +301,7 @@ fn a_cancelled_run_stops_early() {
 fn exact_chain_has_no_error() {
     let p = planar_3r(1e-6, 1e-6);
     let p = p.with_tolerance_values(&vec![None; p.sources().len()]);
-    let options = MonteCarloOptions {
-        target_position: Some(1e-9),
-        ..MonteCarloOptions::new(100, 1)
-    };
+    let options = MonteCarloOptions::new(100, 1).with_target_position(1e-9);
     let report = monte_carlo(&p, &options).unwrap();
     assert_eq!(report.position.max, 0.0);
     assert_eq!(report.orientation.max, 0.0);
@@ -330,17 +316,12 @@ fn exact_chain_has_no_error() {
 fn fractions_and_histogram_count_every_pair() {
     let p = planar_3r(10e-6, 1e-4);
     let base = monte_carlo(&p, &MonteCarloOptions::new(5000, 9)).unwrap();
-    let generous = MonteCarloOptions {
-        target_position: Some(base.linear.position_worst_case * 1.01),
-        target_orientation: Some(base.linear.orientation_worst_case * 1.01),
-        ..MonteCarloOptions::new(5000, 9)
-    };
+    let generous = MonteCarloOptions::new(5000, 9)
+        .with_target_position(base.linear.position_worst_case * 1.01)
+        .with_target_orientation(base.linear.orientation_worst_case * 1.01);
     let report = monte_carlo(&p, &generous).unwrap();
     assert_eq!(report.within_target, Some(1.0));
-    let tight = MonteCarloOptions {
-        target_position: Some(1e-12),
-        ..generous
-    };
+    let tight = generous.with_target_position(1e-12);
     assert_eq!(monte_carlo(&p, &tight).unwrap().within_target, Some(0.0));
     let h = &report.histogram;
     assert_eq!(
@@ -361,18 +342,12 @@ fn bad_inputs_are_errors() {
     let o = MonteCarloOptions::new(10, 1);
     let argument = |options: &MonteCarloOptions| match monte_carlo(&p, options) {
         Err(Error::Argument { name, .. }) => name,
-        other => panic!("{:?}", other.map(|r| r.samples)),
+        other => panic!("{:?}", other.map(|r| r.draws.samples)),
     };
     assert_eq!(argument(&MonteCarloOptions::new(0, 1)), "samples");
-    let normal = MonteCarloOptions {
-        distribution: Distribution::Normal { k: 0.0 },
-        ..o
-    };
+    let normal = o.with_distribution(Distribution::Normal { k: 0.0 });
     assert_eq!(argument(&normal), "k");
-    let target = MonteCarloOptions {
-        target_position: Some(-1.0),
-        ..o
-    };
+    let target = o.with_target_position(-1.0);
     assert_eq!(argument(&target), "target_position");
 }
 
@@ -382,10 +357,7 @@ fn bad_inputs_are_errors() {
 fn streamed_json_is_the_documents_text() {
     use crate::report::monte_carlo::{document, json};
     for p in [puma560(), planar_3r_poses(3)] {
-        let options = MonteCarloOptions {
-            target_position: Some(0.05e-3),
-            ..MonteCarloOptions::new(500, 4)
-        };
+        let options = MonteCarloOptions::new(500, 4).with_target_position(0.05e-3);
         let report = monte_carlo(&p.single_case(0), &options).unwrap();
         let whole = monte_carlo(&p, &options).unwrap();
         for r in [&report, &whole] {
@@ -402,10 +374,7 @@ fn streamed_json_is_the_documents_text() {
 #[test]
 fn table_json_and_svg_render() {
     let p = puma560();
-    let options = MonteCarloOptions {
-        target_position: Some(0.05e-3),
-        ..MonteCarloOptions::new(2000, 1)
-    };
+    let options = MonteCarloOptions::new(2000, 1).with_target_position(0.05e-3);
     let report = monte_carlo(&p, &options).unwrap();
     let json = serde_json::to_string(&report).unwrap();
     assert!(json.contains("\"p99_73\""));
@@ -442,10 +411,7 @@ fn planar_3r_poses(count: usize) -> Problem {
 fn every_lane_type_gives_the_portable_report() {
     for p in [puma560(), planar_3r_poses(2 * BLOCK + 77)] {
         let (chain, poses) = (p.robot().unwrap(), p.poses().unwrap());
-        let options = MonteCarloOptions {
-            target_position: Some(50e-6),
-            ..MonteCarloOptions::new(CHUNK + 3, 8)
-        };
+        let options = MonteCarloOptions::new(CHUNK + 3, 8).with_target_position(50e-6);
         let sim = Simulation::new(&p, chain, poses, &options).unwrap();
         let portable = sim.run(Isa::Portable, None, None).unwrap();
         for isa in Isa::vector_or_skip() {

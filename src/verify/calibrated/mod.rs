@@ -45,8 +45,8 @@ mod tests;
 
 use super::stream::{Binning, Moments};
 use super::{
-    LinearPrediction, MonteCarloReport, OVERALL_BINS, POSE_BINS, PoseReport, linear_prediction,
-    max_prediction, plot_histogram, range, range_factor, stream,
+    Draws, LinearPrediction, MonteCarloReport, OVERALL_BINS, POSE_BINS, PoseReport, Thresholds,
+    linear_prediction, max_prediction, plot_histogram, range, range_factor, stream,
 };
 use crate::calibration::{LinearCalibration, combine};
 use crate::error::Error;
@@ -115,27 +115,19 @@ impl Percentiles {
 /// Settings of a calibrated Monte Carlo.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CalibratedOptions {
-    /// Number of robots.
-    pub samples: u64,
-    /// Seed.
-    pub seed: u64,
-    /// Distribution of the source errors.
-    pub distribution: Distribution,
+    /// The robots simulated.
+    pub draws: Draws,
     /// Gauss–Newton steps of each identification.
     pub iterations: usize,
-    /// Position target (m) for the within-target fractions.
-    pub target_position: Option<f64>,
-    /// Orientation target (rad).
-    pub target_orientation: Option<f64>,
+    /// The targets of the within-target fractions.
+    pub thresholds: Thresholds,
 }
 
 /// The Monte Carlo of calibrated robots.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct CalibratedReport {
-    /// Robots simulated.
-    pub samples: u64,
-    /// Seed.
-    pub seed: u64,
+    /// The robots simulated.
+    pub draws: Draws,
     /// Gauss–Newton steps of each identification.
     pub iterations: usize,
     /// Work poses.
@@ -150,10 +142,8 @@ pub struct CalibratedReport {
     pub linear_position: Percentiles,
     /// Orientation error the linear model predicts (rad).
     pub linear_orientation: Percentiles,
-    /// Position target, if any (m).
-    pub target_position: Option<f64>,
-    /// Orientation target, if any (rad).
-    pub target_orientation: Option<f64>,
+    /// The targets given.
+    pub thresholds: Thresholds,
     /// Fraction of (robot, pose) pairs within every target, nonlinear.
     pub within_target: Option<f64>,
     /// The same by the linear prediction.
@@ -177,14 +167,14 @@ pub fn options_for(
     seed: u64,
     distribution: Distribution,
 ) -> CalibratedOptions {
-    let spec = problem.allocation();
     CalibratedOptions {
-        samples,
-        seed,
-        distribution,
+        draws: Draws {
+            samples,
+            seed,
+            distribution,
+        },
         iterations: DEFAULT_ITERATIONS,
-        target_position: spec.map(|s| s.target_position),
-        target_orientation: spec.and_then(|s| s.target_orientation),
+        thresholds: Thresholds::of_allocation(problem),
     }
 }
 
@@ -201,7 +191,7 @@ pub fn calibrated_monte_carlo(
             "the calibrated Monte Carlo needs a [calibration] section",
         )
     })?;
-    super::check_samples(options.samples)?;
+    super::check_samples(options.draws.samples)?;
     if poses.len() > MAX_WORK_POSES {
         return Err(Error::argument(
             "poses",
@@ -211,12 +201,12 @@ pub fn calibrated_monte_carlo(
             ),
         ));
     }
-    if options.samples.saturating_mul(poses.len() as u64) > MAX_EVALUATIONS {
+    if options.draws.samples.saturating_mul(poses.len() as u64) > MAX_EVALUATIONS {
         return Err(Error::argument(
             "samples",
             format!(
                 "expected at most {MAX_EVALUATIONS} (robot, pose) pairs, found {} robots × {} poses",
-                options.samples,
+                options.draws.samples,
                 poses.len()
             ),
         ));
@@ -249,7 +239,8 @@ pub fn calibrated_monte_carlo(
         }
     };
     let elapsed = started.elapsed().as_secs_f64();
-    let predictions = linear_predictions(robot, spec.linear(), &work, &t, options.distribution);
+    let predictions =
+        linear_predictions(robot, spec.linear(), &work, &t, options.draws.distribution);
     let monte_carlo = per_pose_report(&errors, poses, predictions, options);
     let n = errors.position.len() as f64;
     let within = |p: &[f64], o: &[f64]| {
@@ -257,17 +248,16 @@ pub fn calibrated_monte_carlo(
             .iter()
             .zip(o)
             .filter(|&(&p, &o)| {
-                options.target_position.is_none_or(|t| p <= t)
-                    && options.target_orientation.is_none_or(|t| o <= t)
+                options.thresholds.position.is_none_or(|t| p <= t)
+                    && options.thresholds.orientation.is_none_or(|t| o <= t)
             })
             .count();
         ok as f64 / n
     };
-    let has_target = options.target_position.is_some() || options.target_orientation.is_some();
+    let has_target = options.thresholds.any();
     Ok(CalibratedReport {
         monte_carlo,
-        samples: options.samples,
-        seed: options.seed,
+        draws: options.draws,
         iterations: options.iterations,
         poses: work.len(),
         calibration_poses: cal.len(),
@@ -278,10 +268,9 @@ pub fn calibrated_monte_carlo(
         orientation: Percentiles::of(errors.orientation),
         linear_position: Percentiles::of(errors.linear_position),
         linear_orientation: Percentiles::of(errors.linear_orientation),
-        target_position: options.target_position,
-        target_orientation: options.target_orientation,
+        thresholds: options.thresholds,
         elapsed,
-        robots_per_second: options.samples as f64 / elapsed.max(1e-9),
+        robots_per_second: options.draws.samples as f64 / elapsed.max(1e-9),
         threads: rayon::current_num_threads(),
     })
 }
@@ -362,13 +351,13 @@ fn per_pose_report(
     options: &CalibratedOptions,
 ) -> MonteCarloReport {
     let count = predictions.len();
-    let samples = options.samples;
-    let factor = range_factor(options.distribution);
+    let samples = options.draws.samples;
+    let factor = range_factor(options.draws.distribution);
     let (tp, to) = (
-        options.target_position.unwrap_or(f64::INFINITY),
-        options.target_orientation.unwrap_or(f64::INFINITY),
+        options.thresholds.position.unwrap_or(f64::INFINITY),
+        options.thresholds.orientation.unwrap_or(f64::INFINITY),
     );
-    let has_target = options.target_position.is_some() || options.target_orientation.is_some();
+    let has_target = options.thresholds.any();
     let largest = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
     let worst = max_prediction(&predictions);
     let overall = (
@@ -434,14 +423,11 @@ fn per_pose_report(
     }
     let evaluations = samples * count as u64;
     MonteCarloReport {
-        samples,
-        seed: options.seed,
-        distribution: options.distribution,
+        draws: options.draws,
         evaluations,
         position: stream::stats(&totals[0], &overall_counts[0], &overall.0, evaluations),
         orientation: stream::stats(&totals[1], &overall_counts[1], &overall.1, evaluations),
-        target_position: options.target_position,
-        target_orientation: options.target_orientation,
+        thresholds: options.thresholds,
         within_target: has_target.then(|| within_all as f64 / evaluations.max(1) as f64),
         linear: worst,
         histogram: plot_histogram(&overall_counts[0], &overall.0),
@@ -463,12 +449,13 @@ pub fn bench_throughput(
     iterations: usize,
 ) -> (f64, f64) {
     let options = CalibratedOptions {
-        samples: robots,
-        seed: 1,
-        distribution: Distribution::Uniform,
+        draws: Draws {
+            samples: robots,
+            seed: 1,
+            distribution: Distribution::Uniform,
+        },
         iterations,
-        target_position: None,
-        target_orientation: None,
+        thresholds: Thresholds::default(),
     };
     let started = Instant::now();
     let setup = Setup::new(chain, linear, cal, work, t, &options);

@@ -151,7 +151,7 @@ impl<'a> Setup<'a> {
     /// One robot's draws from `rng`, in the order [`Draws`] gives. A zero tolerance or noise
     /// draws nothing.
     pub fn draw(&self, rng: &mut Xoshiro256PlusPlus, d: &mut Draws) {
-        let distribution = self.options.distribution;
+        let distribution = self.options.draws.distribution;
         let draw = |rng: &mut Xoshiro256PlusPlus, t: f64| -> f64 {
             if t == 0.0 {
                 return 0.0;
@@ -258,12 +258,12 @@ impl<'a> Setup<'a> {
     where
         F: Fn(&mut Xoshiro256PlusPlus, usize, &mut Errors) + Sync,
     {
-        let samples = self.options.samples;
+        let samples = self.options.draws.samples;
         let parts: Vec<Errors> = (0..samples.div_ceil(CHUNK))
             .into_par_iter()
             .map(|c| {
                 let mut rng = Xoshiro256PlusPlus::seed_from_u64(
-                    self.options.seed ^ c.wrapping_mul(0x9E37_79B9_7F4A_7C15),
+                    self.options.draws.seed ^ c.wrapping_mul(0x9E37_79B9_7F4A_7C15),
                 );
                 let robots = CHUNK.min(samples - c * CHUNK) as usize;
                 let mut out = Errors::with_capacity(robots * self.work_count);

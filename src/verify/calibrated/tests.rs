@@ -3,6 +3,7 @@
 
 use super::robots::{Errors, Setup};
 use super::{CalibratedOptions, lanes, robots};
+use crate::verify::{Draws, Thresholds};
 use crate::calibration::{LinearCalibration, Measured, Noise, NoiseKind};
 use crate::kinematics::lanes::Isa;
 use crate::kinematics::{Chain, Convention, JointKind};
@@ -74,13 +75,17 @@ impl Case {
             .collect();
         let distribution = [Distribution::Uniform, Distribution::Normal { k: 3.0 }][case % 2];
         let options = CalibratedOptions {
-            // Not a multiple of any lane count: the last group is partial.
-            samples: 300 + case as u64,
-            seed: 17 + case as u64,
-            distribution,
+            draws: Draws {
+                // Not a multiple of any lane count: the last group is partial.
+                samples: 300 + case as u64,
+                seed: 17 + case as u64,
+                distribution,
+            },
             iterations: 1 + case % 4,
-            target_position: None,
-            target_orientation: None,
+            thresholds: Thresholds {
+                position: None,
+                orientation: None,
+            },
         };
         Case {
             chain,
@@ -126,7 +131,7 @@ fn lane_simulation_matches_the_one_robot_simulation() {
         let c = Case::new(&mut rng, case);
         let one = c.run(None);
         let portable = c.run(Some(Isa::Portable));
-        let pairs = c.options.samples as usize * c.work.len();
+        let pairs = c.options.draws.samples as usize * c.work.len();
         assert_eq!(one.position.len(), pairs);
         assert_eq!(portable.position.len(), pairs);
         assert_eq!(bits(&one.linear_position), bits(&portable.linear_position));
