@@ -3,12 +3,12 @@
 
 use super::robots::{Errors, Setup};
 use super::{CalibratedOptions, lanes, robots};
-use crate::verify::{Draws, Thresholds};
 use crate::calibration::{LinearCalibration, Measured, Noise, NoiseKind};
 use crate::kinematics::lanes::Isa;
 use crate::kinematics::{Chain, Convention, JointKind};
 use crate::measures::Distribution;
 use crate::test_support::random_chain;
+use crate::verify::{Draws, Thresholds};
 use crate::workspace::ChainModel;
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
