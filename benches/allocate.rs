@@ -60,7 +60,7 @@ fn solved(text: &str) {
     )
     .unwrap();
     assert_eq!(first.allocation.status, Status::Solved);
-    assert!(first.check.as_ref().unwrap().passed);
+    assert!(first.check.as_ref().unwrap().passed());
 }
 
 fn poses(c: &mut Criterion) {

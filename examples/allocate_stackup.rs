@@ -63,7 +63,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(check) = &outcome.check {
         println!(
             "check: {} (worst case {:.5} mm)",
-            if check.passed { "passed" } else { "FAILED" },
+            if check.passed() { "passed" } else { "FAILED" },
             check.linear_max.position * 1e3
         );
     }

@@ -118,13 +118,18 @@ pub struct Check {
     pub worst_pose: String,
     /// The relative margin allowed over a target ([`CHECK_TOLERANCE`]).
     pub tolerance: f64,
-    /// Every targeted linear measure within its target · (1 + tolerance), and the optimality
-    /// certificate passed.
-    pub passed: bool,
     /// What failed, if anything.
     pub failures: Vec<CheckFailure>,
     /// Degree of influence at the worst pose with the allocated tolerances ([`analyze`]).
     pub degree_of_influence: Vec<InfluenceRow>,
+}
+
+impl Check {
+    /// Every targeted linear measure within its target · (1 + tolerance), and the optimality
+    /// certificate passed: nothing failed.
+    pub fn passed(&self) -> bool {
+        self.failures.is_empty()
+    }
 }
 
 /// Check an allocation that holds tolerances: every target re-evaluated at every case by the
@@ -337,7 +342,6 @@ pub fn run(problem: &Problem, allocation: &Allocation, options: &CheckOptions) -
         worst_case,
         worst_pose: problem.case_name(worst_case),
         tolerance: CHECK_TOLERANCE,
-        passed: failures.is_empty(),
         failures,
         degree_of_influence,
     }

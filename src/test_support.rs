@@ -3,6 +3,7 @@
 //! the file format. Quantities are written in metres and radians with Rust's shortest
 //! round-trip formatting, so the problem holds exactly the numbers given.
 
+use crate::allocate::Targets;
 use crate::cost::CostModel;
 use crate::error_model::{Group, Robot, sources};
 use crate::keyword::Keyword;
@@ -21,9 +22,7 @@ use std::fmt::Write;
 #[derive(Clone, Debug)]
 pub(crate) struct Allocation {
     pub measure: Measure,
-    pub target: f64,
-    pub target_orientation: Option<f64>,
-    pub target_repeatability: Option<f64>,
+    pub targets: Targets,
     pub free: Vec<bool>,
     pub bounds: Vec<(f64, f64)>,
     pub costs: Vec<CostModel>,
@@ -39,9 +38,11 @@ impl Allocation {
     ) -> Self {
         Allocation {
             measure,
-            target,
-            target_orientation: None,
-            target_repeatability: None,
+            targets: Targets {
+                position: target,
+                orientation: None,
+                repeatability: None,
+            },
             free: vec![true; costs.len()],
             bounds,
             costs,
@@ -135,15 +136,19 @@ fn allocation(out: &mut String, a: &Allocation, names: &[String], dims: &[Dimens
     let _ = writeln!(out, "\n[allocation]");
     let measure = a.measure.word();
     let _ = writeln!(out, "measure = \"{measure}\"");
-    let _ = writeln!(out, "target = {}", quantity(a.target, Dimension::Length));
-    if let Some(t) = a.target_orientation {
+    let _ = writeln!(
+        out,
+        "target = {}",
+        quantity(a.targets.position, Dimension::Length)
+    );
+    if let Some(t) = a.targets.orientation {
         let _ = writeln!(
             out,
             "target_orientation = {}",
             quantity(t, Dimension::Angle)
         );
     }
-    if let Some(t) = a.target_repeatability {
+    if let Some(t) = a.targets.repeatability {
         let _ = writeln!(
             out,
             "target_repeatability = {}",

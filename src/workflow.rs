@@ -61,7 +61,7 @@ impl Outcome {
     /// solver failure.
     pub fn exit_code(&self) -> u8 {
         match &self.allocation.status {
-            Status::Solved if self.check.as_ref().is_some_and(|c| c.passed) => 0,
+            Status::Solved if self.check.as_ref().is_some_and(|c| c.passed()) => 0,
             Status::Solved | Status::Unverified => 1,
             Status::Infeasible => 3,
             Status::SolverFailure(_) => 4,
@@ -92,7 +92,7 @@ pub fn allocate(problem: &Problem, request: &Request, watch: Watch<'_>) -> Resul
         .has_solution()
         .then(|| check::run(judged, &allocation, &request.check));
     let region_met = region.as_ref().is_none_or(|r| r.converged);
-    if check.as_ref().is_some_and(|c| !c.passed)
+    if check.as_ref().is_some_and(|c| !c.passed())
         || (allocation.status.has_solution() && !region_met)
     {
         allocation.status = Status::Unverified;

@@ -178,7 +178,6 @@ fn check_failures_are_in_display_units() {
     let problem = stackup(1e-4);
     let mut a = allocate(&problem, 0);
     let check = a.check.as_mut().unwrap();
-    check.passed = false;
     check.failures.push(tolalloc::check::CheckFailure::Exceeds {
         kind: tolalloc::allocate::TargetKind::Position,
         value: 5.1e-4,
@@ -204,7 +203,7 @@ fn a_failed_certificate_is_not_solved() {
     c.relative_gap = 0.0099;
     c.passed = false;
     let check = tolalloc::check::run(&problem, &a.allocation, &Default::default());
-    assert!(!check.passed);
+    assert!(!check.passed());
     assert!(
         check
             .failures

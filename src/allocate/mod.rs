@@ -60,6 +60,7 @@ pub use certificate::{Certificate, GAP_TOLERANCE};
 pub use lagrangian::Multiplier;
 pub use pareto::{Pareto, ParetoPoint, TargetSweep, pareto, pareto_with};
 
+use crate::conic::SolverSettings;
 use crate::error::Error;
 use crate::error_model::Group;
 use crate::measures::{Distribution, Measure, Settings};
@@ -86,10 +87,8 @@ pub struct AllocateOptions {
     /// A case is violated when its measure exceeds the target by this relative margin (the
     /// solver's own feasibility tolerance is below it).
     pub violation_tolerance: f64,
-    /// Gap and feasibility tolerance of the solver.
-    pub solver_tolerance: f64,
-    /// Iteration limit of each solve.
-    pub max_iterations: u32,
+    /// The solver's settings for each solve (gap and feasibility tolerance, iteration limit).
+    pub solver: SolverSettings,
 }
 
 impl Default for AllocateOptions {
@@ -102,8 +101,11 @@ impl Default for AllocateOptions {
             poses_per_round: 50,
             max_rounds: 100,
             violation_tolerance: 1e-7,
-            solver_tolerance: 1e-10,
-            max_iterations: 200,
+            solver: SolverSettings {
+                tolerance: 1e-10,
+                max_iterations: 200,
+                ..SolverSettings::default()
+            },
         }
     }
 }

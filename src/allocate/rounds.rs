@@ -85,11 +85,7 @@ impl<'p> Rounds<'p> {
         Rounds {
             pre,
             options,
-            settings: SolverSettings {
-                tolerance: options.solver_tolerance,
-                max_iterations: options.max_iterations,
-                ..SolverSettings::default()
-            },
+            settings: options.solver,
             layout,
             in_program,
             chosen,

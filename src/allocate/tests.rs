@@ -156,7 +156,7 @@ fn closed_form_reciprocal_worst_case() {
         -sum * sum / (target * target),
         max_relative = 1e-5
     );
-    assert!(a.check.unwrap().passed);
+    assert!(a.check.unwrap().passed());
 }
 
 /// (b) RSS `√(Σ_s ‖R_s‖² σ_s²) ≤ T` with σ = t/√3 and costs `B_s t_s^{−k}` (one k). With
@@ -283,7 +283,7 @@ fn puma_kkt_check_and_full_program() {
     // theta6 and q6 turn the tool about its own axis: no influence on position.
     assert_eq!(a.no_influence, ["theta6", "q6"]);
     let check = a.check.as_ref().unwrap();
-    assert!(check.passed, "{:?}", check.failures);
+    assert!(check.passed(), "{:?}", check.failures);
     assert_eq!(
         check.nonlinear_scope,
         crate::check::NonlinearScope::All { cases: 200 }
@@ -417,7 +417,7 @@ fn mixed_units_solve_to_full_accuracy() {
     let p = puma_problem(100, 1.5e-3, (1e-4, 2.5e-3), (0.0001 * deg, 0.0025 * deg));
     let a = allocate(&p, &AllocateOptions::default()).unwrap();
     assert_eq!(a.status, Status::Solved);
-    assert!(a.check.unwrap().passed);
+    assert!(a.check.unwrap().passed());
 }
 
 /// (f) A target below what the lower bounds allow is an outcome, with the best achievable
@@ -575,13 +575,13 @@ fn program_structure() {
 fn orientation_and_repeatability_targets() {
     let mut spec = puma_spec(60, 5e-4, (1e-6, 1e-3), (1e-6, 1e-3));
     let alloc = spec.allocation.as_mut().unwrap();
-    alloc.target_orientation = Some(2e-4);
-    alloc.target_repeatability = Some(5e-5);
+    alloc.targets.orientation = Some(2e-4);
+    alloc.targets.repeatability = Some(5e-5);
     let p = spec.problem();
     let a = allocate(&p, &AllocateOptions::default()).unwrap();
     assert_eq!(a.status, Status::Solved);
     let check = a.check.as_ref().unwrap();
-    assert!(check.passed, "{:?}", check.failures);
+    assert!(check.passed(), "{:?}", check.failures);
     assert!(check.linear_max.orientation.unwrap() <= 2e-4 * (1.0 + 1e-6));
     assert!(check.linear_repeatability_max.unwrap() <= 5e-5 * (1.0 + 1e-6));
     assert!(
@@ -692,7 +692,7 @@ fn constraint_generation_matches_full_program() {
         full.total_cost.unwrap(),
         max_relative = 1e-6
     );
-    assert!(cg.check.unwrap().passed);
+    assert!(cg.check.unwrap().passed());
 }
 
 /// The constraint-generation kernel (one pass over the Jacobian) agrees with the analysis code's
@@ -832,11 +832,7 @@ fn rss_programs_solve_to_full_accuracy() {
         let worst_mid = pre.eval.worst_cases(&pre.mid_values, 1, &[false; 200])[0];
         layout.rescale_vars(&scale::estimate(&pre.eval, &layout, worst_mid));
         let built = build(&pre.eval, &layout, &cases);
-        let settings = crate::conic::SolverSettings {
-            tolerance: options.solver_tolerance,
-            max_iterations: options.max_iterations,
-            ..Default::default()
-        };
+        let settings = options.solver;
         let solution = crate::conic::solve(&built.program, &settings).unwrap();
         assert_eq!(
             solution.status,

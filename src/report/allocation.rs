@@ -394,7 +394,7 @@ pub fn document<'a>(problem: &'a Problem, outcome: &'a Outcome) -> AllocationDoc
             pose_count: a.solver.pose_count,
         },
         check: outcome.check.as_ref().map(|c| JsonCheck {
-            passed: c.passed,
+            passed: c.passed(),
             failures: c.failures.iter().map(|f| u.failure(f)).collect(),
             optimality: a.optimality.as_ref().map(JsonOptimality::of),
             linear_max: value(&c.linear_max),
@@ -668,7 +668,11 @@ pub fn table(problem: &Problem, outcome: &Outcome) -> String {
         s.pose_count
     );
     if let Some(c) = &outcome.check {
-        let _ = writeln!(o, "\ncheck: {}", if c.passed { "passed" } else { "FAILED" });
+        let _ = writeln!(
+            o,
+            "\ncheck: {}",
+            if c.passed() { "passed" } else { "FAILED" }
+        );
         for f in &c.failures {
             let _ = writeln!(o, "  {}", u.failure(f));
         }
