@@ -642,13 +642,8 @@ fn a_urdf_problem_over_a_workspace_region() {
     )
     .unwrap();
     let file = dir.path().join("region.toml");
-    let analysed = tolalloc(&[
-        "analyze",
-        file.to_str().unwrap(),
-        "--workspace",
-        "--format",
-        "json",
-    ]);
+    let file = file.to_str().unwrap();
+    let analysed = tolalloc(&["analyze", file, "--workspace", "--format", "json"]);
     assert_eq!(
         analysed.status.code(),
         Some(0),
@@ -662,7 +657,7 @@ fn a_urdf_problem_over_a_workspace_region() {
         .unwrap();
     assert_eq!(doc["workspace"]["targets"][0]["target"], "position");
     assert!(region >= worst_set * (1.0 - 1e-9), "{region} < {worst_set}");
-    let allocated = tolalloc(&["allocate", file.to_str().unwrap(), "--format", "json"]);
+    let allocated = tolalloc(&["allocate", file, "--format", "json"]);
     let doc: serde_json::Value = serde_json::from_slice(&allocated.stdout).unwrap();
     assert_eq!(allocated.status.code(), Some(0), "{doc}");
     assert_eq!(doc["workspace"]["converged"], true);

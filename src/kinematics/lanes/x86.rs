@@ -27,30 +27,48 @@ pub(super) unsafe fn run_avx512<K: LaneKernel>(kernel: K) -> K::Output {
     kernel.run::<8, Avx512>()
 }
 
-/// A lane type: `$name`, `$n` lanes in a `$reg` register, with the arithmetic operators and the
-/// methods of [`Simd`] that are one intrinsic each (given in the order of the pattern), and the
-/// truncation to 32-bit integers (`$cvtt`) stored by `$storei` (`$bytes` of them); the methods
-/// that differ between widths (`$rest`: comparisons) are written where the type is made, and so
-/// is its negation.
+/// The AVX intrinsics of [`Avx`] under the names [`lanes!`] uses.
+mod avx {
+    pub(super) use std::arch::x86_64::{
+        __m256d as Register, _mm_storeu_si128 as store_integers, _mm256_add_pd as add,
+        _mm256_cvttpd_epi32 as truncate, _mm256_fmadd_pd as fmadd, _mm256_fmsub_pd as fmsub,
+        _mm256_fnmadd_pd as fnmadd, _mm256_loadu_pd as loadu, _mm256_max_pd as max,
+        _mm256_min_pd as min, _mm256_mul_pd as mul, _mm256_set1_pd as set1, _mm256_sqrt_pd as sqrt,
+        _mm256_storeu_pd as storeu, _mm256_sub_pd as sub,
+    };
+}
+
+/// The AVX-512 intrinsics of [`Avx512`] under the names [`lanes!`] uses.
+mod avx512 {
+    pub(super) use std::arch::x86_64::{
+        __m512d as Register, _mm256_storeu_si256 as store_integers, _mm512_add_pd as add,
+        _mm512_cvttpd_epi32 as truncate, _mm512_fmadd_pd as fmadd, _mm512_fmsub_pd as fmsub,
+        _mm512_fnmadd_pd as fnmadd, _mm512_loadu_pd as loadu, _mm512_max_pd as max,
+        _mm512_min_pd as min, _mm512_mul_pd as mul, _mm512_set1_pd as set1, _mm512_sqrt_pd as sqrt,
+        _mm512_storeu_pd as storeu, _mm512_sub_pd as sub,
+    };
+}
+
+/// A lane type: `$name`, `$n` lanes in a register of the intrinsics module `$m` (see [`avx`]),
+/// with the arithmetic operators and the methods of [`Simd`] that are one intrinsic each, and
+/// the truncation to 32-bit integers (`$bytes` of them); the methods that differ between widths
+/// (`$rest`: comparisons) are written where the type is made, and so is its negation.
 macro_rules! lanes {
     (
         $(#[$doc:meta])*
-        $name:ident, $n:literal, $reg:ty,
-        [$add:ident, $sub:ident, $mul:ident, $set1:ident, $loadu:ident, $storeu:ident,
-         $sqrt:ident, $fmadd:ident, $fmsub:ident, $fnmadd:ident, $min:ident, $max:ident];
-        [$cvtt:ident, $storei:ident, $bytes:literal];
+        $name:ident, $n:literal, $m:ident, $bytes:literal;
         $($rest:tt)*
     ) => {
         $(#[$doc])*
         #[derive(Clone, Copy, Debug)]
-        pub(super) struct $name($reg);
+        pub(super) struct $name($m::Register);
 
         impl Add for $name {
             type Output = Self;
             #[inline(always)]
             fn add(self, o: Self) -> Self {
                 // SAFETY: see the module docs.
-                $name(unsafe { $add(self.0, o.0) })
+                $name(unsafe { $m::add(self.0, o.0) })
             }
         }
 
@@ -59,7 +77,7 @@ macro_rules! lanes {
             #[inline(always)]
             fn sub(self, o: Self) -> Self {
                 // SAFETY: see the module docs.
-                $name(unsafe { $sub(self.0, o.0) })
+                $name(unsafe { $m::sub(self.0, o.0) })
             }
         }
 
@@ -68,7 +86,7 @@ macro_rules! lanes {
             #[inline(always)]
             fn mul(self, o: Self) -> Self {
                 // SAFETY: see the module docs.
-                $name(unsafe { $mul(self.0, o.0) })
+                $name(unsafe { $m::mul(self.0, o.0) })
             }
         }
 
@@ -76,56 +94,56 @@ macro_rules! lanes {
             #[inline(always)]
             fn splat(x: f64) -> Self {
                 // SAFETY: see the module docs.
-                $name(unsafe { $set1(x) })
+                $name(unsafe { $m::set1(x) })
             }
             #[inline(always)]
             fn load(x: &[f64; $n]) -> Self {
                 // SAFETY: see the module docs; `x` is `$n` readable f64.
-                $name(unsafe { $loadu(x.as_ptr()) })
+                $name(unsafe { $m::loadu(x.as_ptr()) })
             }
             #[inline(always)]
             fn store(self) -> [f64; $n] {
                 let mut out = [0.0; $n];
                 // SAFETY: see the module docs; `out` is `$n` writable f64.
-                unsafe { $storeu(out.as_mut_ptr(), self.0) };
+                unsafe { $m::storeu(out.as_mut_ptr(), self.0) };
                 out
             }
             #[inline(always)]
             fn sqrt(self) -> Self {
                 // SAFETY: see the module docs.
-                $name(unsafe { $sqrt(self.0) })
+                $name(unsafe { $m::sqrt(self.0) })
             }
             #[inline(always)]
             fn mul_add(self, b: Self, c: Self) -> Self {
                 // SAFETY: see the module docs.
-                $name(unsafe { $fmadd(self.0, b.0, c.0) })
+                $name(unsafe { $m::fmadd(self.0, b.0, c.0) })
             }
             #[inline(always)]
             fn mul_sub(self, b: Self, c: Self) -> Self {
                 // SAFETY: see the module docs.
-                $name(unsafe { $fmsub(self.0, b.0, c.0) })
+                $name(unsafe { $m::fmsub(self.0, b.0, c.0) })
             }
             #[inline(always)]
             fn neg_mul_add(self, b: Self, c: Self) -> Self {
                 // SAFETY: see the module docs.
-                $name(unsafe { $fnmadd(self.0, b.0, c.0) })
+                $name(unsafe { $m::fnmadd(self.0, b.0, c.0) })
             }
             #[inline(always)]
             fn min(self, hi: Self) -> Self {
                 // `vminpd a, b` is `a < b ? a : b`, NaN included, at every width.
                 // SAFETY: see the module docs.
-                $name(unsafe { $min(self.0, hi.0) })
+                $name(unsafe { $m::min(self.0, hi.0) })
             }
             #[inline(always)]
             fn max(self, lo: Self) -> Self {
                 // SAFETY: see the module docs.
-                $name(unsafe { $max(self.0, lo.0) })
+                $name(unsafe { $m::max(self.0, lo.0) })
             }
             #[inline(always)]
             fn truncate(self) -> [u32; $n] {
                 let mut out = [0; $n];
                 // SAFETY: see the module docs; `out` is `$bytes` writable bytes.
-                unsafe { $storei(out.as_mut_ptr().cast(), $cvtt(self.0)) };
+                unsafe { $m::store_integers(out.as_mut_ptr().cast(), $m::truncate(self.0)) };
                 out
             }
             $($rest)*
@@ -135,11 +153,7 @@ macro_rules! lanes {
 
 lanes! {
     /// Four lanes in a `ymm` register (see the module docs).
-    Avx, 4, __m256d,
-    [_mm256_add_pd, _mm256_sub_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_loadu_pd,
-     _mm256_storeu_pd, _mm256_sqrt_pd, _mm256_fmadd_pd, _mm256_fmsub_pd, _mm256_fnmadd_pd,
-     _mm256_min_pd, _mm256_max_pd];
-    [_mm256_cvttpd_epi32, _mm_storeu_si128, 16];
+    Avx, 4, avx, 16;
     #[inline(always)]
     fn lt(self, o: Self) -> u32 {
         // SAFETY: see the module docs.
@@ -164,11 +178,7 @@ impl Neg for Avx {
 
 lanes! {
     /// Eight lanes in a `zmm` register (see the module docs).
-    Avx512, 8, __m512d,
-    [_mm512_add_pd, _mm512_sub_pd, _mm512_mul_pd, _mm512_set1_pd, _mm512_loadu_pd,
-     _mm512_storeu_pd, _mm512_sqrt_pd, _mm512_fmadd_pd, _mm512_fmsub_pd, _mm512_fnmadd_pd,
-     _mm512_min_pd, _mm512_max_pd];
-    [_mm512_cvttpd_epi32, _mm256_storeu_si256, 32];
+    Avx512, 8, avx512, 32;
     #[inline(always)]
     fn lt(self, o: Self) -> u32 {
         // SAFETY: see the module docs.
