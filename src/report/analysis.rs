@@ -44,7 +44,7 @@ use crate::analysis::{Analysis, CaseRow, SetSummary};
 use crate::measures::{CaseFigures, Distribution, Measure};
 use crate::problem::{Model, Problem};
 use crate::report::{Sig, Table, csv_field, format_sig};
-use crate::units::Dimension;
+use crate::units::{Dimension, DisplayUnits};
 use serde::Serialize;
 
 /// A measure's value in display units.
@@ -168,15 +168,6 @@ pub struct IdentifiabilityJson {
     pub groups: Vec<GroupJson>,
 }
 
-/// Units block.
-#[derive(Clone, Debug, Serialize)]
-pub struct UnitsJson {
-    /// Length unit symbol.
-    pub length: &'static str,
-    /// Angle unit symbol.
-    pub angle: &'static str,
-}
-
 /// The whole `analyze` JSON document.
 #[derive(Clone, Debug, Serialize)]
 pub struct AnalysisJson {
@@ -189,7 +180,7 @@ pub struct AnalysisJson {
     /// Distribution assumed by rss.
     pub distribution: Distribution,
     /// Display units.
-    pub units: UnitsJson,
+    pub units: DisplayUnits,
     /// Joint resolution only.
     pub repeatability: Figure,
     /// Every source.
@@ -288,10 +279,7 @@ pub fn to_json(problem: &Problem, a: &Analysis) -> AnalysisJson {
         file: problem.path().map(|p| p.display().to_string()),
         measure: a.settings.measure.name(),
         distribution: a.settings.distribution,
-        units: UnitsJson {
-            length: u.length.symbol(),
-            angle: u.angle.symbol(),
-        },
+        units: *u,
         repeatability: figure(problem, &a.repeatability),
         accuracy: figure(problem, &a.accuracy),
         static_accuracy: figure(problem, &a.static_accuracy),
@@ -602,7 +590,7 @@ fn fixed(x: f64) -> String {
 /// nonlinear, in display units. Only the worst poses when the analysis did not keep every one.
 pub fn to_csv(problem: &Problem, a: &Analysis) -> String {
     let j = to_json(problem, a);
-    let (l, g) = (j.units.length, j.units.angle);
+    let (l, g) = (j.units.length.symbol(), j.units.angle.symbol());
     let mut out = String::from("pose");
     for what in ["repeatability", "accuracy"] {
         for (q, u) in [("position", l), ("orientation", g)] {
