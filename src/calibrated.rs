@@ -50,7 +50,7 @@ pub struct CalibratedAnalysis {
 fn require(problem: &Problem) -> Result<(), Error> {
     if problem.calibration().is_none() {
         let message = format!("problem {:?} has no [calibration] section", problem.name());
-        return Err(problem.missing("calibration", message));
+        return Err(problem.input_error("calibration", message));
     }
     Ok(())
 }
@@ -224,7 +224,7 @@ impl CalibratedOutcome {
 pub fn allocate(problem: &Problem, request: &Request) -> Result<CalibratedOutcome, Error> {
     require(problem)?;
     let spec = problem.allocation().ok_or_else(|| {
-        problem.missing(
+        problem.input_error(
             "allocation",
             "there is nothing to allocate without an [allocation] section",
         )

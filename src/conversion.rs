@@ -49,7 +49,7 @@ pub struct Converted {
 }
 
 fn conversion_error(problem: &Problem, message: String) -> Error {
-    problem.missing("chain", message)
+    problem.input_error("chain", message)
 }
 
 fn frame_table(f: &Frame) -> Value {
@@ -93,7 +93,7 @@ pub fn convert(
     stem: &str,
 ) -> Result<Converted, Error> {
     let robot = (problem.robot()).ok_or_else(|| {
-        problem.missing("linear", "a linear model has no kinematic chain to convert")
+        problem.input_error("linear", "a linear model has no kinematic chain to convert")
     })?;
     let mut doc: Table = toml::from_str(text)
         .map_err(|e| conversion_error(problem, format!("the file's text does not parse: {e}")))?;

@@ -137,7 +137,7 @@ enum Prepared<'a> {
 fn region_of(problem: &Problem) -> Result<(&Chain, &WorkspaceSpec), Error> {
     match (problem.robot(), problem.workspace()) {
         (Some(chain), Some(spec)) => Ok((chain, spec)),
-        _ => Err(problem.missing(
+        _ => Err(problem.input_error(
             "workspace",
             format!(
                 "problem {:?} has no [workspace] section: give the region the targets must hold over",

@@ -24,7 +24,7 @@ fn chain(problem: &Problem) -> Result<&Robot, Error> {
         let name = problem.name();
         let message =
             format!("problem {name:?} is a linear model; this needs a kinematic chain ([chain])");
-        problem.missing("linear", message)
+        problem.input_error("linear", message)
     })
 }
 

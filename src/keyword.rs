@@ -17,11 +17,15 @@ pub(crate) trait Keyword: Sized + Copy + PartialEq + 'static {
     }
 
     /// The word of this value.
+    ///
+    /// # Panics
+    /// If the table leaves the value out: a table must name every value of its enum.
     fn word(self) -> &'static str {
         Self::WORDS
             .iter()
             .find(|(_, v)| *v == self)
-            .map_or("", |&(w, _)| w)
+            .map(|&(w, _)| w)
+            .expect("a keyword table names every value of its enum")
     }
 
     /// The words as a message lists them, each between `quote`s: "`paper`, `worst-case` or

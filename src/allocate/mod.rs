@@ -87,7 +87,9 @@ pub struct AllocateOptions {
     /// A case is violated when its measure exceeds the target by this relative margin (the
     /// solver's own feasibility tolerance is below it).
     pub violation_tolerance: f64,
-    /// The solver's settings for each solve (gap and feasibility tolerance, iteration limit).
+    /// The solver's settings for each solve: its gap and feasibility tolerance and iteration
+    /// limit, and the step and regularisation a retry makes more careful
+    /// ([`SolverSettings::careful`]).
     pub solver: SolverSettings,
 }
 

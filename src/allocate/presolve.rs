@@ -52,7 +52,7 @@ impl<'a> Presolved<'a> {
                 "problem {:?} has no [allocation] section, so there is nothing to allocate; add one with a target, bounds and cost models (problems/README.md)",
                 problem.name()
             );
-            return Err(problem.missing("allocation", message));
+            return Err(problem.input_error("allocation", message));
         };
         let settings = Settings {
             measure: options.measure.unwrap_or(spec.measure),

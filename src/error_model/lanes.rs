@@ -164,6 +164,8 @@ mod tests {
         fn ends(&self) -> (Frame, Frame);
         /// The forward kinematics of the copy shifted by `delta`.
         fn fk_of(&self, q: &[f64], delta: &[f64]) -> Frame;
+        /// The forward kinematics of the chain itself.
+        fn nominal_fk(&self, q: &[f64]) -> Frame;
     }
 
     impl LaneChain for Chain {
@@ -196,6 +198,10 @@ mod tests {
             let (built, q) = perturb(self, q, delta);
             fk(&built, &q)
         }
+
+        fn nominal_fk(&self, q: &[f64]) -> Frame {
+            fk(self, q)
+        }
     }
 
     impl LaneChain for FrameChain {
@@ -224,6 +230,10 @@ mod tests {
         fn fk_of(&self, q: &[f64], delta: &[f64]) -> Frame {
             let (built, q) = frames::perturb(self, q, delta);
             frames_fk(&built, &q)
+        }
+
+        fn nominal_fk(&self, q: &[f64]) -> Frame {
+            frames_fk(self, q)
         }
     }
 
@@ -274,7 +284,7 @@ mod tests {
         for isa in Isa::vector_or_skip() {
             assert_eq!(isa.run(kernel()), portable, "{isa:?}, {what}");
         }
-        let nominal = chain.fk_of(q, &vec![0.0; chain.sources()]);
+        let nominal = chain.nominal_fk(q);
         let (base, tool) = chain.ends();
         for (delta, bits) in deltas.iter().zip(portable.chunks_exact(20)) {
             let x: Vec<f64> = bits.iter().map(|&b| f64::from_bits(b)).collect();

@@ -217,7 +217,9 @@ mod tests {
     }
 
     proptest! {
-        #![proptest_config(ProptestConfig::with_cases(320))]
+        // About 256 of each model (the two tests this one replaced ran 256 DH and 64 frame
+        // chains).
+        #![proptest_config(ProptestConfig::with_cases(512))]
 
         /// Every column of either model's parameter Jacobian against central differences of the
         /// forward kinematics of the as-built robot, over random robots and poses.

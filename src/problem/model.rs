@@ -330,8 +330,9 @@ impl Problem {
         &self.file
     }
 
-    /// An input error at `key` of this problem's file: a part the caller needs is missing.
-    pub fn missing(&self, key: &str, message: impl Into<String>) -> Error {
+    /// An input error at `key` of this problem's file (no line: the problem as a whole does not
+    /// serve the caller, for a part it lacks or a model it is not).
+    pub(crate) fn input_error(&self, key: &str, message: impl Into<String>) -> Error {
         crate::error::InputError::at_key(&self.file, key, message).into()
     }
 

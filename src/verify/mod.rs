@@ -343,7 +343,7 @@ pub fn simulated_chain(problem: &Problem) -> Result<(&Robot, &PoseSet), Error> {
             let message = format!(
                 "problem {name:?} is a linear model; the Monte Carlo needs a kinematic chain ([chain])"
             );
-            Err(problem.missing("linear", message))
+            Err(problem.input_error("linear", message))
         }
     }
 }

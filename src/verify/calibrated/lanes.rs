@@ -9,7 +9,7 @@
 //! lanes of a chunk's last group are evaluated but not reported. Every lane type gives the
 //! portable lanes' bits, so the report does not depend on the processor.
 
-use super::robots::{Draws, Errors, Setup};
+use super::robots::{Errors, RobotDraws, Setup};
 use crate::calibration::simulate::gauss_newton_step;
 use crate::error_model::lanes::{joint_errors_lane, static_lane};
 use crate::kinematics::lanes::dh::{
@@ -118,7 +118,7 @@ impl Group<'_> {
         let (n, rows) = (chain.dof(), setup.rows);
         let base = &chain.base.r;
         let iterations = setup.options.iterations;
-        let mut draws: Vec<Draws> = vec![setup.zero_draws(); N];
+        let mut draws: Vec<RobotDraws> = vec![setup.zero_draws(); N];
         let mut truth = Lanes::<N>::new(n);
         let mut model = Lanes::<N>::new(n);
         let mut measured: Vec<LanePose<V>> = Vec::with_capacity(setup.cal_count);

@@ -124,9 +124,10 @@ pub struct CalibratedOptions {
 }
 
 /// The Monte Carlo of calibrated robots.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct CalibratedReport {
     /// The robots simulated.
+    #[serde(flatten)]
     pub draws: Draws,
     /// Gauss–Newton steps of each identification.
     pub iterations: usize,
@@ -143,6 +144,7 @@ pub struct CalibratedReport {
     /// Orientation error the linear model predicts (rad).
     pub linear_orientation: Percentiles,
     /// The targets given.
+    #[serde(flatten)]
     pub thresholds: Thresholds,
     /// Fraction of (robot, pose) pairs within every target, nonlinear.
     pub within_target: Option<f64>,
@@ -186,7 +188,7 @@ pub fn calibrated_monte_carlo(
 ) -> Result<CalibratedReport, Error> {
     let (robot, poses) = super::simulated_chain(problem)?;
     let spec = problem.calibration().ok_or_else(|| {
-        problem.missing(
+        problem.input_error(
             "calibration",
             "the calibrated Monte Carlo needs a [calibration] section",
         )

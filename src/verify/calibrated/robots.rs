@@ -1,4 +1,4 @@
-//! The simulated robots: what they share ([`Setup`]), each robot's random draws ([`Draws`]), the
+//! The simulated robots: what they share ([`Setup`]), each robot's random draws ([`RobotDraws`]), the
 //! linear prediction for the same draws, the chunks run in parallel, and the simulation of any
 //! [`PerturbedModel`] one robot at a time (a DH chain's robots go through the lane kernel of
 //! [`super::lanes`] instead).
@@ -47,7 +47,7 @@ fn norm3(v: &[f64]) -> f64 {
 /// source errors; at each calibration pose the joint errors and the measurement noise; at each
 /// work pose the joint errors.
 #[derive(Clone, Debug)]
-pub(super) struct Draws {
+pub(super) struct RobotDraws {
     /// Static source errors (S values; zero at the joint-resolution columns).
     pub delta: Vec<f64>,
     /// Joint errors at the calibration poses, `dof` a pose.
@@ -138,9 +138,9 @@ impl<'a> Setup<'a> {
         self.linear.pseudoinverse()
     }
 
-    /// Draws of the right sizes, all zero (the exact robot).
-    pub fn zero_draws(&self) -> Draws {
-        Draws {
+    /// RobotDraws of the right sizes, all zero (the exact robot).
+    pub fn zero_draws(&self) -> RobotDraws {
+        RobotDraws {
             delta: vec![0.0; self.sources],
             cal_dq: vec![0.0; self.cal_count * self.dof],
             noise: vec![[0.0; 6]; self.cal_count],
@@ -148,9 +148,9 @@ impl<'a> Setup<'a> {
         }
     }
 
-    /// One robot's draws from `rng`, in the order [`Draws`] gives. A zero tolerance or noise
+    /// One robot's draws from `rng`, in the order [`RobotDraws`] gives. A zero tolerance or noise
     /// draws nothing.
-    pub fn draw(&self, rng: &mut Xoshiro256PlusPlus, d: &mut Draws) {
+    pub fn draw(&self, rng: &mut Xoshiro256PlusPlus, d: &mut RobotDraws) {
         let distribution = self.options.draws.distribution;
         let draw = |rng: &mut Xoshiro256PlusPlus, t: f64| -> f64 {
             if t == 0.0 {
@@ -213,7 +213,7 @@ impl<'a> Setup<'a> {
     /// Appends the linear prediction of one robot's errors at every work pose to `out`:
     /// `J δ + J dq − J_c δ̂_lin` with `δ̂_lin = A_c⁺ (A δ + A dq + ν)`. `y` (m values) and
     /// `hat` (c values) are scratch.
-    pub fn push_linear(&self, d: &Draws, y: &mut [f64], hat: &mut [f64], out: &mut Errors) {
+    pub fn push_linear(&self, d: &RobotDraws, y: &mut [f64], hat: &mut [f64], out: &mut Errors) {
         let (s, rows, dof) = (self.sources, self.rows, self.dof);
         for (k, (dq, nu)) in d.cal_dq.chunks_exact(dof).zip(&d.noise).enumerate() {
             for (r, &n) in nu.iter().take(rows).enumerate() {
