@@ -60,7 +60,7 @@ pub use certificate::{Certificate, GAP_TOLERANCE};
 pub use lagrangian::Multiplier;
 pub use pareto::{Pareto, ParetoPoint, TargetSweep, pareto, pareto_with};
 
-use crate::conic::SolverSettings;
+use crate::conic::{Effort, SolverSettings};
 use crate::error::Error;
 use crate::error_model::Group;
 use crate::measures::{Distribution, Measure, Settings};
@@ -288,10 +288,8 @@ pub struct Infeasibility {
 /// What the solver and the constraint generation did.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SolverStats {
-    /// Interior-point iterations over every round.
-    pub iterations: u32,
-    /// Solver time over every round (s).
-    pub solve_time: f64,
+    /// Interior-point iterations and solver time (s) over every round.
+    pub effort: Effort,
     /// Wall time of the whole allocation (s; the check's time too, once it has run).
     pub elapsed: f64,
     /// Constraint-generation rounds (programs solved).

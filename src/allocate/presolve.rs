@@ -11,6 +11,7 @@ use super::build::Layout;
 use super::lagrangian::Variable;
 use super::rows::{CaseValues, Evaluator};
 use super::{AllocateOptions, Infeasibility, SolverStats, TargetKind, Targets};
+use crate::conic::Effort;
 use crate::error::Error;
 use crate::measures::{Measure, Settings};
 use crate::problem::Problem;
@@ -183,8 +184,7 @@ impl<'a> Presolved<'a> {
     /// The statistics before any round.
     pub fn stats(&self, started: Instant) -> SolverStats {
         SolverStats {
-            iterations: 0,
-            solve_time: 0.0,
+            effort: Effort::default(),
             elapsed: started.elapsed().as_secs_f64(),
             rounds: 0,
             poses_used: 0,

@@ -91,10 +91,7 @@ impl<'p> Rounds<'p> {
             chosen,
             refinements: 0,
             best: None,
-            stats: SolverStats {
-                iterations: 0,
-                ..pre.stats(std::time::Instant::now())
-            },
+            stats: pre.stats(std::time::Instant::now()),
         }
     }
 
@@ -158,14 +155,12 @@ impl<'p> Rounds<'p> {
         let built = build(eval, &self.layout, &cases);
         let mut solution = solve_program(&built, &self.settings.careful(self.refinements))?;
         if matches!(solution.status, SolveStatus::Failed(_)) && self.refinements == 0 {
-            self.stats.iterations += solution.iterations;
-            self.stats.solve_time += solution.solve_time;
+            self.stats.effort += solution.effort;
             solution = solve_program(&built, &self.settings.careful(1))?;
         }
         let stats = &mut self.stats;
         stats.rounds += 1;
-        stats.iterations += solution.iterations;
-        stats.solve_time += solution.solve_time;
+        stats.effort += solution.effort;
         stats.poses_used = cases.len();
         stats.variables = built.program.variables();
         stats.rows = built.program.rows();

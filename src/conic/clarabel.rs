@@ -5,7 +5,7 @@
 //! `PowerConeT(α)` is `{(x, y, z): x^α y^{1−α} ≥ |z|}` (its `is_primal_feasible` checks exactly
 //! these), second-order cones put the bound first.
 
-use super::{Cone, ConicProgram, ConicSolution, SolveStatus, SolverSettings};
+use super::{Cone, ConicProgram, ConicSolution, Effort, SolveStatus, SolverSettings};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 
@@ -60,8 +60,10 @@ pub fn solve(program: &ConicProgram, settings: &SolverSettings) -> Result<ConicS
         x: sol.x.clone(),
         z: sol.z.clone(),
         s: sol.s.clone(),
-        iterations: sol.iterations,
-        solve_time: sol.solve_time,
+        effort: Effort {
+            iterations: sol.iterations,
+            time: sol.solve_time,
+        },
     })
 }
 

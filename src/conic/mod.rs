@@ -208,10 +208,25 @@ pub struct ConicSolution {
     pub z: Vec<f64>,
     /// Slacks, one per row.
     pub s: Vec<f64>,
+    /// What the solve took.
+    pub effort: Effort,
+}
+
+/// What solves took: interior-point iterations and solver time (s), summed over solves with
+/// `+=`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Effort {
     /// Interior-point iterations.
     pub iterations: u32,
-    /// Wall time of the solve (s).
-    pub solve_time: f64,
+    /// Wall time of the solver (s).
+    pub time: f64,
+}
+
+impl std::ops::AddAssign for Effort {
+    fn add_assign(&mut self, other: Effort) {
+        self.iterations += other.iterations;
+        self.time += other.time;
+    }
 }
 
 /// Solver settings that do not depend on the solver.

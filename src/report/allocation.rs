@@ -386,8 +386,8 @@ pub fn document<'a>(problem: &'a Problem, outcome: &'a Outcome) -> AllocationDoc
             from_solver: i.from_solver,
         }),
         solver: JsonSolver {
-            iterations: a.solver.iterations,
-            solve_time_s: a.solver.solve_time,
+            iterations: a.solver.effort.iterations,
+            solve_time_s: a.solver.effort.time,
             elapsed_s: a.solver.elapsed,
             rounds: a.solver.rounds,
             poses_used: a.solver.poses_used,
@@ -660,8 +660,8 @@ pub fn table(problem: &Problem, outcome: &Outcome) -> String {
     let _ = writeln!(
         o,
         "\nsolver: {} iterations, {:.1} ms solving, {:.1} ms in all; {} round(s), {} of {} poses in the program",
-        s.iterations,
-        s.solve_time * 1e3,
+        s.effort.iterations,
+        s.effort.time * 1e3,
         s.elapsed * 1e3,
         s.rounds,
         s.poses_used,
