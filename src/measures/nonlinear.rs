@@ -28,7 +28,7 @@ use crate::error_model::Robot;
 use crate::error_model::lanes::as_built_lane;
 use crate::error_model::source_count;
 use crate::kinematics::lanes::dh::{
-    Copies, LaneLink, LanePose, LaneTool, LinkLanes, PoseLink, lane_pose, pose_deviation,
+    Copies, LaneLink, LanePose, LaneTool, LinkLanes, PoseLink, ToolPose, lane_pose, pose_deviation,
     pose_links_into, tool_pose, tool_pose_of,
 };
 use crate::kinematics::lanes::{Isa, LaneKernel, Simd};
@@ -628,11 +628,18 @@ pub(super) fn deviations<const N: usize, V: Simd<N>>(
     base: &Matrix3<f64>,
     mut pose: impl FnMut(usize) -> LanePose<V>,
 ) {
-    let mut nominal = None;
+    // `pose` is called at one place only, so that it is inlined into the kernel and compiled
+    // with its instructions.
+    let mut nominal = ToolPose {
+        r: [[0.0; 3]; 3],
+        p: [0.0; 3],
+    };
     for (g, dev) in dev.iter_mut().enumerate() {
         let actual = pose(g);
-        let nominal = nominal.get_or_insert_with(|| lane_pose(&actual, 0));
-        *dev = pose_deviation(&actual, &*nominal, base);
+        if g == 0 {
+            nominal = lane_pose(&actual, 0);
+        }
+        *dev = pose_deviation(&actual, &nominal, base);
     }
 }
 
