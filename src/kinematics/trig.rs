@@ -66,10 +66,16 @@ const COS: [f64; 9] = [
 #[inline(always)]
 fn series(r: f64, terms: usize) -> (f64, f64) {
     let z = r * r;
-    let horner = |c: &[f64]| c[1..].iter().fold(c[0], |acc, &c| z * acc + c);
-    let s = horner(&SIN[SIN.len() - terms..]);
-    let c = horner(&COS[COS.len() - terms - 1..]);
+    let s = horner(z, &SIN[SIN.len() - terms..]);
+    let c = horner(z, &COS[COS.len() - terms - 1..]);
     (r + r * (z * s), 1.0 + z * c)
+}
+
+/// `Σ cₖ z^(n−k)` for coefficients `c` highest power first, by Horner's rule. A function of its
+/// own, not a closure, so that it is inlined into every kernel that calls it.
+#[inline(always)]
+fn horner(z: f64, c: &[f64]) -> f64 {
+    c[1..].iter().fold(c[0], |acc, &c| z * acc + c)
 }
 
 /// `x.sin_cos()` for the small angles of joint errors, by the Taylor series to x⁹ (sine) and
