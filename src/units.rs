@@ -367,7 +367,7 @@ pub fn parse_quantity(
     let unit = if rest.is_empty() {
         defaults.unit(expected)
     } else {
-        unit_of(rest, expected)?
+        of_dimension(rest.parse()?, rest, expected)?
     };
     finite(value * unit.si())
 }
@@ -397,8 +397,8 @@ pub fn parse_sensitivity(
         let (num, den) = rest.split_once('/').ok_or(QuantityError::BadRatio)?;
         let (num, den): (Unit, Unit) = (num.trim().parse()?, den.trim().parse()?);
         (
-            of_dimension(num, Dimension::Length)?,
-            of_dimension(den, parameter)?,
+            of_dimension(num, num.symbol(), Dimension::Length)?,
+            of_dimension(den, den.symbol(), parameter)?,
         )
     };
     finite(value * output.si() / input.si())
@@ -413,22 +413,16 @@ pub fn bare_sensitivity_to_si(
     finite(value * defaults.unit(Dimension::Length).si() / defaults.unit(parameter).si())
 }
 
-/// The unit `symbol` if it is of dimension `expected`.
-fn unit_of(symbol: &str, expected: Dimension) -> Result<Unit, QuantityError> {
-    let unit: Unit = symbol.parse()?;
+/// `unit` if it is of dimension `expected`; otherwise an error naming it as `shown`.
+fn of_dimension(unit: Unit, shown: &str, expected: Dimension) -> Result<Unit, QuantityError> {
     if unit.dimension() == expected {
         Ok(unit)
     } else {
         Err(QuantityError::WrongDimension {
             expected,
-            unit: symbol.to_string(),
+            unit: shown.to_string(),
         })
     }
-}
-
-/// `unit` if it is of dimension `expected`, named by its symbol otherwise.
-fn of_dimension(unit: Unit, expected: Dimension) -> Result<Unit, QuantityError> {
-    unit_of(unit.symbol(), expected)
 }
 
 fn finite(value: f64) -> Result<f64, QuantityError> {
