@@ -102,11 +102,9 @@ pub fn read_text(path: &std::path::Path, what: &str) -> Result<String, Error> {
     })?;
     String::from_utf8(bytes).map_err(|e| {
         let at = e.utf8_error().valid_up_to();
-        let (line, column) = utf8_location(e.as_bytes(), at);
         Error::Input(InputError {
             file: path.display().to_string(),
-            line: Some(line),
-            column: Some(column),
+            location: Some(utf8_location(e.as_bytes(), at)),
             key: None,
             message: invalid_utf8_message(e.as_bytes()[at], what),
         })
@@ -119,23 +117,32 @@ pub(crate) fn invalid_utf8_message(byte: u8, what: &str) -> String {
 }
 
 /// The 1-based line and column (in characters) of byte `at` of `bytes`, all valid UTF-8 before it.
-pub(crate) fn utf8_location(bytes: &[u8], at: usize) -> (usize, usize) {
+pub(crate) fn utf8_location(bytes: &[u8], at: usize) -> Location {
     let before = std::str::from_utf8(&bytes[..at]).unwrap_or_default();
     line_col(before, at)
 }
 
-/// The 1-based line and column (in characters) of byte `offset` of `text`.
-pub(crate) fn line_col(text: &str, offset: usize) -> (usize, usize) {
+/// A place in a text file: its 1-based line and column (in characters).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Location {
+    /// 1-based line.
+    pub line: usize,
+    /// 1-based column, in characters.
+    pub column: usize,
+}
+
+/// The place of byte `offset` of `text`.
+pub(crate) fn line_col(text: &str, offset: usize) -> Location {
     let mut offset = offset.min(text.len());
     while !text.is_char_boundary(offset) {
         offset -= 1;
     }
     let before = &text[..offset];
     let line_start = before.rfind('\n').map_or(0, |i| i + 1);
-    (
-        before.matches('\n').count() + 1,
-        before[line_start..].chars().count() + 1,
-    )
+    Location {
+        line: before.matches('\n').count() + 1,
+        column: before[line_start..].chars().count() + 1,
+    }
 }
 
 /// A mistake in an input file, located by file, line, column and key.
@@ -147,10 +154,8 @@ pub(crate) fn line_col(text: &str, offset: usize) -> (usize, usize) {
 pub struct InputError {
     /// The file name as given by the caller.
     pub file: String,
-    /// 1-based line, if known.
-    pub line: Option<usize>,
-    /// 1-based column (in characters), if known.
-    pub column: Option<usize>,
+    /// Where in the file, if known.
+    pub location: Option<Location>,
     /// The key path (`chain.links[2].alpha`, array indices 0-based), if known.
     pub key: Option<String>,
     /// What was expected and what was found.
@@ -162,11 +167,20 @@ impl InputError {
     pub fn at_key(file: &str, key: &str, message: impl Into<String>) -> Self {
         InputError {
             file: file.to_string(),
-            line: None,
-            column: None,
+            location: None,
             key: Some(key.to_string()),
             message: message.into(),
         }
+    }
+
+    /// The 1-based line, if known.
+    pub fn line(&self) -> Option<usize> {
+        self.location.map(|l| l.line)
+    }
+
+    /// The 1-based column (in characters), if known.
+    pub fn column(&self) -> Option<usize> {
+        self.location.map(|l| l.column)
     }
 }
 
@@ -175,16 +189,12 @@ impl InputError {
 pub(crate) fn write_location(
     f: &mut fmt::Formatter<'_>,
     file: &str,
-    line: Option<impl fmt::Display>,
-    column: Option<impl fmt::Display>,
+    location: Option<Location>,
     key: Option<&str>,
 ) -> fmt::Result {
     f.write_str(file)?;
-    if let Some(line) = line {
-        write!(f, ":{line}")?;
-        if let Some(column) = column {
-            write!(f, ":{column}")?;
-        }
+    if let Some(Location { line, column }) = location {
+        write!(f, ":{line}:{column}")?;
     }
     f.write_str(": ")?;
     if let Some(key) = key {
@@ -195,7 +205,7 @@ pub(crate) fn write_location(
 
 impl fmt::Display for InputError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write_location(f, &self.file, self.line, self.column, self.key.as_deref())?;
+        write_location(f, &self.file, self.location, self.key.as_deref())?;
         f.write_str(&self.message)
     }
 }
@@ -210,8 +220,10 @@ mod tests {
     fn input_error_reads_file_line_column_key_message() {
         let e = InputError {
             file: "problems/puma560.toml".into(),
-            line: Some(14),
-            column: Some(9),
+            location: Some(Location {
+                line: 14,
+                column: 9,
+            }),
             key: Some("chain.links[2].alpha".into()),
             message: "expected an angle such as \"0.005 deg\", found \"3 mm\"".into(),
         };
@@ -221,8 +233,7 @@ mod tests {
              \"0.005 deg\", found \"3 mm\""
         );
         let bare = InputError {
-            line: None,
-            column: None,
+            location: None,
             key: None,
             ..e
         };

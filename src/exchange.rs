@@ -157,8 +157,7 @@ fn region_error(problem: &Problem, e: WorkspaceError) -> Error {
     };
     InputError {
         file: problem.file().to_string(),
-        line: spec.map(|w| w.location.0),
-        column: spec.map(|w| w.location.1),
+        location: spec.map(|w| w.location),
         key: Some(key.to_string()),
         message: e.to_string(),
     }

@@ -59,8 +59,8 @@ fn to_py_err(py: Python<'_>, e: &Error) -> PyErr {
         exc.setattr("exit_code", e.exit_code())?;
         if let Error::Input(input) = e {
             exc.setattr("file", &input.file)?;
-            exc.setattr("line", input.line)?;
-            exc.setattr("column", input.column)?;
+            exc.setattr("line", input.line())?;
+            exc.setattr("column", input.column())?;
             exc.setattr("key", input.key.as_deref())?;
             exc.setattr("reason", &input.message)?;
         }

@@ -179,7 +179,7 @@ fn calibration_with_list_poses_out_of_limits_and_other_conflicts() {
         Some("calibration.poses.list[1][2]"),
         "{e}"
     );
-    assert_eq!(e.line, Some(line_of(&text, "list = [[0")));
+    assert_eq!(e.line(), Some(line_of(&text, "list = [[0")));
     // A missing poses table.
     let text = format!("{ARM}[calibration]\nsources = \"static\"\n");
     let Err(Error::Input(e)) = problem(&text) else {
@@ -193,7 +193,7 @@ fn calibration_with_list_poses_out_of_limits_and_other_conflicts() {
         panic!()
     };
     assert_eq!(e.key.as_deref(), Some("calibration"), "{e}");
-    assert_eq!(e.line, Some(line_of(&text, "[calibration]")));
+    assert_eq!(e.line(), Some(line_of(&text, "[calibration]")));
 }
 
 /// The linear model through the problem: theta calibration from enough poses leaves the offsets

@@ -923,7 +923,7 @@ fn message_faults(name: &str, e: &InputError) -> Option<String> {
     if e.file != name || !shown.starts_with(&format!("{name}:")) {
         wrong.push("does not start with the file name");
     }
-    if e.key.is_some() && e.line.is_none() {
+    if e.key.is_some() && e.line().is_none() {
         wrong.push("has a key but no line");
     }
     // Only a file with neither [chain] nor [linear] is wrong as a whole.

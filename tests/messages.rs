@@ -78,7 +78,7 @@ fn wrong_types_are_reported_in_the_files_words() {
                     );
                 }
                 assert!(
-                    e.line.is_some(),
+                    e.line().is_some(),
                     "{file}: {} = {wrong}: no line: {shown}",
                     key_path(&path)
                 );

@@ -166,7 +166,7 @@ fn input_error(text: &str) -> tolalloc::InputError {
 pub fn assert_error(text: &str, needle: &str, key: &str, words: &[&str]) {
     let e = input_error(text);
     let line = line_of(text, needle);
-    assert_eq!(e.line, Some(line), "{key} at {needle:?}: {e}");
+    assert_eq!(e.line(), Some(line), "{key} at {needle:?}: {e}");
     assert_eq!(e.key.as_deref(), Some(key), "{e}");
     assert!(
         e.to_string().starts_with(&format!("test.toml:{line}:")),
@@ -237,7 +237,7 @@ fn toml_syntax_error() {
     // The parser notices the unclosed array at the end of the text, after `list =`.
     assert!(e.message.contains("invalid TOML"), "{e}");
     assert!(
-        e.line
+        e.line()
             .is_some_and(|l| l >= line_of(&text, "list = [[0, 0]")),
         "{e}"
     );
@@ -300,7 +300,7 @@ fn missing_required_keys() {
     let e = input_error(&text);
     assert_eq!(e.key.as_deref(), Some("chain.links[0].theta"), "{e}");
     assert!(e.message.contains("missing required key `theta`"), "{e}");
-    assert!(e.line.is_some_and(|l| (3..=7).contains(&l)), "{e}");
+    assert!(e.line().is_some_and(|l| (3..=7).contains(&l)), "{e}");
     let text = base_with("length = \"0.1 mm\"\n", "");
     assert_error(
         &text,
@@ -391,12 +391,12 @@ fn wrong_dimension() {
     let e = input_error(&text);
     let col = text
         .lines()
-        .nth(e.line.unwrap() - 1)
+        .nth(e.line().unwrap() - 1)
         .unwrap()
         .find('"')
         .unwrap()
         + 1;
-    assert_eq!(e.column, Some(col), "the column points at the value");
+    assert_eq!(e.column(), Some(col), "the column points at the value");
 }
 
 #[test]
@@ -513,7 +513,7 @@ fn bad_pose_values_are_placed_exactly() {
         let line = line_of(&text, value);
         let column = 1 + text.lines().nth(line - 1).unwrap().find(value).unwrap();
         assert_eq!(
-            (e.line, e.column, e.key.as_deref()),
+            (e.line(), e.column(), e.key.as_deref()),
             (Some(line), Some(column), Some(key)),
             "{poses}: {e}"
         );
@@ -852,10 +852,10 @@ fn apply_tolerances_from_json() {
         &p,
         "{\"tolerances\": [\n  {\"name\": \"a1\", \"value\": \"big\"}\n]}",
     );
-    assert_eq!(bad.line, Some(2), "{bad}");
+    assert_eq!(bad.line(), Some(2), "{bad}");
     assert_eq!(bad.key.as_deref(), Some("tolerances[0].value"));
     let bad = json_error(&p, "{\"tolerances\": [}");
-    assert_eq!(bad.line, Some(1));
+    assert_eq!(bad.line(), Some(1));
 }
 
 #[test]
@@ -995,7 +995,7 @@ fn invalid_utf8_is_located_at_its_first_bad_byte() {
         Err(Error::Input(e)) => e,
         other => panic!("{other:?}"),
     };
-    assert_eq!((e.line, e.column), (Some(3), Some(7)), "{e}");
+    assert_eq!((e.line(), e.column()), (Some(3), Some(7)), "{e}");
     assert_eq!(e.key.as_deref(), Some("chain.a"), "{e}");
     assert!(e.message.contains("invalid UTF-8 (byte 0xB5)"), "{e}");
     assert!(
@@ -1010,7 +1010,7 @@ fn json_tolerance_file_errors_are_one_based_and_in_words() {
     let p = Problem::from_toml_str(BASE, "test.toml").unwrap();
     for empty in ["", "  \n\n"] {
         let bad = json_error(&p, empty);
-        assert_eq!((bad.line, bad.column), (Some(1), Some(1)), "{bad}");
+        assert_eq!((bad.line(), bad.column()), (Some(1), Some(1)), "{bad}");
         assert_eq!(
             bad.message,
             "empty file: expected a JSON document with a `tolerances` list"
@@ -1018,7 +1018,7 @@ fn json_tolerance_file_errors_are_one_based_and_in_words() {
     }
     // Cut off after a newline: serde_json's column is 0 there.
     let bad = json_error(&p, "{\"tolerances\": [\n");
-    assert_eq!((bad.line, bad.column), (Some(2), Some(1)), "{bad}");
+    assert_eq!((bad.line(), bad.column()), (Some(2), Some(1)), "{bad}");
     let bad = json_error(&p, "[1, 2]");
     assert_eq!(
         bad.message, "expected a JSON object with a `tolerances` list, found an array",

@@ -242,7 +242,7 @@ fn bad_urdf_input_is_an_input_error_naming_both_files() {
         let shown = e.to_string();
         assert_eq!(e.key.as_deref(), Some(key), "{shown}");
         assert!(e.file.ends_with("p.toml"), "{shown}");
-        assert!(e.line.is_some(), "{shown}");
+        assert!(e.line().is_some(), "{shown}");
         assert!(shown.contains("arm.urdf"), "{shown}");
         assert!(shown.contains(words), "{words}: {shown}");
         assert_eq!(Error::Input(e).exit_code(), 2);

@@ -20,7 +20,7 @@ fuzz_target!(|data: &[u8]| {
             let shown = e.to_string();
             assert!(shown.starts_with("fuzz.toml"), "{shown}");
             assert!(
-                e.key.is_none() || e.line.is_some(),
+                e.key.is_none() || e.line().is_some(),
                 "a key but no line: {shown}"
             );
         }

@@ -19,7 +19,7 @@ pub use model::{
 };
 pub use region::{DEFAULT_MAX_ROUNDS, DEFAULT_TASK_COVERAGE, DEFAULT_TOLERANCE};
 
-use crate::error::{Error, InputError};
+use crate::error::{Error, InputError, Location};
 use crate::units;
 use std::path::Path;
 use validate::Ctx;
@@ -162,19 +162,18 @@ fn tolerances_json(
     file_name: &str,
     provenance: Provenance,
 ) -> Result<(), Error> {
-    let input = |line: Option<usize>, column: Option<usize>, key: Option<String>, message| {
+    let input = |location: Option<Location>, key: Option<String>, message| {
         Error::Input(InputError {
             file: file_name.to_string(),
-            line,
-            column,
+            location,
             key,
             message,
         })
     };
+    let start = Some(Location { line: 1, column: 1 });
     if json_text.trim().is_empty() {
         return Err(input(
-            Some(1),
-            Some(1),
+            start,
             None,
             "empty file: expected a JSON document with a `tolerances` list".into(),
         ));
@@ -184,12 +183,15 @@ fn tolerances_json(
     let located = |e: &serde_json::Error| {
         let m = e.to_string();
         let m = m.split(" at line ").next().unwrap_or_default().to_string();
-        (Some(e.line().max(1)), Some(e.column().max(1)), m)
+        let location = Location {
+            line: e.line().max(1),
+            column: e.column().max(1),
+        };
+        (Some(location), m)
     };
     if !json_text.trim_start().starts_with(['{', '[']) {
         return Err(input(
-            Some(1),
-            Some(1),
+            start,
             None,
             "not a JSON document: expected the JSON object `tolalloc allocate --format json` writes (a table or CSV report cannot be read back)".into(),
         ));
@@ -197,7 +199,7 @@ fn tolerances_json(
     let mut de = serde_json::Deserializer::from_str(json_text);
     let raw: raw::RawTolerancesJson = serde_path_to_error::deserialize(&mut de).map_err(|e| {
         let mut key = e.path().to_string();
-        let (line, column, m) = located(e.inner());
+        let (location, m) = located(e.inner());
         let m = json_syntax_words(e.inner(), m, json_text);
         let (missing, message) = serde_message(&m, &JSON_WORDS);
         if let Some(field) = missing {
@@ -206,17 +208,16 @@ fn tolerances_json(
                 _ => format!("{key}.{field}"),
             };
         }
-        input(line, column, (key != ".").then_some(key), message)
+        input(location, (key != ".").then_some(key), message)
     })?;
     // Trailing text after the document is a mistake too.
     de.end().map_err(|e| {
-        let (line, column, m) = located(&e);
-        input(line, column, None, json_syntax_words(&e, m, json_text))
+        let (location, m) = located(&e);
+        input(location, None, json_syntax_words(&e, m, json_text))
     })?;
     if provenance == Provenance::Solved {
         if let Some(status) = raw.status.as_deref().filter(|s| *s != "solved") {
             return Err(input(
-                None,
                 None,
                 Some("status".into()),
                 format!(
@@ -226,7 +227,6 @@ fn tolerances_json(
         }
         if let Some(name) = raw.problem.as_deref().filter(|n| *n != problem.name) {
             return Err(input(
-                None,
                 None,
                 Some("problem".into()),
                 format!(
@@ -243,7 +243,6 @@ fn tolerances_json(
             let names: Vec<&str> = problem.sources.iter().map(|s| s.name()).collect();
             return Err(input(
                 None,
-                None,
                 key("name"),
                 format!(
                     "unknown source {:?}; expected one of this problem's sources: {}",
@@ -254,7 +253,6 @@ fn tolerances_json(
         };
         if updates.iter().any(|&(u, _)| u == s) {
             return Err(input(
-                None,
                 None,
                 key("name"),
                 format!("{} is given twice", t.name),
@@ -270,7 +268,6 @@ fn tolerances_json(
                 Ok(unit) if unit.dimension() == dim => unit,
                 _ => {
                     return Err(input(
-                        None,
                         None,
                         key("unit"),
                         format!(
@@ -289,7 +286,6 @@ fn tolerances_json(
         if !(si.is_finite() && si > 0.0) {
             return Err(input(
                 None,
-                None,
                 key("value"),
                 format!(
                     "expected a positive tolerance for {}, found {}",
@@ -300,7 +296,6 @@ fn tolerances_json(
         }
         if !(min..=max).contains(&si) {
             return Err(input(
-                None,
                 None,
                 key("value"),
                 format!(
@@ -323,13 +318,11 @@ fn tolerances_json(
 /// Text that is not UTF-8, located at its first invalid byte.
 fn invalid_utf8(file: &str, bytes: &[u8], e: &std::string::FromUtf8Error) -> Error {
     let at = e.utf8_error().valid_up_to();
-    let (line, column) = crate::error::utf8_location(bytes, at);
     // Everything before `at` is valid, so it is text to guess the key in.
     let before = std::str::from_utf8(&bytes[..at]).unwrap_or_default();
     Error::Input(InputError {
         file: file.to_string(),
-        line: Some(line),
-        column: Some(column),
+        location: Some(crate::error::utf8_location(bytes, at)),
         key: guess_key(before, at),
         message: crate::error::invalid_utf8_message(bytes[at], "a problem file"),
     })

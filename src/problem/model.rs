@@ -52,7 +52,7 @@ pub struct WorkspaceSpec {
     pub certify: Option<BoundOptions>,
     /// The line and column of the region's table in the problem file (`[workspace.task]`, or
     /// `[workspace]` for a joint box), for messages about the region found only when it is used.
-    pub(crate) location: (usize, usize),
+    pub(crate) location: crate::error::Location,
 }
 
 /// A workspace region: a joint-space box, or a task-space region mapped to joint space.

@@ -190,17 +190,9 @@ impl<T> RawClasses<T> {
 
 impl<'a> Ctx<'a> {
     pub fn error(&self, span: Option<Range<usize>>, key: Option<String>, message: String) -> Error {
-        let (line, column) = match span {
-            Some(s) => {
-                let (l, c) = line_col(self.text, s.start);
-                (Some(l), Some(c))
-            }
-            None => (None, None),
-        };
         Error::Input(InputError {
             file: self.file.to_string(),
-            line,
-            column,
+            location: span.map(|s| line_col(self.text, s.start)),
             key,
             message,
         })
@@ -1512,13 +1504,17 @@ mod tests {
     #[test]
     fn line_and_column_are_one_based_and_count_characters() {
         let text = "a = 1\nb = \"µm\" x\n";
-        assert_eq!(line_col(text, 0), (1, 1));
-        assert_eq!(line_col(text, 6), (2, 1));
+        let at = |offset| {
+            let l = line_col(text, offset);
+            (l.line, l.column)
+        };
+        assert_eq!(at(0), (1, 1));
+        assert_eq!(at(6), (2, 1));
         // 'x' follows a two-byte character: byte 16, character column 10.
-        assert_eq!(line_col(text, text.find('x').unwrap()), (2, 10));
+        assert_eq!(at(text.find('x').unwrap()), (2, 10));
         // Inside a multi-byte character or past the end: no panic.
-        assert_eq!(line_col(text, text.find('µ').unwrap() + 1).0, 2);
-        assert_eq!(line_col(text, 1000).0, 3);
+        assert_eq!(at(text.find('µ').unwrap() + 1).0, 2);
+        assert_eq!(at(1000).0, 3);
     }
 
     #[test]

@@ -22,6 +22,7 @@ mod write;
 pub use read::{parse_urdf, read_urdf};
 pub use write::{UrdfText, to_urdf};
 
+use crate::error::Location;
 use std::fmt;
 use std::path::PathBuf;
 
@@ -34,10 +35,8 @@ use std::path::PathBuf;
 pub struct UrdfError {
     /// The file name as given by the caller.
     pub file: String,
-    /// 1-based line, if known.
-    pub line: Option<u32>,
-    /// 1-based column, if known.
-    pub column: Option<u32>,
+    /// Where in the file, if known.
+    pub location: Option<Location>,
     /// The element, e.g. `joint "elbow"` or `joint "elbow": <origin xyz="1 2">`, if known.
     pub element: Option<String>,
     /// What is wrong (boxed: errors travel up many frames, and the common path should not pay
@@ -169,15 +168,21 @@ fn xacro_hint(found: &str) -> &'static str {
     }
 }
 
+impl UrdfError {
+    /// The 1-based line, if known.
+    pub fn line(&self) -> Option<usize> {
+        self.location.map(|l| l.line)
+    }
+
+    /// The 1-based column (in characters), if known.
+    pub fn column(&self) -> Option<usize> {
+        self.location.map(|l| l.column)
+    }
+}
+
 impl fmt::Display for UrdfError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        crate::error::write_location(
-            f,
-            &self.file,
-            self.line,
-            self.column,
-            self.element.as_deref(),
-        )?;
+        crate::error::write_location(f, &self.file, self.location, self.element.as_deref())?;
         write!(f, "{}", self.kind)
     }
 }
@@ -203,8 +208,7 @@ impl From<UrdfError> for crate::error::Error {
             },
             kind => crate::error::Error::Input(crate::error::InputError {
                 file: e.file,
-                line: e.line.map(|l| l as usize),
-                column: e.column.map(|c| c as usize),
+                location: e.location,
                 key: e.element,
                 message: kind.to_string(),
             }),

@@ -1,6 +1,7 @@
 //! Reading the chain between two links of a URDF file.
 
 use super::{UrdfError, UrdfErrorKind};
+use crate::error::{Location, line_col};
 use crate::kinematics::Frame;
 use crate::kinematics::frames::{FrameChain, FrameJoint, Motion, rotation_from_rpy};
 use nalgebra::{Quaternion, Unit, UnitQuaternion, Vector3};
@@ -31,18 +32,15 @@ pub fn read_urdf(
     let file = path.display().to_string();
     let bytes = std::fs::read(path).map_err(|e| UrdfError {
         file: file.clone(),
-        line: None,
-        column: None,
+        location: None,
         element: None,
         kind: Box::new(UrdfErrorKind::Io(e)),
     })?;
     let text = String::from_utf8(bytes).map_err(|e| {
         let at = e.utf8_error().valid_up_to();
-        let (line, column) = crate::error::utf8_location(e.as_bytes(), at);
         UrdfError {
             file: file.clone(),
-            line: Some(line as u32),
-            column: Some(column as u32),
+            location: Some(crate::error::utf8_location(e.as_bytes(), at)),
             element: None,
             kind: Box::new(UrdfErrorKind::NotUtf8(e.as_bytes()[at])),
         }
@@ -58,8 +56,7 @@ pub fn read_urdf(
                 file: file.clone(),
             }),
             file,
-            line: None,
-            column: None,
+            location: None,
             element: None,
         });
     }
@@ -73,10 +70,9 @@ pub fn parse_urdf(
     base_link: &str,
     tip_link: &str,
 ) -> Result<FrameChain, UrdfError> {
-    let error = |pos: Option<(u32, u32)>, element: Option<String>, kind| UrdfError {
+    let error = |pos: Option<Location>, element: Option<String>, kind| UrdfError {
         file: file.to_string(),
-        line: pos.map(|p| p.0),
-        column: pos.map(|p| p.1),
+        location: pos,
         element,
         kind: Box::new(kind),
     };
@@ -88,32 +84,23 @@ pub fn parse_urdf(
                 reason: format!("it uses `{marker}`"),
                 file: file.to_string(),
             };
-            return Err(error(Some(text_position(text, at)), None, kind));
+            return Err(error(Some(line_col(text, at)), None, kind));
         }
     }
     let doc = Document::parse(text).map_err(|e| {
-        let pos = e.pos();
-        error(
-            Some((pos.row, pos.col)),
-            None,
-            UrdfErrorKind::Xml(e.to_string()),
-        )
+        let at = location(e.pos());
+        error(Some(at), None, UrdfErrorKind::Xml(e.to_string()))
     })?;
     let reader = Reader { file, doc: &doc };
     reader.chain(base_link, tip_link)
 }
 
-/// 1-based line and column of byte offset `at`.
-fn text_position(text: &str, at: usize) -> (u32, u32) {
-    let before = &text[..at];
-    let line = before.matches('\n').count() + 1;
-    let column = before
-        .rfind('\n')
-        .map_or(before, |i| &before[i + 1..])
-        .chars()
-        .count()
-        + 1;
-    (line as u32, column as u32)
+/// A position of roxmltree's as the crate's [`Location`].
+fn location(p: roxmltree::TextPos) -> Location {
+    Location {
+        line: p.row as usize,
+        column: p.col as usize,
+    }
 }
 
 /// One `<joint>` as far as the tree needs it.
@@ -148,8 +135,7 @@ impl<'a, 'input> Reader<'a, 'input> {
         let p = self.doc.text_pos_at(pos);
         UrdfError {
             file: self.file.to_string(),
-            line: Some(p.row),
-            column: Some(p.col),
+            location: Some(location(p)),
             element,
             kind: Box::new(kind),
         }
@@ -238,8 +224,7 @@ impl<'a, 'input> Reader<'a, 'input> {
                 }
                 return Err(UrdfError {
                     file: self.file.to_string(),
-                    line: None,
-                    column: None,
+                    location: None,
                     element: None,
                     kind: Box::new(UrdfErrorKind::UnknownLink {
                         name: wanted.into(),
@@ -251,8 +236,7 @@ impl<'a, 'input> Reader<'a, 'input> {
         if base_link == tip_link {
             return Err(UrdfError {
                 file: self.file.to_string(),
-                line: None,
-                column: None,
+                location: None,
                 element: None,
                 kind: Box::new(UrdfErrorKind::EmptyChain(base_link.into())),
             });
@@ -373,8 +357,7 @@ impl<'a, 'input> Reader<'a, 'input> {
         };
         Err(UrdfError {
             file: self.file.to_string(),
-            line: None,
-            column: None,
+            location: None,
             element: None,
             kind: Box::new(UrdfErrorKind::NoPath(message)),
         })

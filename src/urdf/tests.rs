@@ -330,16 +330,16 @@ fn xacro_is_recognised_by_name_and_by_content() {
     let text = "<?xml version=\"1.0\"?>\n<robot name=\"r\" xmlns:xacro=\"http://www.ros.org/wiki/xacro\">\n<xacro:property name=\"l\" value=\"1\"/>\n</robot>";
     let e = err(text, "a", "b");
     assert!(matches!(&*e.kind, UrdfErrorKind::Xacro { .. }));
-    assert_eq!((e.line, e.column), (Some(2), Some(17)));
+    assert_eq!((e.line(), e.column()), (Some(2), Some(17)));
     let bare = "<robot name=\"r\">\n  <xacro:macro name=\"m\"/>\n</robot>";
-    assert_eq!(err(bare, "a", "b").line, Some(2));
+    assert_eq!(err(bare, "a", "b").line(), Some(2));
 }
 
 #[test]
 fn malformed_xml_names_the_line() {
     let e = err("<robot name=\"r\">\n<link name=\"a\">\n</robot>", "a", "b");
     assert!(matches!(*e.kind, UrdfErrorKind::Xml(_)));
-    assert_eq!(e.line, Some(3));
+    assert_eq!(e.line(), Some(3));
     assert_says(&e, &["t.urdf:3:", "not well-formed XML"]);
 }
 
@@ -536,7 +536,7 @@ fn urdf_errors_become_input_errors() {
         panic!()
     };
     assert_eq!(
-        (input.line, input.key.as_deref()),
+        (input.line(), input.key.as_deref()),
         (Some(8), Some("joint \"j\": <axis xyz=\"0 0 0\">"))
     );
 }
