@@ -116,8 +116,6 @@ pub struct Check {
     pub worst_case: usize,
     /// Its name.
     pub worst_pose: String,
-    /// The relative margin allowed over a target ([`CHECK_TOLERANCE`]).
-    pub tolerance: f64,
     /// What failed, if anything.
     pub failures: Vec<CheckFailure>,
     /// Degree of influence at the worst pose with the allocated tolerances ([`analyze`]).
@@ -125,8 +123,8 @@ pub struct Check {
 }
 
 impl Check {
-    /// Every targeted linear measure within its target · (1 + tolerance), and the optimality
-    /// certificate passed: nothing failed.
+    /// Every targeted linear measure within its target · (1 + [`CHECK_TOLERANCE`]), and the
+    /// optimality certificate passed: nothing failed.
     pub fn passed(&self) -> bool {
         self.failures.is_empty()
     }
@@ -341,7 +339,6 @@ pub fn run(problem: &Problem, allocation: &Allocation, options: &CheckOptions) -
         nonlinear_scope,
         worst_case,
         worst_pose: problem.case_name(worst_case),
-        tolerance: CHECK_TOLERANCE,
         failures,
         degree_of_influence,
     }
