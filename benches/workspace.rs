@@ -164,7 +164,7 @@ fn region_allocation(c: &mut Criterion) {
             region.rounds.len(),
             region.rounds.iter().map(|r| r.added).sum::<usize>(),
             first.allocation.total_cost,
-            region.pose_set_cost,
+            region.pose_set_cost(),
         );
         group.bench_function(BenchmarkId::from_parameter(name), |b| {
             b.iter(|| black_box(run()))

@@ -109,8 +109,6 @@ pub struct RegionOutcome {
     /// The problem with the poses the rounds added (named `workspace 1`, ...): the allocation's
     /// cases, the check and the Monte Carlo are this problem's.
     pub problem: Problem,
-    /// The cost of the first round: the allocation over the file's pose set alone.
-    pub pose_set_cost: Option<f64>,
     /// Every round, first to last.
     pub rounds: Vec<ExchangeRound>,
     /// The region's figures under the last round's tolerances; `None` when the last allocation
@@ -120,6 +118,13 @@ pub struct RegionOutcome {
     pub converged: bool,
     /// `ε`.
     pub tolerance: f64,
+}
+
+impl RegionOutcome {
+    /// The cost of the first round: the allocation over the file's pose set alone.
+    pub fn pose_set_cost(&self) -> Option<f64> {
+        self.rounds.first().and_then(|r| r.cost)
+    }
 }
 
 /// A region ready to search: a joint box, or a task region with its image and coverage sample
@@ -319,12 +324,8 @@ pub fn allocate(problem: &Problem, options: &AllocateOptions) -> Result<RegionAl
     let mut current = problem.clone();
     let mut seeds: Vec<Vec<f64>> = Vec::new();
     let mut rounds = Vec::new();
-    let mut pose_set_cost = None;
     let (allocation, survey, converged) = loop {
         let allocation = allocate::solve(&current, options)?;
-        if rounds.is_empty() {
-            pose_set_cost = allocation.total_cost;
-        }
         let poses = current.case_count();
         if !allocation.status.has_solution() {
             rounds.push(ExchangeRound {
@@ -387,7 +388,6 @@ pub fn allocate(problem: &Problem, options: &AllocateOptions) -> Result<RegionAl
         allocation,
         region: RegionOutcome {
             problem: current,
-            pose_set_cost,
             rounds,
             survey,
             converged,

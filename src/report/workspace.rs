@@ -282,8 +282,8 @@ pub fn region_json(problem: &Problem, region: &RegionOutcome, cost: Option<f64>)
     JsonRegion {
         tolerance: region.tolerance,
         converged: region.converged,
-        pose_set_cost: region.pose_set_cost,
-        cost_increase: cost_increase(region.pose_set_cost, cost),
+        pose_set_cost: region.pose_set_cost(),
+        cost_increase: cost_increase(region.pose_set_cost(), cost),
         poses_added: region.rounds.iter().map(|r| r.added).sum(),
         rounds: region
             .rounds
@@ -460,7 +460,7 @@ pub fn region_text(problem: &Problem, region: &RegionOutcome, cost: Option<f64>,
         added,
         region.tolerance
     );
-    if let (Some(base), Some(c)) = (region.pose_set_cost, cost) {
+    if let (Some(base), Some(c)) = (region.pose_set_cost(), cost) {
         let increase = cost_increase(Some(base), Some(c))
             .map_or(String::new(), |r| format!(" ({:+.2} %)", 100.0 * r));
         let _ = writeln!(
