@@ -67,8 +67,6 @@ pub struct DependentGroup {
 pub struct Identifiability {
     /// The source names, as given.
     pub names: Vec<String>,
-    /// Rank of the scaled stacked Jacobian.
-    pub rank: usize,
     /// The absolute singular-value threshold used (m: a tool displacement at the tolerances).
     pub tolerance: f64,
     /// Singular values of the scaled stacked Jacobian, descending (P of them).
@@ -83,6 +81,11 @@ pub struct Identifiability {
     scales: Vec<f64>,
     /// An orthonormal basis of the null space of the scaled matrix (P × (P − rank)).
     null_space: DMatrix<f64>,
+}
+
+/// The singular values above `tolerance`.
+fn rank_of(singular_values: &[f64], tolerance: f64) -> usize {
+    singular_values.iter().filter(|&&s| s > tolerance).count()
 }
 
 /// Bad input to [`identifiability`].
@@ -206,7 +209,7 @@ pub fn identifiability<S: AsRef<str>>(
         .relative_tolerance
         .unwrap_or(rows.max(p) as f64 * f64::EPSILON);
     let tolerance = relative * largest;
-    let rank = singular_values.iter().filter(|&&s| s > tolerance).count();
+    let rank = rank_of(&singular_values, tolerance);
     let v_t = svd.v_t.expect("requested");
     let null_rows: Vec<usize> = order[rank..].to_vec();
     let null_space = DMatrix::from_fn(p, null_rows.len(), |r, c| v_t[(null_rows[c], r)]);
@@ -257,7 +260,6 @@ pub fn identifiability<S: AsRef<str>>(
     let groups = groups(p, &dependencies, &independent);
     Ok(Identifiability {
         names,
-        rank,
         tolerance,
         singular_values,
         independent,
@@ -307,6 +309,11 @@ fn groups(p: usize, dependencies: &[Dependency], independent: &[usize]) -> Vec<D
 }
 
 impl Identifiability {
+    /// Rank of the scaled stacked Jacobian: its singular values above [`Self::tolerance`].
+    pub fn rank(&self) -> usize {
+        rank_of(&self.singular_values, self.tolerance)
+    }
+
     /// True if the combination `Σ coefficients[s] · J_s` (sources' own units, one coefficient per
     /// source) has no effect at any of the poses: it lies in the null space, to a relative 1e-8.
     pub fn is_null_combination(&self, coefficients: &[f64]) -> bool {

@@ -338,7 +338,7 @@ pub fn to_json(problem: &Problem, a: &Analysis) -> AnalysisJson {
             IdentifiabilityJson {
                 poses: id.poses,
                 sources: id.sources.len(),
-                rank: id.result.rank,
+                rank: id.result.rank(),
                 tolerance: len(id.result.tolerance),
                 independent: id.result.independent.iter().map(|&k| name(k)).collect(),
                 groups: id

@@ -154,8 +154,8 @@ fn puma560_dependencies() {
     single("d3", "d2");
     // With no tool rotation the flange z is z₆: the tool's z offset is d6.
     single("tool_z", "d6");
-    assert_eq!(id.rank, id.independent.len());
-    assert_eq!(id.rank + id.dependencies.len(), names.len());
+    assert_eq!(id.rank(), id.independent.len());
+    assert_eq!(id.rank() + id.dependencies.len(), names.len());
     assert_dependencies_hold(
         &id,
         |q| error_model::parameter_jacobian(&chain, q),
@@ -169,14 +169,14 @@ fn puma560_dependencies() {
     let chosen: Vec<&String> = id.independent.iter().map(|&i| &names[i]).collect();
     let chosen_scales: Vec<f64> = id.independent.iter().map(|&i| scales[i]).collect();
     let again = identifiability(&fresh, &chosen, &chosen_scales, &options).unwrap();
-    assert_eq!(again.rank, id.independent.len());
+    assert_eq!(again.rank(), id.independent.len());
     // And the rank agrees with the one found from central differences by another decomposition,
     // at the first 16 of the poses (96 rows for 33 sources: enough, and differences are slow).
     let by_differences: Vec<_> = poses(6, 16, 1)
         .iter()
         .map(|q| dh_jacobian_by_differences(&chain, q))
         .collect();
-    assert_eq!(id.rank, rank_by_differences(&by_differences, &scales));
+    assert_eq!(id.rank(), rank_by_differences(&by_differences, &scales));
 }
 
 /// A chain with oblique axes, a fixed joint between two moving ones and a prismatic joint.
@@ -335,13 +335,13 @@ fn frame_model_dependencies() {
             assert!(id.group_of(resolution).unwrap().sources.contains(&offset));
         }
     }
-    assert_eq!(id.rank, id.independent.len());
+    assert_eq!(id.rank(), id.independent.len());
     // Everett, Driels & Mooring (1987): a complete, minimal model identified from full-pose
     // measurements has 4R + 2P + 6 parameters (R revolute, P prismatic joints), base and tool
     // included. The frame model is complete but for the tool's rotation about the two axes
     // perpendicular to the last (revolute) joint axis, which it has no source for (the rotation
     // about that axis is the joint's offset): 4·3 + 2·1 + 6 − 2 = 18.
-    assert_eq!(id.rank, 18);
+    assert_eq!(id.rank(), 18);
     assert_dependencies_hold(
         &id,
         |q| frame_model::parameter_jacobian(&chain, q),
@@ -351,7 +351,7 @@ fn frame_model_dependencies() {
         .iter()
         .map(|q| frame_jacobian_by_differences(&chain, q))
         .collect();
-    assert_eq!(id.rank, rank_by_differences(&by_differences, &scales));
+    assert_eq!(id.rank(), rank_by_differences(&by_differences, &scales));
 }
 
 /// [`jacobian_by_differences`] of the frame model.
@@ -381,7 +381,7 @@ fn duplicated_and_dead_columns() {
         &Default::default(),
     )
     .unwrap();
-    assert_eq!(id.rank, 2);
+    assert_eq!(id.rank(), 2);
     assert_eq!(id.independent, vec![0, 3]);
     // b's effect is a's, unit for unit, whatever the scales.
     assert_eq!(id.dependency(1).unwrap().terms.len(), 1);
