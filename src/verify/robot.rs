@@ -131,14 +131,11 @@ struct Targets {
 
 impl Targets {
     fn of(sim: &Simulation<'_>) -> Targets {
-        let (tp, to) = (
-            sim.options.thresholds.position,
-            sim.options.thresholds.orientation,
-        );
+        let t = sim.options.thresholds;
         Targets {
-            any: tp.is_some() || to.is_some(),
-            position: tp.unwrap_or(f64::INFINITY),
-            orientation: to.unwrap_or(f64::INFINITY),
+            any: t.any(),
+            position: t.position.unwrap_or(f64::INFINITY),
+            orientation: t.orientation.unwrap_or(f64::INFINITY),
         }
     }
 
