@@ -420,10 +420,7 @@ fn py_analyze(
             .then(|| exchange::survey(p, settings))
             .transpose()?;
         let analysis = analysis::analyze(p, &settings, PerCase::Keep);
-        let mut json = report::analysis::to_json(p, &analysis);
-        json.workspace = survey
-            .as_ref()
-            .map(|s| report::workspace::survey_json(p, s));
+        let json = report::analysis::to_json(p, &analysis, survey.as_ref());
         let mut value = serde_json::to_value(&json).expect("the analysis serialises");
         if p.calibration().is_some() {
             let c = crate::calibrated::analyze(p, &settings, PerCase::Drop)?;

@@ -969,7 +969,7 @@ fn run(name: &str, text: &str) -> Outcome {
             (
                 to_text(&p, &a),
                 to_csv(&p, &a),
-                non_finite_fields(&to_json(&p, &a)),
+                non_finite_fields(&to_json(&p, &a, None)),
             )
         }));
         match reports {

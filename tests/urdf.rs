@@ -534,7 +534,14 @@ fn analyze_reports_the_nominal_pose_and_identifiability() {
         distribution: Distribution::Uniform,
     };
     let a = analyze(&p, &settings, PerCase::Keep);
-    let json = tolalloc::report::analysis::to_json(&p, &a);
+    let json = serde_json::to_value(tolalloc::report::analysis::to_json(&p, &a, None)).unwrap();
+    let numbers = |v: &serde_json::Value| -> Vec<f64> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
     let (c, s) = (0.3f64.cos(), 0.3f64.sin());
     let rz = |v: [f64; 3]| [c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]];
     let (cr, sr) = (0.2f64.cos(), 0.2f64.sin());
@@ -542,29 +549,32 @@ fn analyze_reports_the_nominal_pose_and_identifiability() {
     let origin = rz([0.1, 0.0, 0.2]);
     let reach = rz(rx([0.5, 0.0, 0.05]));
     let expected = [0, 1, 2].map(|k| 1e3 * (origin[k] + reach[k] + if k == 2 { 0.4 } else { 0.0 }));
-    let nominal = json.poses.as_ref().unwrap()[0].nominal.as_ref().unwrap();
+    let nominal = &json["poses"][0]["nominal"];
+    let position = numbers(&nominal["position"]);
     for k in 0..3 {
         assert!(
-            (nominal.position[k] - expected[k]).abs() < 1e-9,
+            (position[k] - expected[k]).abs() < 1e-9,
             "{nominal:?} {expected:?}"
         );
     }
     // The tool frame's rotation is Rz(0.3) Rx(0.2): roll 0.2 rad, pitch 0, yaw 0.3 rad, in deg.
     let rpy = [0.2f64.to_degrees(), 0.0, 0.3f64.to_degrees()];
-    for (got, want) in nominal.rpy.iter().zip(rpy) {
+    for (got, want) in numbers(&nominal["rpy"]).into_iter().zip(rpy) {
         assert!((got - want).abs() < 1e-9, "{nominal:?}");
     }
-    let id = json.identifiability.expect("a chain has identifiability");
-    assert_eq!(id.independent.len(), id.rank);
-    assert!(id.rank < id.sources);
+    let id = &json["identifiability"];
+    let rank = id["rank"].as_u64().expect("a chain has identifiability");
+    assert_eq!(id["independent"].as_array().unwrap().len() as u64, rank);
+    assert!(rank < id["sources"].as_u64().unwrap());
     for joint in ["turn", "slide"] {
         let (o, r) = (format!("{joint}.offset"), format!("{joint}.resolution"));
+        let groups = id["groups"].as_array().unwrap();
         assert!(
-            id.groups
-                .iter()
-                .any(|g| g.sources.contains(&o) && g.sources.contains(&r)),
-            "{joint}: {:?}",
-            id.groups
+            groups.iter().any(|g| {
+                let sources = g["sources"].as_array().unwrap();
+                sources.contains(&o.as_str().into()) && sources.contains(&r.as_str().into())
+            }),
+            "{joint}: {groups:?}"
         );
     }
 }

@@ -9,7 +9,7 @@ use tolalloc::exchange;
 use tolalloc::measures::Settings;
 use tolalloc::report::analysis::{to_csv, to_json, to_text};
 use tolalloc::report::calibration;
-use tolalloc::report::workspace::{survey_json, survey_text};
+use tolalloc::report::workspace::survey_text;
 
 /// The most poses `--format json` lists one by one without `--all-poses`.
 const PER_POSE_LIMIT: usize = 100_000;
@@ -86,8 +86,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<u8, Error> {
             text
         }
         Format::Json => {
-            let mut doc = to_json(&problem, &analysis);
-            doc.workspace = survey.as_ref().map(|s| survey_json(&problem, s));
+            let doc = to_json(&problem, &analysis, survey.as_ref());
             let text = serde_json::to_string_pretty(&doc).expect("the analysis serialises") + "\n";
             match &calibrated {
                 Some(c) => calibration::with_key(

@@ -41,6 +41,7 @@
 //! `offset`, `tool` for URDF chains, and `parameter` for linear models.
 
 use crate::analysis::{Analysis, CaseRow, SetSummary};
+use crate::exchange::Survey;
 use crate::measures::{CaseFigures, Distribution, Measure};
 use crate::problem::{Model, Problem};
 use crate::report::{Sig, Table, csv_field, format_sig};
@@ -51,13 +52,13 @@ use serde::Serialize;
 #[derive(Clone, Debug, Serialize)]
 pub struct Value {
     /// Position, linear model.
-    pub position: f64,
+    position: f64,
     /// Position, nonlinear model.
-    pub position_nonlinear: Option<f64>,
+    position_nonlinear: Option<f64>,
     /// Orientation, linear model.
-    pub orientation: Option<f64>,
+    orientation: Option<f64>,
     /// Orientation, nonlinear model.
-    pub orientation_nonlinear: Option<f64>,
+    orientation_nonlinear: Option<f64>,
 }
 
 /// A measure over the pose set in display units, with its worst pose.
@@ -65,60 +66,60 @@ pub struct Value {
 pub struct Figure {
     /// Largest values over the pose set.
     #[serde(flatten)]
-    pub value: Value,
+    value: Value,
     /// The pose with the largest linear position error.
-    pub worst_pose: String,
+    worst_pose: String,
 }
 
 /// One degree-of-influence row.
 #[derive(Clone, Debug, Serialize)]
 pub struct InfluenceJson {
     /// The groups varied.
-    pub parameters: Vec<String>,
+    parameters: Vec<String>,
     /// Accuracy with only those groups varied (linear).
-    pub accuracy: f64,
+    accuracy: f64,
     /// The same, nonlinear.
-    pub accuracy_nonlinear: Option<f64>,
+    accuracy_nonlinear: Option<f64>,
     /// Degree of influence.
-    pub degree: f64,
+    degree: f64,
 }
 
 /// One ranking entry.
 #[derive(Clone, Debug, Serialize)]
 pub struct RankJson {
     /// Source name.
-    pub name: String,
+    name: String,
     /// Its group.
-    pub group: String,
+    group: String,
     /// Accuracy with only this source varied.
-    pub accuracy: f64,
+    accuracy: f64,
     /// Degree of influence.
-    pub degree: f64,
+    degree: f64,
 }
 
 /// The worst pose.
 #[derive(Clone, Debug, Serialize)]
 pub struct PoseJson {
     /// Its name.
-    pub name: String,
+    name: String,
     /// Its index in the pose set.
-    pub index: usize,
+    index: usize,
     /// Joint values in display units (None for linear models).
-    pub q: Option<Vec<f64>>,
+    q: Option<Vec<f64>>,
 }
 
 /// One pose's values.
 #[derive(Clone, Debug, Serialize)]
 pub struct PoseValues {
     /// Pose name.
-    pub name: String,
+    name: String,
     /// Repeatability there.
-    pub repeatability: Value,
+    repeatability: Value,
     /// Accuracy there.
-    pub accuracy: Value,
+    accuracy: Value,
     /// The nominal tool pose (chains only).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub nominal: Option<NominalJson>,
+    nominal: Option<NominalJson>,
 }
 
 /// A nominal tool pose in display units: position, and roll-pitch-yaw (`Rz(yaw) Ry(pitch)
@@ -126,96 +127,96 @@ pub struct PoseValues {
 #[derive(Clone, Debug, Serialize)]
 pub struct NominalJson {
     /// x, y, z.
-    pub position: [f64; 3],
+    position: [f64; 3],
     /// Roll, pitch, yaw.
-    pub rpy: [f64; 3],
+    rpy: [f64; 3],
 }
 
 /// One joint's degree of influence.
 #[derive(Clone, Debug, Serialize)]
 pub struct JointInfluenceJson {
     /// The URDF joint name.
-    pub joint: String,
+    joint: String,
     /// Position accuracy with only this joint's static sources varied.
-    pub accuracy: f64,
+    accuracy: f64,
     /// Relative to the static accuracy.
-    pub degree: f64,
+    degree: f64,
 }
 
 /// Sources whose effects are linked.
 #[derive(Clone, Debug, Serialize)]
 pub struct GroupJson {
     /// Their names.
-    pub sources: Vec<String>,
+    sources: Vec<String>,
     /// How many of them are redundant.
-    pub redundancy: usize,
+    redundancy: usize,
 }
 
 /// What the pose set can identify.
 #[derive(Clone, Debug, Serialize)]
 pub struct IdentifiabilityJson {
     /// Poses stacked.
-    pub poses: usize,
+    poses: usize,
     /// Toleranced sources examined.
-    pub sources: usize,
+    sources: usize,
     /// Rank of the stacked, scaled Jacobian.
-    pub rank: usize,
+    rank: usize,
     /// The singular-value threshold, a tool displacement in the display length unit.
-    pub tolerance: f64,
+    tolerance: f64,
     /// A minimal independent set.
-    pub independent: Vec<String>,
+    independent: Vec<String>,
     /// Dependent groups (and sources without effect).
-    pub groups: Vec<GroupJson>,
+    groups: Vec<GroupJson>,
 }
 
 /// The whole `analyze` JSON document.
 #[derive(Clone, Debug, Serialize)]
 pub struct AnalysisJson {
     /// Problem name.
-    pub problem: String,
+    problem: String,
     /// Problem file.
-    pub file: Option<String>,
+    file: Option<String>,
     /// Measure name.
-    pub measure: &'static str,
+    measure: &'static str,
     /// Distribution assumed by rss.
-    pub distribution: Distribution,
+    distribution: Distribution,
     /// Display units.
-    pub units: DisplayUnits,
+    units: DisplayUnits,
     /// Joint resolution only.
-    pub repeatability: Figure,
+    repeatability: Figure,
     /// Every source.
-    pub accuracy: Figure,
+    accuracy: Figure,
     /// Every static source.
-    pub static_accuracy: Figure,
+    static_accuracy: Figure,
     /// Worst pose of `accuracy`.
-    pub worst_pose: PoseJson,
+    worst_pose: PoseJson,
     /// Number of poses (or cases).
-    pub pose_count: usize,
+    pose_count: usize,
     /// Every pose, when the analysis kept them.
-    pub poses: Option<Vec<PoseValues>>,
+    poses: Option<Vec<PoseValues>>,
     /// The poses of largest accuracy position error, largest first.
-    pub worst_poses: Vec<PoseValues>,
+    worst_poses: Vec<PoseValues>,
     /// The pose the degree of influence is evaluated at.
-    pub degree_of_influence_pose: String,
+    degree_of_influence_pose: String,
     /// Degree-of-influence rows.
-    pub degree_of_influence: Vec<InfluenceJson>,
+    degree_of_influence: Vec<InfluenceJson>,
     /// Per-parameter ranking.
-    pub ranking: Vec<RankJson>,
+    ranking: Vec<RankJson>,
     /// Sources without tolerance.
-    pub exact: Vec<String>,
+    exact: Vec<String>,
     /// Sources with no influence.
-    pub no_influence: Vec<String>,
+    no_influence: Vec<String>,
     /// Dependent groups.
-    pub dependent: Vec<Vec<String>>,
+    dependent: Vec<Vec<String>>,
     /// A frame chain's joints, each varied alone (empty for DH chains and linear models).
     #[serde(skip_serializing_if = "Vec::is_empty")]
-    pub degree_of_influence_by_joint: Vec<JointInfluenceJson>,
+    degree_of_influence_by_joint: Vec<JointInfluenceJson>,
     /// What the pose set can identify (chains only).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub identifiability: Option<IdentifiabilityJson>,
+    identifiability: Option<IdentifiabilityJson>,
     /// The accuracy over the `[workspace]` region, when asked for (`analyze --workspace`).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub workspace: Option<super::workspace::JsonSurvey>,
+    workspace: Option<super::workspace::JsonSurvey>,
 }
 
 /// The nominal tool pose of pose `i` in display units, for a chain problem.
@@ -261,8 +262,9 @@ fn pose_values(problem: &Problem, i: usize, row: &CaseRow) -> PoseValues {
     }
 }
 
-/// The JSON document of an analysis.
-pub fn to_json(problem: &Problem, a: &Analysis) -> AnalysisJson {
+/// The JSON document of an analysis, with the survey of the problem's `[workspace]` region when
+/// one was made (`analyze --workspace`).
+pub fn to_json(problem: &Problem, a: &Analysis, survey: Option<&Survey>) -> AnalysisJson {
     let u = &problem.units();
     let len = |x: f64| u.from_si(Dimension::Length, x);
     let worst = a.accuracy.worst;
@@ -352,7 +354,7 @@ pub fn to_json(problem: &Problem, a: &Analysis) -> AnalysisJson {
                     .collect(),
             }
         }),
-        workspace: None,
+        workspace: survey.map(|s| super::workspace::survey_json(problem, s)),
     }
 }
 
@@ -370,7 +372,7 @@ pub fn describe(measure: Measure, distribution: Distribution) -> String {
 
 /// The text report of an analysis.
 pub fn to_text(problem: &Problem, a: &Analysis) -> String {
-    let j = to_json(problem, a);
+    let j = to_json(problem, a, None);
     let (lu, au) = (j.units.length, j.units.angle);
     let f = |x: f64| format_sig(x, Sig::ANALYSIS);
     let opt = |x: Option<f64>| x.map_or("-".to_string(), f);
@@ -589,7 +591,7 @@ fn fixed(x: f64) -> String {
 /// One CSV row per pose: repeatability and accuracy, position and orientation, linear and
 /// nonlinear, in display units. Only the worst poses when the analysis did not keep every one.
 pub fn to_csv(problem: &Problem, a: &Analysis) -> String {
-    let j = to_json(problem, a);
+    let j = to_json(problem, a, None);
     let (l, g) = (j.units.length.symbol(), j.units.angle.symbol());
     let mut out = String::from("pose");
     for what in ["repeatability", "accuracy"] {
