@@ -18,7 +18,7 @@ use crate::measures::{Distribution, DistributionKind, Measure, Settings};
 use crate::problem::{Model, Problem, Provenance};
 use crate::report;
 use crate::units;
-use crate::units::Dimension;
+use crate::units::{Dimension, Quantity};
 use crate::verify::{self, MonteCarloOptions, Watch};
 use crate::workflow::{self, Request, Simulation};
 use crate::workspace::{
@@ -434,9 +434,9 @@ fn py_analyze(
 /// length unit, to metres.
 fn target_length(problem: &Problem, what: &str, value: &Bound<'_, PyAny>) -> PyResult<f64> {
     let si = if let Ok(text) = value.extract::<String>() {
-        units::parse_quantity(&text, Dimension::Length, &problem.units())
+        units::parse_to_si(&text, Quantity::Of(Dimension::Length), &problem.units())
     } else if let Ok(x) = value.extract::<f64>() {
-        units::bare_to_si(x, Dimension::Length, &problem.units())
+        units::bare_to_si(x, Quantity::Of(Dimension::Length), &problem.units())
     } else {
         return Err(PyTypeError::new_err(format!(
             "{what} must be a length such as \"0.4 mm\" or a number in {}, found {}",

@@ -338,79 +338,81 @@ pub fn unit_list(dim: Dimension) -> &'static str {
     }
 }
 
-/// A bare number of dimension `dim` in the default unit `defaults`, to SI.
+/// What a number in a problem file stands for, and so the units it may be written in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Quantity {
+    /// A length or an angle: `"0.005 in"`, `"1e-4 rad"`, `"5um"`, `"-90 deg"`. A bare number is
+    /// in the default unit of the dimension.
+    Of(Dimension),
+    /// A sensitivity: output length per unit error of a parameter of this dimension, `"35
+    /// mm/rad"`, `"0.6 mm/mm"`, to metres per metre or metres per radian. A bare number is in the
+    /// default length unit per the default unit of the parameter's dimension: a plain ratio for a
+    /// length parameter, mm per degree for an angle parameter with the default units.
+    LengthPer(Dimension),
+}
+
+impl Quantity {
+    /// The SI value of one written unit as `times / per`: the unit written after the number
+    /// (`written`, trimmed), or the default units when none is.
+    fn unit_si(self, written: &str, defaults: &DisplayUnits) -> Result<(f64, f64), QuantityError> {
+        match self {
+            Quantity::Of(dim) => {
+                let unit = if written.is_empty() {
+                    defaults.unit(dim)
+                } else {
+                    of_dimension(written.parse()?, written, dim)?
+                };
+                Ok((unit.si(), 1.0))
+            }
+            Quantity::LengthPer(parameter) => {
+                let (output, input) = if written.is_empty() {
+                    (defaults.unit(Dimension::Length), defaults.unit(parameter))
+                } else {
+                    let (num, den) = written.split_once('/').ok_or(QuantityError::BadRatio)?;
+                    let (num, den): (Unit, Unit) = (num.trim().parse()?, den.trim().parse()?);
+                    (
+                        of_dimension(num, num.symbol(), Dimension::Length)?,
+                        of_dimension(den, den.symbol(), parameter)?,
+                    )
+                };
+                Ok((output.si(), input.si()))
+            }
+        }
+    }
+}
+
+/// A number written without a unit, of `quantity` in the default units `defaults`, to SI.
 pub fn bare_to_si(
     value: f64,
-    dim: Dimension,
+    quantity: Quantity,
     defaults: &DisplayUnits,
 ) -> Result<f64, QuantityError> {
-    finite(value * defaults.unit(dim).si())
+    let (times, per) = quantity.unit_si("", defaults)?;
+    finite(value * times / per)
 }
 
-/// A quantity string (`"0.005 in"`, `"1e-4 rad"`, `"5um"`, `"-90 deg"`) of dimension `expected`,
-/// to SI (metres or radians). A number without a unit takes the default unit of `expected`.
+/// A number with an optional unit (`"0.005 in"`, `"35 mm/rad"`, `"2"`) of `quantity`, to SI
+/// (metres, radians, or metres per metre or per radian). A number without a unit takes the
+/// default units `defaults`.
 ///
 /// ```
-/// use tolalloc::units::Dimension;
-/// use tolalloc::units::{parse_quantity, DisplayUnits};
+/// use tolalloc::units::Dimension::{Angle, Length};
+/// use tolalloc::units::{parse_to_si, DisplayUnits, Quantity};
 /// let units = DisplayUnits::default(); // mm and deg
-/// assert_eq!(parse_quantity("0.005 in", Dimension::Length, &units), Ok(0.005 * 0.0254));
-/// assert_eq!(parse_quantity("2", Dimension::Length, &units), Ok(2e-3));
-/// assert!(parse_quantity("3 mm", Dimension::Angle, &units).is_err());
+/// assert_eq!(parse_to_si("0.005 in", Quantity::Of(Length), &units), Ok(0.005 * 0.0254));
+/// assert_eq!(parse_to_si("2", Quantity::Of(Length), &units), Ok(2e-3));
+/// assert!(parse_to_si("3 mm", Quantity::Of(Angle), &units).is_err());
+/// assert_eq!(parse_to_si("35 mm/rad", Quantity::LengthPer(Angle), &units), Ok(0.035));
+/// assert_eq!(parse_to_si("-1", Quantity::LengthPer(Length), &units), Ok(-1.0));
 /// ```
-pub fn parse_quantity(
+pub fn parse_to_si(
     text: &str,
-    expected: Dimension,
+    quantity: Quantity,
     defaults: &DisplayUnits,
 ) -> Result<f64, QuantityError> {
-    let (value, rest) = split_number(text)?;
-    let unit = if rest.is_empty() {
-        defaults.unit(expected)
-    } else {
-        of_dimension(rest.parse()?, rest, expected)?
-    };
-    finite(value * unit.si())
-}
-
-/// A sensitivity string (`"35 mm/rad"`, `"0.6 mm/mm"`, `"1.5"`): output length per unit error of a
-/// parameter of dimension `parameter`, to SI (metres per metre or metres per radian).
-///
-/// A bare number is in the default length unit per the default unit of `parameter`: a plain
-/// ratio for a length parameter, mm per degree for an angle parameter with the default units.
-///
-/// ```
-/// use tolalloc::units::Dimension;
-/// use tolalloc::units::{parse_sensitivity, DisplayUnits};
-/// let units = DisplayUnits::default();
-/// assert_eq!(parse_sensitivity("35 mm/rad", Dimension::Angle, &units), Ok(0.035));
-/// assert_eq!(parse_sensitivity("-1", Dimension::Length, &units), Ok(-1.0));
-/// ```
-pub fn parse_sensitivity(
-    text: &str,
-    parameter: Dimension,
-    defaults: &DisplayUnits,
-) -> Result<f64, QuantityError> {
-    let (value, rest) = split_number(text)?;
-    let (output, input) = if rest.is_empty() {
-        (defaults.unit(Dimension::Length), defaults.unit(parameter))
-    } else {
-        let (num, den) = rest.split_once('/').ok_or(QuantityError::BadRatio)?;
-        let (num, den): (Unit, Unit) = (num.trim().parse()?, den.trim().parse()?);
-        (
-            of_dimension(num, num.symbol(), Dimension::Length)?,
-            of_dimension(den, den.symbol(), parameter)?,
-        )
-    };
-    finite(value * output.si() / input.si())
-}
-
-/// A bare sensitivity of a parameter of dimension `parameter` in default units, to SI.
-pub fn bare_sensitivity_to_si(
-    value: f64,
-    parameter: Dimension,
-    defaults: &DisplayUnits,
-) -> Result<f64, QuantityError> {
-    finite(value * defaults.unit(Dimension::Length).si() / defaults.unit(parameter).si())
+    let (value, written) = split_number(text)?;
+    let (times, per) = quantity.unit_si(written, defaults)?;
+    finite(value * times / per)
 }
 
 /// `unit` if it is of dimension `expected`; otherwise an error naming it as `shown`.
@@ -490,11 +492,11 @@ mod tests {
     };
 
     fn len(s: &str) -> Result<f64, QuantityError> {
-        parse_quantity(s, Dimension::Length, &MM)
+        parse_to_si(s, Quantity::Of(Dimension::Length), &MM)
     }
 
     fn ang(s: &str) -> Result<f64, QuantityError> {
-        parse_quantity(s, Dimension::Angle, &MM)
+        parse_to_si(s, Quantity::Of(Dimension::Angle), &MM)
     }
 
     /// Equal to within a few ulps: a unit factor such as 1e-6 is not exact in binary.
@@ -540,11 +542,17 @@ mod tests {
             angle: AngleUnit::Rad,
         };
         assert_eq!(
-            parse_quantity("2", Dimension::Length, &inch),
+            parse_to_si("2", Quantity::Of(Dimension::Length), &inch),
             Ok(2.0 * 0.0254)
         );
-        assert_eq!(bare_to_si(0.5, Dimension::Angle, &inch), Ok(0.5));
-        assert_eq!(bare_to_si(1.0, Dimension::Length, &MM), Ok(1e-3));
+        assert_eq!(
+            bare_to_si(0.5, Quantity::Of(Dimension::Angle), &inch),
+            Ok(0.5)
+        );
+        assert_eq!(
+            bare_to_si(1.0, Quantity::Of(Dimension::Length), &MM),
+            Ok(1e-3)
+        );
     }
 
     #[test]
@@ -567,7 +575,7 @@ mod tests {
         assert_eq!(len("-NaN"), Err(QuantityError::NonFinite));
         assert_eq!(len("1e999 mm"), Err(QuantityError::NonFinite));
         assert_eq!(
-            bare_to_si(f64::NAN, Dimension::Length, &MM),
+            bare_to_si(f64::NAN, Quantity::Of(Dimension::Length), &MM),
             Err(QuantityError::NonFinite)
         );
         // The exponent needs digits: "2 em" is 2 in an unknown unit "em".
@@ -578,7 +586,7 @@ mod tests {
     #[test]
     fn sensitivities_are_output_length_per_parameter_unit() {
         use std::f64::consts::PI;
-        let s = |t: &str, d| parse_sensitivity(t, d, &MM);
+        let s = |t: &str, d| parse_to_si(t, Quantity::LengthPer(d), &MM);
         assert_eq!(s("35 mm/rad", Dimension::Angle), Ok(0.035));
         assert!((s("1 mm/deg", Dimension::Angle).unwrap() - 1e-3 * 180.0 / PI).abs() < 1e-15);
         assert_eq!(s("0.5 mm/mm", Dimension::Length), Ok(0.5));
@@ -586,7 +594,7 @@ mod tests {
         // A bare sensitivity of an angle parameter is mm per degree with the default units.
         assert_eq!(
             s("2", Dimension::Angle),
-            bare_sensitivity_to_si(2.0, Dimension::Angle, &MM)
+            bare_to_si(2.0, Quantity::LengthPer(Dimension::Angle), &MM)
         );
         close(s("2", Dimension::Angle), 2e-3 * 180.0 / PI);
         assert!(s("1 mm/mm", Dimension::Angle).is_err());
@@ -598,10 +606,10 @@ mod tests {
         #[test]
         fn any_text_is_a_value_or_an_error(text in "\\PC{0,12}") {
             for dim in [Dimension::Length, Dimension::Angle] {
-                if let Ok(v) = parse_quantity(&text, dim, &MM) {
+                if let Ok(v) = parse_to_si(&text, Quantity::Of(dim), &MM) {
                     proptest::prop_assert!(v.is_finite());
                 }
-                if let Ok(v) = parse_sensitivity(&text, dim, &MM) {
+                if let Ok(v) = parse_to_si(&text, Quantity::LengthPer(dim), &MM) {
                     proptest::prop_assert!(v.is_finite());
                 }
             }

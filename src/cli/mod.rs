@@ -14,7 +14,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::path::{Path, PathBuf};
 use tolalloc::measures::{Distribution, DistributionKind, Measure};
 use tolalloc::problem::Provenance;
-use tolalloc::units::Dimension;
+use tolalloc::units::{Dimension, Quantity};
 use tolalloc::{Error, Problem};
 
 /// Exit code for usage errors (sysexits' EX_USAGE). Bad input is 2, an infeasible target 3, a
@@ -155,8 +155,9 @@ pub fn load(file: &Path, tolerances: Option<&TolerancesArgs>) -> Result<Problem,
 /// A length target given on the command line (`--start "0.2 mm"`; a bare number is in the
 /// problem's length unit).
 pub fn length_option(option: &str, text: &str, problem: &Problem) -> Result<f64, Error> {
-    let value = tolalloc::units::parse_quantity(text, Dimension::Length, &problem.units())
-        .map_err(|e| Error::argument(option, format!("{e} (found {text:?})")))?;
+    let value =
+        tolalloc::units::parse_to_si(text, Quantity::Of(Dimension::Length), &problem.units())
+            .map_err(|e| Error::argument(option, format!("{e} (found {text:?})")))?;
     let (lo, hi) = tolalloc::limits::LENGTH_TOLERANCE;
     if (lo..=hi).contains(&value) {
         Ok(value)

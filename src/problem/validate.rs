@@ -13,7 +13,7 @@ use crate::kinematics::{Chain, Frame, JointKind, Link};
 use crate::limits;
 use crate::measures::{Distribution, Measure};
 use crate::units::Dimension;
-use crate::units::{self, DisplayUnits, QuantityError, Unit};
+use crate::units::{self, DisplayUnits, Quantity, QuantityError, Unit};
 use nalgebra::{DMatrix, Vector3};
 use std::ops::Range;
 use toml::Spanned;
@@ -250,9 +250,14 @@ impl<'a> Ctx<'a> {
 
     /// A quantity of dimension `dim` in SI.
     fn si(&self, q: &RawQty, dim: Dimension) -> Result<f64, QuantityError> {
+        self.to_si(q, Quantity::Of(dim))
+    }
+
+    /// A number of the file, bare (in the file's units) or a string with its unit, in SI.
+    fn to_si(&self, q: &RawQty, quantity: Quantity) -> Result<f64, QuantityError> {
         match q {
-            RawQty::Number(v) => units::bare_to_si(*v, dim, &self.units),
-            RawQty::Text(s) => units::parse_quantity(s, dim, &self.units),
+            RawQty::Number(v) => units::bare_to_si(*v, quantity, &self.units),
+            RawQty::Text(s) => units::parse_to_si(s, quantity, &self.units),
         }
     }
 
@@ -991,10 +996,7 @@ fn linear(ctx: &Ctx<'_>, raw: &Spanned<RawLinear>) -> Result<LinearParts, Error>
                 ));
             }
             for (i, (v, s)) in row.get_ref().iter().zip(&srcs).enumerate() {
-                let parsed = match v.get_ref() {
-                    RawQty::Number(x) => units::bare_sensitivity_to_si(*x, s.dimension, &ctx.units),
-                    RawQty::Text(t) => units::parse_sensitivity(t, s.dimension, &ctx.units),
-                };
+                let parsed = ctx.to_si(v.get_ref(), Quantity::LengthPer(s.dimension));
                 let per = ctx.units.symbol(s.dimension);
                 let sensitivity = parsed.map_err(|e| {
                     ctx.at(
