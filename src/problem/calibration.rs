@@ -114,15 +114,11 @@ pub(super) fn validate(
         let read = |q: &Spanned<RawQty>, dim: Dimension, key: &str| -> Result<f64, Error> {
             let v = ctx.finite(q, dim, key)?;
             if !(0.0..=limits::geometry(dim)).contains(&v) {
-                return Err(ctx.at(
-                    q.span(),
-                    key,
-                    format!(
-                        "expected a non-negative noise of at most {}, found {}",
-                        limits::geometry_text(dim),
-                        q.get_ref()
-                    ),
-                ));
+                let expected = format!(
+                    "a non-negative noise of at most {}",
+                    limits::geometry_text(dim)
+                );
+                return Err(ctx.expected(q, key, expected, ""));
             }
             Ok(v)
         };

@@ -399,11 +399,7 @@ fn task(ctx: &Ctx<'_>, raw: &Spanned<RawTask>, chain: &Chain) -> Result<TaskSpec
         let key = format!("workspace.task.{name}");
         let v = ctx.quantity(q, Dimension::Length, &key)?;
         if v < 0.0 {
-            return Err(ctx.at(
-                q.span(),
-                key,
-                format!("expected a length ≥ 0, found {}", q.get_ref()),
-            ));
+            return Err(ctx.expected(q, key, "a length ≥ 0", ""));
         }
         Ok(v)
     };
@@ -480,11 +476,8 @@ fn task(ctx: &Ctx<'_>, raw: &Spanned<RawTask>, chain: &Chain) -> Result<TaskSpec
                 .ok_or_else(|| orientation_missing("half_angle"))?;
             let half_angle = ctx.quantity(h, Dimension::Angle, "workspace.task.half_angle")?;
             if !(0.0..=std::f64::consts::PI).contains(&half_angle) {
-                return Err(ctx.at(
-                    h.span(),
-                    "workspace.task.half_angle",
-                    format!("expected an angle from 0 to 180 deg, found {}", h.get_ref()),
-                ));
+                let key = "workspace.task.half_angle";
+                return Err(ctx.expected(h, key, "an angle from 0 to 180 deg", ""));
             }
             OrientationRegion::Cone {
                 tool_axis: tool_axis.normalize(),

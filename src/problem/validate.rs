@@ -15,6 +15,7 @@ use crate::measures::{Distribution, Measure};
 use crate::units::Dimension;
 use crate::units::{self, DisplayUnits, Quantity, QuantityError, Unit};
 use nalgebra::{DMatrix, Vector3};
+use std::fmt;
 use std::ops::Range;
 use toml::Spanned;
 
@@ -229,17 +230,26 @@ impl<'a> Ctx<'a> {
         )
     }
 
+    /// "expected {expected}, found {value}{after}", at `value` and `key`: the value quoted as it
+    /// is written in the file.
+    pub(super) fn expected<T: fmt::Display>(
+        &self,
+        value: &Spanned<T>,
+        key: impl Into<String>,
+        expected: impl fmt::Display,
+        after: impl fmt::Display,
+    ) -> Error {
+        let message = format!("expected {expected}, found {}{after}", value.get_ref());
+        self.at(value.span(), key, message)
+    }
+
     fn quantity_error(&self, q: &Qty, dim: Dimension, key: &str, e: &QuantityError) -> Error {
-        self.at(
-            q.span(),
-            key,
-            format!(
-                "expected {} such as \"{}\", found {} ({e})",
-                units::article_name(dim),
-                units::example(dim),
-                q.get_ref()
-            ),
-        )
+        let expected = format!(
+            "{} such as \"{}\"",
+            units::article_name(dim),
+            units::example(dim)
+        );
+        self.expected(q, key, expected, format_args!(" ({e})"))
     }
 
     /// A finite quantity of dimension `dim`, any sign, in SI.
@@ -275,17 +285,12 @@ impl<'a> Ctx<'a> {
         if v.abs() <= limits::geometry(dim) {
             Ok(v)
         } else {
-            Err(self.at(
-                q.span(),
-                key,
-                format!(
-                    "expected {} of at most {} in magnitude, found {} {}",
-                    units::article_name(dim),
-                    limits::geometry_text(dim),
-                    q.get_ref(),
-                    limits::BEYOND
-                ),
-            ))
+            let expected = format!(
+                "{} of at most {} in magnitude",
+                units::article_name(dim),
+                limits::geometry_text(dim)
+            );
+            Err(self.expected(q, key, expected, format_args!(" {}", limits::BEYOND)))
         }
     }
 
@@ -390,6 +395,25 @@ impl<'a> Ctx<'a> {
     }
 }
 
+/// The display unit of dimension `dim` that `[units]` names in `word`.
+fn display_unit<U: std::str::FromStr<Err = QuantityError>>(
+    ctx: &Ctx<'_>,
+    word: &Spanned<String>,
+    dim: Dimension,
+) -> Result<U, Error> {
+    word.get_ref().trim().parse().map_err(|e: QuantityError| {
+        ctx.at(
+            word.span(),
+            format!("units.{}", units::dimension_name(dim)),
+            format!(
+                "expected one of {}, found {:?} ({e})",
+                units::unit_list(dim),
+                word.get_ref()
+            ),
+        )
+    })
+}
+
 /// Reads the chain of `[chain] urdf = ...` (the `urdf` key given): the robot and where each
 /// moving joint's limits are overridden.
 pub(crate) type ReadUrdf =
@@ -403,30 +427,10 @@ pub(crate) fn validate(
 ) -> Result<Problem, Error> {
     if let Some(u) = &raw.units {
         if let Some(l) = &u.length {
-            ctx.units.length = l.get_ref().trim().parse().map_err(|e: QuantityError| {
-                ctx.at(
-                    l.span(),
-                    "units.length",
-                    format!(
-                        "expected one of {}, found {:?} ({e})",
-                        units::unit_list(Dimension::Length),
-                        l.get_ref()
-                    ),
-                )
-            })?;
+            ctx.units.length = display_unit(ctx, l, Dimension::Length)?;
         }
         if let Some(a) = &u.angle {
-            ctx.units.angle = a.get_ref().trim().parse().map_err(|e: QuantityError| {
-                ctx.at(
-                    a.span(),
-                    "units.angle",
-                    format!(
-                        "expected one of {}, found {:?} ({e})",
-                        units::unit_list(Dimension::Angle),
-                        a.get_ref()
-                    ),
-                )
-            })?;
+            ctx.units.angle = display_unit(ctx, a, Dimension::Angle)?;
         }
     }
     let ctx: &Ctx<'_> = ctx;
@@ -999,33 +1003,25 @@ fn linear(ctx: &Ctx<'_>, raw: &Spanned<RawLinear>) -> Result<LinearParts, Error>
                 let parsed = ctx.to_si(v.get_ref(), Quantity::LengthPer(s.dimension));
                 let per = ctx.units.symbol(s.dimension);
                 let sensitivity = parsed.map_err(|e| {
-                    ctx.at(
-                        v.span(),
-                        format!("{key}[{i}]"),
-                        format!(
-                            "expected the sensitivity to {} (output length per {}), such as 1.5 or \"1.5 mm/{per}\", found {} ({e})",
-                            s.name,
-                            units::dimension_name(s.dimension),
-                            v.get_ref()
-                        ),
-                    )
+                    let expected = format!(
+                        "the sensitivity to {} (output length per {}), such as 1.5 or \"1.5 mm/{per}\"",
+                        s.name,
+                        units::dimension_name(s.dimension)
+                    );
+                    ctx.expected(v, format!("{key}[{i}]"), expected, format_args!(" ({e})"))
                 })?;
                 if sensitivity.abs() > limits::MAX_SENSITIVITY {
                     let si = match s.dimension {
                         Dimension::Length => "m/m",
                         Dimension::Angle => "m/rad",
                     };
-                    return Err(ctx.at(
-                        v.span(),
-                        format!("{key}[{i}]"),
-                        format!(
-                            "expected a sensitivity to {} of at most {:e} {si} in magnitude, found {} {}",
-                            s.name,
-                            limits::MAX_SENSITIVITY,
-                            v.get_ref(),
-                            limits::BEYOND
-                        ),
-                    ));
+                    let expected = format!(
+                        "a sensitivity to {} of at most {:e} {si} in magnitude",
+                        s.name,
+                        limits::MAX_SENSITIVITY
+                    );
+                    let beyond = format_args!(" {}", limits::BEYOND);
+                    return Err(ctx.expected(v, format!("{key}[{i}]"), expected, beyond));
                 }
                 data.push(sensitivity);
             }
