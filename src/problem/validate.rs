@@ -208,6 +208,21 @@ impl<'a> Ctx<'a> {
         self.error(Some(span), Some(key.into()), message.into())
     }
 
+    /// "missing key `{key}`: {what}", at `span`, the table `{table}` that lacks it.
+    pub(super) fn missing_key(
+        &self,
+        span: Range<usize>,
+        table: &str,
+        key: &str,
+        what: impl fmt::Display,
+    ) -> Error {
+        self.at(
+            span,
+            format!("{table}.{key}"),
+            format!("missing key `{key}`: {what}"),
+        )
+    }
+
     /// The elements of `list`, or "expected at least one {what}" at `key` when it has none.
     pub(super) fn non_empty<'v, T>(
         &self,
@@ -677,20 +692,16 @@ fn chain_tolerances(
     ];
     for (class, needed) in required {
         if needed && class_value[class as usize].is_none() {
-            return Err(ctx.at(
-                raw.span(),
-                format!("tolerances.{}", class.key()),
-                format!(
-                    "missing key `{}`: the tolerance of {}, such as \"{}\" or \"{EXACT}\"",
-                    class.key(),
-                    if chain.frames().is_some() {
-                        class.what_frames()
-                    } else {
-                        class.what()
-                    },
-                    units::example(class.dimension())
-                ),
-            ));
+            let what = format!(
+                "the tolerance of {}, such as \"{}\" or \"{EXACT}\"",
+                if chain.frames().is_some() {
+                    class.what_frames()
+                } else {
+                    class.what()
+                },
+                units::example(class.dimension())
+            );
+            return Err(ctx.missing_key(raw.span(), "tolerances", class.key(), what));
         }
     }
     // Absent joint offsets are exact (the paper's model); an absent tool tolerance is the length
@@ -1159,28 +1170,24 @@ fn allocation(
     }
 
     let classes: Vec<Class> = srcs.iter().map(|s| Class::of(s, chain)).collect();
-    let bounds = per_source(
+    let tables = PerSource {
         ctx,
+        parent: raw.span(),
+        srcs,
+        classes: &classes,
+        free: &free,
+        is_chain: chain.is_some(),
+    };
+    let bounds = tables.read(
         a.bounds.as_ref(),
-        &raw.span(),
         "allocation.bounds",
         "bounds [t_min, t_max]",
-        srcs,
-        &classes,
-        &free,
-        chain.is_some(),
         |v, dim, key| ctx.bounds(v, dim, key),
     )?;
-    let costs = per_source(
-        ctx,
+    let costs = tables.read(
         a.cost.as_ref(),
-        &raw.span(),
         "allocation.cost",
         "a cost model",
-        srcs,
-        &classes,
-        &free,
-        chain.is_some(),
         |v, dim, key| Ok((cost(ctx, v, dim, key)?, v.span(), key.to_string())),
     )?;
     check_costs(ctx, srcs, &free, tol, &bounds, &costs)?;
@@ -1204,70 +1211,81 @@ fn allocation(
     ))
 }
 
-/// Reads every entry of `[allocation.bounds]` or `[allocation.cost]`, then resolves one per
-/// source (override, class, `length` for `tool`); every free source must get one.
-#[allow(clippy::too_many_arguments)]
-fn per_source<T, R>(
-    ctx: &Ctx<'_>,
-    raw: Option<&Spanned<RawClasses<T>>>,
-    parent: &Range<usize>,
-    section: &str,
-    what: &str,
-    srcs: &[Source],
-    classes: &[Class],
-    free: &[bool],
+/// The sources a per-source table of `[allocation]` is read for: each one's class and whether
+/// it is free, and the span of `[allocation]` (`parent`).
+struct PerSource<'c, 'a> {
+    ctx: &'c Ctx<'a>,
+    parent: Range<usize>,
+    srcs: &'c [Source],
+    classes: &'c [Class],
+    free: &'c [bool],
     is_chain: bool,
-    read: impl Fn(&Spanned<T>, Dimension, &str) -> Result<R, Error>,
-) -> Result<Vec<Option<R>>, Error> {
-    let Some(raw) = raw else {
-        if let Some(i) = free.iter().position(|&f| f) {
-            return Err(ctx.at(
-                parent.clone(),
-                section,
-                format!(
-                    "missing section [{section}]: free source {} needs {what}",
-                    srcs[i].name
-                ),
-            ));
-        }
-        return Ok(srcs.iter().map(|_| None).collect());
-    };
-    let r = raw.get_ref();
-    // Check every entry, used or not, so a mistake never hides behind an override.
-    for class in Class::ALL {
-        if let Some(v) = r.get(class) {
-            let key = format!("{section}.{}", class.key());
-            if !is_chain && !matches!(class, Class::Length | Class::Angle) {
+}
+
+impl PerSource<'_, '_> {
+    /// Reads every entry of `[allocation.bounds]` or `[allocation.cost]` (`section`, naming what
+    /// it gives as `what`), then resolves one per source (override, class, `length` for `tool`);
+    /// every free source must get one.
+    fn read<T, R>(
+        &self,
+        raw: Option<&Spanned<RawClasses<T>>>,
+        section: &str,
+        what: &str,
+        read: impl Fn(&Spanned<T>, Dimension, &str) -> Result<R, Error>,
+    ) -> Result<Vec<Option<R>>, Error> {
+        let PerSource {
+            ctx,
+            srcs,
+            classes,
+            free,
+            is_chain,
+            ..
+        } = *self;
+        let Some(raw) = raw else {
+            if let Some(i) = free.iter().position(|&f| f) {
                 return Err(ctx.at(
-                    v.span(),
-                    key,
-                    "a linear model's parameters are classed only as `length` or `angle`",
+                    self.parent.clone(),
+                    section,
+                    format!(
+                        "missing section [{section}]: free source {} needs {what}",
+                        srcs[i].name
+                    ),
                 ));
             }
-            read(v, class.dimension(), &key)?;
-        }
-    }
-    for (name, v, key) in r.overrides() {
-        let key = format!("{section}.{key}");
-        let Some(i) = srcs.iter().position(|s| s.name == name) else {
-            return Err(ctx.unknown_source(v.span(), key, &name, srcs));
+            return Ok(srcs.iter().map(|_| None).collect());
         };
-        read(v, srcs[i].dimension, &key)?;
-    }
-    let mut out = Vec::with_capacity(srcs.len());
-    for (i, s) in srcs.iter().enumerate() {
-        match r.resolve(s, classes[i]) {
-            Some((v, k)) => out.push(Some(read(v, s.dimension, &format!("{section}.{k}"))?)),
-            None if free[i] => {
-                let class = classes[i];
-                // A URDF joint's sources are named `joint.component`: its table is the override.
-                let frame_source = matches!(s.kind, SourceKind::Frame { .. });
-                return Err(ctx.at(
-                    raw.span(),
-                    format!("{section}.{}", class.key()),
-                    format!(
-                        "missing key `{}`: {what} for {} (free source {}), or `{}`",
-                        class.key(),
+        let r = raw.get_ref();
+        // Check every entry, used or not, so a mistake never hides behind an override.
+        for class in Class::ALL {
+            if let Some(v) = r.get(class) {
+                let key = format!("{section}.{}", class.key());
+                if !is_chain && !matches!(class, Class::Length | Class::Angle) {
+                    return Err(ctx.at(
+                        v.span(),
+                        key,
+                        "a linear model's parameters are classed only as `length` or `angle`",
+                    ));
+                }
+                read(v, class.dimension(), &key)?;
+            }
+        }
+        for (name, v, key) in r.overrides() {
+            let key = format!("{section}.{key}");
+            let Some(i) = srcs.iter().position(|s| s.name == name) else {
+                return Err(ctx.unknown_source(v.span(), key, &name, srcs));
+            };
+            read(v, srcs[i].dimension, &key)?;
+        }
+        let mut out = Vec::with_capacity(srcs.len());
+        for (i, s) in srcs.iter().enumerate() {
+            match r.resolve(s, classes[i]) {
+                Some((v, k)) => out.push(Some(read(v, s.dimension, &format!("{section}.{k}"))?)),
+                None if free[i] => {
+                    let class = classes[i];
+                    // A URDF joint's sources are named `joint.component`: its table is the override.
+                    let frame_source = matches!(s.kind, SourceKind::Frame { .. });
+                    let what = format!(
+                        "{what} for {} (free source {}), or `{}`",
                         if frame_source {
                             class.what_frames()
                         } else if is_chain {
@@ -1281,13 +1299,14 @@ fn per_source<T, R>(
                         } else {
                             format!("parameters.{}", s.name)
                         }
-                    ),
-                ));
+                    );
+                    return Err(ctx.missing_key(raw.span(), section, class.key(), what));
+                }
+                None => out.push(None),
             }
-            None => out.push(None),
         }
+        Ok(out)
     }
-    Ok(out)
 }
 
 /// A cost model with coefficients for `t` in `unit`, converted to SI `t` (see `CostModel`).
