@@ -382,17 +382,52 @@ fn resolve_distribution(
     Distribution::resolve(kind, k, file).map_err(PyValueError::new_err)
 }
 
-/// The measure of `measure` and the distribution of `dist` and `k`, each else the file's.
-fn resolve_settings(
-    problem: &Problem,
-    measure: Option<&str>,
-    dist: Option<&str>,
+/// The arguments every function that evaluates a measure takes, as the Python package passes
+/// them: a dict `{"measure": ..., "dist": ..., "k": ...}`, each `None` for the file's.
+#[derive(FromPyObject)]
+#[pyo3(from_item_all)]
+struct MeasureArgs {
+    measure: Option<String>,
+    dist: Option<String>,
     k: Option<f64>,
-) -> PyResult<Settings> {
-    Ok(Settings {
-        measure: measure.map_or(Ok(problem.analysis().measure), parse_measure)?,
-        distribution: resolve_distribution(dist, k, problem.analysis().distribution)?,
-    })
+}
+
+impl MeasureArgs {
+    /// The measure of `measure` and the distribution of `dist` and `k`, each else the file's.
+    fn settings(&self, problem: &Problem) -> PyResult<Settings> {
+        Ok(Settings {
+            measure: self
+                .measure
+                .as_deref()
+                .map_or(Ok(problem.analysis().measure), parse_measure)?,
+            distribution: self.distribution(problem)?,
+        })
+    }
+
+    /// The distribution of `dist` and `k`, else the file's.
+    fn distribution(&self, problem: &Problem) -> PyResult<Distribution> {
+        resolve_distribution(
+            self.dist.as_deref(),
+            self.k,
+            problem.analysis().distribution,
+        )
+    }
+
+    /// The allocation options: the measure and distribution given, `None` for those not given
+    /// (the allocation takes the file's).
+    fn allocate_options(&self, problem: &Problem) -> PyResult<AllocateOptions> {
+        let measure = self.measure.as_deref().map(parse_measure).transpose()?;
+        let distribution = if self.dist.is_some() || self.k.is_some() {
+            Some(self.distribution(problem)?)
+        } else {
+            None
+        };
+        Ok(AllocateOptions {
+            measure,
+            distribution,
+            ..AllocateOptions::default()
+        })
+    }
 }
 
 /// A document as the CLI writes it, on one line (keys in alphabetical order).
@@ -404,17 +439,15 @@ fn compact(document: &impl serde::Serialize) -> String {
 
 /// Analyses a problem: the JSON document of `tolalloc analyze --format json`, as text.
 #[pyfunction]
-#[pyo3(name = "analyze", signature = (problem, measure = None, dist = None, k = None, workspace = false))]
+#[pyo3(name = "analyze", signature = (problem, measure, workspace = false))]
 fn py_analyze(
     py: Python<'_>,
     problem: &PyProblem,
-    measure: Option<&str>,
-    dist: Option<&str>,
-    k: Option<f64>,
+    measure: MeasureArgs,
     workspace: bool,
 ) -> PyResult<String> {
     let p = &problem.inner;
-    let settings = resolve_settings(p, measure, dist, k)?;
+    let settings = measure.settings(p)?;
     run(py, || {
         let survey = workspace
             .then(|| exchange::survey(p, settings))
@@ -453,44 +486,18 @@ fn target_length(problem: &Problem, what: &str, value: &Bound<'_, PyAny>) -> PyR
     }
 }
 
-/// The allocation options of `measure`, `dist` and `k`.
-fn allocate_options(
-    problem: &Problem,
-    measure: Option<&str>,
-    dist: Option<&str>,
-    k: Option<f64>,
-) -> PyResult<AllocateOptions> {
-    let measure = measure.map(parse_measure).transpose()?;
-    let distribution = if dist.is_some() || k.is_some() {
-        Some(resolve_distribution(
-            dist,
-            k,
-            problem.analysis().distribution,
-        )?)
-    } else {
-        None
-    };
-    Ok(AllocateOptions {
-        measure,
-        distribution,
-        ..AllocateOptions::default()
-    })
-}
-
 /// Allocates the cheapest tolerances: the JSON document of `tolalloc allocate --format json`,
 /// as text. An infeasible target or a solver failure is the document's `status`. With
 /// `verify`, the allocated tolerances are also simulated on that many robots (seed `seed`, the
 /// problem's distribution) and the Monte Carlo report is the document's `monte_carlo`, as with
 /// `--verify`.
 #[pyfunction]
-#[pyo3(name = "allocate", signature = (problem, measure = None, dist = None, k = None, target = None, verify = None, seed = 1, pose_set_only = false, threads = None, progress = None))]
+#[pyo3(name = "allocate", signature = (problem, measure, target = None, verify = None, seed = 1, pose_set_only = false, threads = None, progress = None))]
 #[allow(clippy::too_many_arguments)]
 fn py_allocate(
     py: Python<'_>,
     problem: &PyProblem,
-    measure: Option<&str>,
-    dist: Option<&str>,
-    k: Option<f64>,
+    measure: MeasureArgs,
     target: Option<&Bound<'_, PyAny>>,
     verify: Option<u64>,
     seed: u64,
@@ -499,7 +506,7 @@ fn py_allocate(
     progress: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<String> {
     let p = &problem.inner;
-    let mut options = allocate_options(p, measure, dist, k)?;
+    let mut options = measure.allocate_options(p)?;
     options.target_position = target.map(|t| target_length(p, "target", t)).transpose()?;
     let request = Request {
         options,
@@ -527,7 +534,7 @@ fn py_allocate(
 /// Allocates at `steps` position targets from `start` to `stop`: the JSON document of
 /// `tolalloc pareto --format json`, as text.
 #[pyfunction]
-#[pyo3(name = "pareto", signature = (problem, start, stop, steps = 10, measure = None, dist = None, k = None, pose_set_only = false))]
+#[pyo3(name = "pareto", signature = (problem, start, stop, steps, measure, pose_set_only = false))]
 #[allow(clippy::too_many_arguments)]
 fn py_pareto(
     py: Python<'_>,
@@ -535,13 +542,11 @@ fn py_pareto(
     start: &Bound<'_, PyAny>,
     stop: &Bound<'_, PyAny>,
     steps: usize,
-    measure: Option<&str>,
-    dist: Option<&str>,
-    k: Option<f64>,
+    measure: MeasureArgs,
     pose_set_only: bool,
 ) -> PyResult<String> {
     let p = &problem.inner;
-    let options = allocate_options(p, measure, dist, k)?;
+    let options = measure.allocate_options(p)?;
     let (from, to) = (
         target_length(p, "start", start)?,
         target_length(p, "stop", stop)?,
@@ -691,17 +696,15 @@ fn py_jacobian(py: Python<'_>, problem: &PyProblem, q: Vec<f64>) -> PyResult<Vec
 /// The linearised error vector `[x, y, z, rx, ry, rz]` at each pose of `q` under the problem's
 /// tolerances, per axis as `measure` combines the sources (display units).
 #[pyfunction]
-#[pyo3(name = "errors", signature = (problem, q, measure = None, dist = None, k = None))]
+#[pyo3(name = "errors", signature = (problem, q, measure))]
 fn py_errors(
     py: Python<'_>,
     problem: &PyProblem,
     q: Vec<f64>,
-    measure: Option<&str>,
-    dist: Option<&str>,
-    k: Option<f64>,
+    measure: MeasureArgs,
 ) -> PyResult<Vec<f64>> {
     let p = &problem.inner;
-    let settings = resolve_settings(p, measure, dist, k)?;
+    let settings = measure.settings(p)?;
     let q = joints_to_si(p, &q);
     let units = p.units();
     run(py, || {
@@ -815,22 +818,20 @@ fn py_ik(
 /// local_searches)` with `others` the next distinct local maxima as `(value, q)`, values and
 /// joint values in display units. `seeds` (flat joint values, display units) are refined too.
 #[pyfunction]
-#[pyo3(name = "worst_pose", signature = (problem, target = "position", measure = None, dist = None, k = None, seeds = Vec::new(), starts = 1000, local_searches = 16, seed = 0))]
+#[pyo3(name = "worst_pose", signature = (problem, target, measure, seeds = Vec::new(), starts = 1000, local_searches = 16, seed = 0))]
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
 fn py_worst_pose(
     py: Python<'_>,
     problem: &PyProblem,
     target: &str,
-    measure: Option<&str>,
-    dist: Option<&str>,
-    k: Option<f64>,
+    measure: MeasureArgs,
     seeds: Vec<f64>,
     starts: usize,
     local_searches: usize,
     seed: u32,
 ) -> PyResult<(f64, Vec<f64>, Vec<(f64, Vec<f64>)>, usize, usize)> {
     let p = &problem.inner;
-    let settings = resolve_settings(p, measure, dist, k)?;
+    let settings = measure.settings(p)?;
     let target = match target {
         "position" => Target::Position,
         "orientation" => Target::Orientation,

@@ -15,7 +15,7 @@ from . import _native
 from ._arrays import np
 from ._errors import whole as _whole
 from ._problem import Problem, as_problem, PathLike
-from ._types import ArrayLike, Dist, Measure
+from ._types import ArrayLike, Dist, Measure, measure_args
 
 __all__ = ["fk", "jacobian", "errors", "ik", "worst_pose", "Jacobian", "IkResult", "WorstPose", "AXES"]
 
@@ -140,7 +140,7 @@ def errors(
     """
     p = as_problem(problem)
     flat, count, single = _poses(p, q)
-    values = _native.errors(p._native, flat, measure, dist, k)
+    values = _native.errors(p._native, flat, measure_args(measure, dist, k))
     return _shaped(values, max(count, 1), (6,), single)
 
 
@@ -268,7 +268,13 @@ def worst_pose(
     if seeds is not None:
         flat, _, _ = _poses(p, seeds)
     value, q, others, n, refined = _native.worst_pose(
-        p._native, target, measure, dist, k, flat, starts, local_searches, seed
+        p._native,
+        target,
+        measure_args(measure, dist, k),
+        flat,
+        starts,
+        local_searches,
+        seed,
     )
 
     def joints(values: List[float]) -> Any:

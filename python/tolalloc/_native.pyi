@@ -2,6 +2,8 @@
 
 from typing import Any, Callable, Dict, List, Optional, Tuple, Union
 
+from ._types import MeasureArgs
+
 __version__: str
 
 class Problem:
@@ -40,18 +42,14 @@ class Problem:
 
 def analyze(
     problem: Problem,
-    measure: Optional[str] = None,
-    dist: Optional[str] = None,
-    k: Optional[float] = None,
+    measure: MeasureArgs,
     workspace: bool = False,
 ) -> str:
     """The JSON text of ``tolalloc analyze --format json`` (with ``--workspace``)."""
 
 def allocate(
     problem: Problem,
-    measure: Optional[str] = None,
-    dist: Optional[str] = None,
-    k: Optional[float] = None,
+    measure: MeasureArgs,
     target: Optional[Union[str, float]] = None,
     verify: Optional[int] = None,
     seed: int = 1,
@@ -65,10 +63,8 @@ def pareto(
     problem: Problem,
     start: Union[str, float],
     stop: Union[str, float],
-    steps: int = 10,
-    measure: Optional[str] = None,
-    dist: Optional[str] = None,
-    k: Optional[float] = None,
+    steps: int,
+    measure: MeasureArgs,
     pose_set_only: bool = False,
 ) -> str:
     """The JSON text of ``tolalloc pareto --format json``."""
@@ -93,9 +89,7 @@ def jacobian(problem: Problem, q: List[float]) -> List[float]:
 def errors(
     problem: Problem,
     q: List[float],
-    measure: Optional[str] = None,
-    dist: Optional[str] = None,
-    k: Optional[float] = None,
+    measure: MeasureArgs,
 ) -> List[float]:
     """Linearised error vectors, 6 values per pose."""
 
@@ -113,10 +107,8 @@ def to_toml(data: Any) -> str:
 
 def worst_pose(
     problem: Problem,
-    target: str = "position",
-    measure: Optional[str] = None,
-    dist: Optional[str] = None,
-    k: Optional[float] = None,
+    target: str,
+    measure: MeasureArgs,
     seeds: List[float] = ...,
     starts: int = 1000,
     local_searches: int = 16,

@@ -35,6 +35,24 @@ __all__ = [
 Measure = Literal["paper", "worst-case", "rss"]
 #: Distributions of the source errors for the ``"rss"`` measure and the Monte Carlo.
 Dist = Literal["uniform", "normal"]
+
+
+class MeasureArgs(TypedDict):
+    """The measure and distribution of a call as the native module takes them; each ``None``
+    takes the problem file's."""
+
+    measure: Optional[Measure]
+    dist: Optional[Dist]
+    k: Optional[float]
+
+
+def measure_args(
+    measure: Optional[Measure], dist: Optional[Dist], k: Optional[float]
+) -> MeasureArgs:
+    """The ``measure``, ``dist`` and ``k`` arguments of a call, for the native module."""
+    return {"measure": measure, "dist": dist, "k": k}
+
+
 #: DH conventions: ``"modified"`` (Craig) or ``"standard"``.
 Convention = Literal["modified", "standard"]
 #: A length: a quantity string (``"0.4 mm"``) or a number in the problem's display length unit.
