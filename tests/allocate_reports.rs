@@ -107,7 +107,7 @@ fn pareto_sweep_and_svg() {
     assert_eq!(csv.lines().count(), 5);
     // 0.002 mm is below the 3.5 µm the lower bounds alone give.
     assert!(csv.lines().nth(1).unwrap().ends_with("infeasible"));
-    let svg = pareto_svg(&sweep.points, LengthUnit::Mm, "stack-up");
+    let svg = pareto_svg(&sweep.costs(), LengthUnit::Mm, "stack-up");
     assert!(svg.contains("<polyline") && svg.contains("position target (mm)"));
 }
 

@@ -1,27 +1,22 @@
 //! The cost of accuracy: allocations over a range of position targets.
 
-use super::{AllocateOptions, AllocatedTolerance, Allocation, Status, solve};
+use super::{AllocateOptions, Allocation, Status, solve};
 use crate::error::Error;
 use crate::measures::Measure;
 use crate::problem::Problem;
 
 /// One allocation of a Pareto sweep.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub struct ParetoPoint {
     /// Position target (m).
     pub target: f64,
-    /// Optimal total cost; `None` when there is no solution.
-    pub total_cost: Option<f64>,
-    /// `d cost*/d T` at this target (cost per metre), when solved.
-    pub marginal_cost: Option<f64>,
-    /// How the allocation ended.
-    pub status: Status,
-    /// The tolerances allocated at this target (the lower bounds when there is no solution).
-    pub tolerances: Vec<AllocatedTolerance>,
+    /// The allocation at this target: its status, optimal cost, marginal cost `d cost*/d T`
+    /// (cost per metre) and tolerances (the lower bounds when there is no solution).
+    pub allocation: Allocation,
 }
 
 /// A Pareto sweep: its measure and its points.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub struct Pareto {
     /// The measure the targets are stated in.
     pub measure: Measure,
@@ -33,7 +28,7 @@ impl Pareto {
     /// The command line's exit code: 4 when the solver failed at any target, else 0 when at
     /// least one target was solved, else 3 (none feasible).
     pub fn exit_code(&self) -> u8 {
-        let has = |f: fn(&Status) -> bool| self.points.iter().any(|p| f(&p.status));
+        let has = |f: fn(&Status) -> bool| self.points.iter().any(|p| f(&p.allocation.status));
         if has(|s| matches!(s, Status::SolverFailure(_))) {
             4
         } else if has(Status::has_solution) {
@@ -41,6 +36,15 @@ impl Pareto {
         } else {
             3
         }
+    }
+
+    /// The cost curve: each point's target (m) and optimal total cost (`None` without a
+    /// solution).
+    pub fn costs(&self) -> Vec<(f64, Option<f64>)> {
+        self.points
+            .iter()
+            .map(|p| (p.target, p.allocation.total_cost))
+            .collect()
     }
 }
 
@@ -112,15 +116,9 @@ pub fn pareto_with(
                 target_position: Some(target),
                 ..options.clone()
             };
-            let a = allocate(problem, &options)?;
-            measure = Some(a.settings.measure);
-            Ok(ParetoPoint {
-                target,
-                total_cost: a.total_cost,
-                marginal_cost: a.marginal_cost,
-                status: a.status,
-                tolerances: a.tolerances,
-            })
+            let allocation = allocate(problem, &options)?;
+            measure = Some(allocation.settings.measure);
+            Ok(ParetoPoint { target, allocation })
         })
         .collect::<Result<Vec<_>, Error>>()?;
     Ok(Pareto {

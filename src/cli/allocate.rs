@@ -169,6 +169,6 @@ pub fn run_pareto(args: &ParetoArgs) -> Result<u8, Error> {
         problem.name(),
         sweep.measure.name()
     );
-    svg.commit_file(|| pareto_svg(&sweep.points, problem.units().length, &title))?;
+    svg.commit_file(|| pareto_svg(&sweep.costs(), problem.units().length, &title))?;
     Ok(sweep.exit_code())
 }

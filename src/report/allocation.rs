@@ -67,7 +67,8 @@
 
 use super::{Sig, csv_field, format_sig};
 use crate::allocate::{
-    AllocatedTolerance, Allocation, Certificate, GAP_TOLERANCE, Pareto, Status, TargetKind,
+    AllocatedTolerance, Allocation, Certificate, GAP_TOLERANCE, Pareto, ParetoPoint, Status,
+    TargetKind,
 };
 use crate::check::CheckFailure;
 use crate::error_model::Group;
@@ -778,20 +779,25 @@ pub fn pareto_json(problem: &Problem, sweep: &Pareto) -> String {
         unit: u.sym(TargetKind::Position),
         points: points
             .iter()
-            .map(|p| JsonPoint {
-                target: u.len(p.target),
-                total_cost: p.total_cost,
-                marginal_cost: p.marginal_cost.map(|m| u.per(TargetKind::Position, m)),
-                status: p.status.name(),
-                status_detail: match &p.status {
-                    Status::SolverFailure(s) => Some(s.to_string()),
-                    _ => None,
+            .map(
+                |ParetoPoint {
+                     target,
+                     allocation: a,
+                 }| JsonPoint {
+                    target: u.len(*target),
+                    total_cost: a.total_cost,
+                    marginal_cost: a.marginal_cost.map(|m| u.per(TargetKind::Position, m)),
+                    status: a.status.name(),
+                    status_detail: match &a.status {
+                        Status::SolverFailure(s) => Some(s.to_string()),
+                        _ => None,
+                    },
+                    tolerances: a
+                        .status
+                        .has_solution()
+                        .then(|| a.tolerances.iter().map(|t| tolerance_json(&u, t)).collect()),
                 },
-                tolerances: p
-                    .status
-                    .has_solution()
-                    .then(|| p.tolerances.iter().map(|t| tolerance_json(&u, t)).collect()),
-            })
+            )
             .collect(),
     };
     serde_json::to_string_pretty(&doc).expect("plain data serialises") + "\n"
@@ -802,17 +808,21 @@ pub fn pareto_csv(problem: &Problem, sweep: &Pareto) -> String {
     let points = &sweep.points;
     let u = Units(problem.units());
     let mut o = String::from("target,unit,total_cost,marginal_cost,status\n");
-    for p in points {
+    for ParetoPoint {
+        target,
+        allocation: a,
+    } in points
+    {
         let _ = writeln!(
             o,
             "{},{},{},{},{}",
-            u.len(p.target),
+            u.len(*target),
             u.sym(TargetKind::Position),
-            p.total_cost.map(|c| c.to_string()).unwrap_or_default(),
-            p.marginal_cost
+            a.total_cost.map(|c| c.to_string()).unwrap_or_default(),
+            a.marginal_cost
                 .map(|m| u.per(TargetKind::Position, m).to_string())
                 .unwrap_or_default(),
-            p.status.name()
+            a.status.name()
         );
     }
     o
@@ -836,16 +846,20 @@ pub fn pareto_table(problem: &Problem, sweep: &Pareto) -> String {
         format!("marginal /{ls}"),
         "status"
     );
-    for p in points {
+    for ParetoPoint {
+        target,
+        allocation: a,
+    } in points
+    {
         let _ = writeln!(
             o,
             "{:>12} {:>14} {:>18} {:<14}",
-            num(u.len(p.target)),
-            p.total_cost.map(num).unwrap_or_else(|| "-".into()),
-            p.marginal_cost
+            num(u.len(*target)),
+            a.total_cost.map(num).unwrap_or_else(|| "-".into()),
+            a.marginal_cost
                 .map(|m| num(u.per(TargetKind::Position, m)))
                 .unwrap_or_else(|| "-".into()),
-            p.status.name()
+            a.status.name()
         );
     }
     o

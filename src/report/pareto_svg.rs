@@ -5,7 +5,6 @@
 pub use super::svg::ticks;
 
 use super::svg::{Canvas, label, open};
-use crate::allocate::ParetoPoint;
 use crate::units::LengthUnit;
 use std::fmt::Write;
 
@@ -15,16 +14,17 @@ const CANVAS: Canvas = Canvas {
     margins: [80.0, 24.0, 48.0, 64.0],
 };
 
-/// The SVG document of `points` (targets in m), the target axis in `unit`.
-pub fn pareto_svg(points: &[ParetoPoint], unit: LengthUnit, title: &str) -> String {
+/// The SVG document of a cost curve, `points` of (target in m, optimal cost or `None` without
+/// a solution: [`crate::allocate::Pareto::costs`]), the target axis in `unit`.
+pub fn pareto_svg(points: &[(f64, Option<f64>)], unit: LengthUnit, title: &str) -> String {
     let solved: Vec<(f64, f64)> = points
         .iter()
-        .filter_map(|p| p.total_cost.map(|c| (unit.from_si(p.target), c)))
+        .filter_map(|&(target, cost)| cost.map(|c| (unit.from_si(target), c)))
         .collect();
     let unsolved: Vec<f64> = points
         .iter()
-        .filter(|p| p.total_cost.is_none())
-        .map(|p| unit.from_si(p.target))
+        .filter(|(_, cost)| cost.is_none())
+        .map(|&(target, _)| unit.from_si(target))
         .collect();
     let xs = solved.iter().map(|p| p.0).chain(unsolved.iter().copied());
     let (mut x0, mut x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
@@ -167,7 +167,6 @@ pub fn pareto_svg(points: &[ParetoPoint], unit: LengthUnit, title: &str) -> Stri
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::allocate::Status;
 
     #[test]
     fn ticks_are_round_and_cover_the_range() {
@@ -185,25 +184,12 @@ mod tests {
 
     #[test]
     fn svg_has_points_line_axes_and_title() {
-        let points: Vec<ParetoPoint> = [
+        let points = [
             (2e-4, None),
             (4e-4, Some(30.0)),
             (6e-4, Some(20.0)),
             (8e-4, Some(15.0)),
-        ]
-        .into_iter()
-        .map(|(target, cost)| ParetoPoint {
-            target,
-            total_cost: cost,
-            marginal_cost: None,
-            status: if cost.is_some() {
-                Status::Solved
-            } else {
-                Status::Infeasible
-            },
-            tolerances: Vec::new(),
-        })
-        .collect();
+        ];
         let svg = pareto_svg(&points, LengthUnit::Mm, "PUMA <560>");
         assert!(svg.starts_with("<svg") && svg.ends_with("</svg>\n"));
         assert_eq!(svg.matches("<circle").count(), 3);
