@@ -28,7 +28,6 @@ use crate::verify::calibrated::{CalibratedReport, calibrated_monte_carlo, option
 use crate::workflow::{self, Outcome, Request};
 use nalgebra::{DMatrix, Matrix6xX};
 use rayon::prelude::*;
-use serde::Serialize;
 
 /// Allocations at most in the loop of the simulated check.
 pub const MAX_ROUNDS: usize = 5;
@@ -143,7 +142,7 @@ fn combined_figures(problem: &Problem, settings: &Settings) -> (NoiseRange, Erro
 }
 
 /// One allocation of the loop of the simulated check.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Round {
     /// The position target (m).
     pub target_position: f64,
@@ -159,7 +158,7 @@ pub struct Round {
 }
 
 /// A tolerance the calibration relaxed against the uncalibrated allocation.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Relaxed {
     /// Source name.
     pub name: String,

@@ -6,7 +6,7 @@ use std::fmt;
 use std::str::FromStr;
 
 /// Physical dimension of a source (and of its tolerance).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Dimension {
     /// Metres inside the program.
@@ -111,7 +111,7 @@ impl AngleUnit {
 }
 
 /// The units a problem is displayed in (and the default for unitless quantities in its file).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub struct DisplayUnits {
     /// For lengths.
     pub length: LengthUnit,

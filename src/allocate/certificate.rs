@@ -25,7 +25,6 @@
 use super::lagrangian::{Block, Lagrangian, Multiplier, Variable};
 use super::rows::Evaluator;
 use crate::cost;
-use serde::Serialize;
 
 /// Largest duality gap, relative to the variable part of the cost, of a result called optimal.
 pub const GAP_TOLERANCE: f64 = 1e-6;
@@ -34,7 +33,7 @@ pub const GAP_TOLERANCE: f64 = 1e-6;
 const POLISH_SWEEPS: usize = 3;
 
 /// What the certificate found, in cost units and relative figures.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Certificate {
     /// The allocation's cost of the free sources (an upper bound on the optimum when feasible).
     pub cost: f64,

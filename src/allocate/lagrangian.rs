@@ -12,7 +12,6 @@ use crate::cost;
 use crate::cost::CostModel;
 use crate::measures::Measure;
 use nalgebra::{DMatrix, DVector};
-use serde::Serialize;
 
 /// Most steps of a one-dimensional minimisation: as bisections in log t, from 10⁻¹² to 10⁶ m
 /// they would resolve t to 10⁻¹² relative.
@@ -64,7 +63,7 @@ pub(crate) fn increasing_root_newton(
 }
 
 /// One accuracy constraint of the program with its multiplier.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Multiplier {
     /// Index of the case.
     pub case: usize,

@@ -118,7 +118,7 @@ pub enum NoiseKind {
 crate::keyword::keywords!(NoiseKind "noise": Bound "bound", Sigma "sigma");
 
 /// The measurement noise per axis (SI).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Noise {
     /// Bound or σ.
     pub kind: NoiseKind,
@@ -154,7 +154,7 @@ pub struct Combination {
 }
 
 /// How well the calibration poses identify the calibrated sources.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Identification {
     /// Calibrated sources.
     pub calibrated: usize,
@@ -194,7 +194,7 @@ pub struct NoiseFigure {
 
 /// The noise figures over a pose set: the largest and the smallest of each component (position
 /// and orientation separately, so each may come from another pose).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct NoiseRange {
     /// The largest figure of each component.
     pub largest: NoiseFigure,

@@ -49,7 +49,7 @@ pub struct Observability {
 }
 
 /// A chosen set of poses.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Selection {
     /// Indices into the candidates, ascending.
     pub chosen: Vec<usize>,

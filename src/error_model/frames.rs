@@ -30,10 +30,10 @@ use super::Dimension;
 use crate::kinematics::Frame;
 use crate::kinematics::frames::{FrameChain, Motion, axis_rotation, link_frames};
 use nalgebra::{Matrix6xX, Vector3};
-use serde::{Deserialize, Serialize};
+use serde::Deserialize;
 
 /// Which quantity of a joint a source perturbs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Component {
     /// Translation of the origin along the parent link's x axis (m).
@@ -107,7 +107,7 @@ pub enum FrameSourceKind {
 
 /// The group of a source in degree-of-influence tables. Per-joint groups come from
 /// [`FrameSource::joint`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum FrameGroup {
     /// Origin translations `x, y, z` of every joint.

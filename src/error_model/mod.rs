@@ -24,7 +24,7 @@ pub use robot::Robot;
 
 use crate::kinematics::{Chain, Convention, JointKind};
 use crate::units::Dimension;
-use serde::{Deserialize, Serialize};
+use serde::Deserialize;
 
 /// One of the four DH parameters of a link.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -82,7 +82,7 @@ pub enum SourceKind {
 }
 
 /// The group a source belongs to, as named in reports and in degree-of-influence tables.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Group {
     /// Link offsets d.

@@ -18,11 +18,11 @@ pub mod trig;
 pub use frame::{Frame, rotation_vector};
 
 use nalgebra::{Matrix3, Vector3};
-use serde::{Deserialize, Serialize};
+use serde::Deserialize;
 use std::f64::consts::FRAC_PI_2;
 
 /// Which Denavit–Hartenberg transform product a chain uses.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Convention {
     /// Craig's modified DH: `Rx(αᵢ₋₁) · Tx(aᵢ₋₁) · Rz(θᵢ) · Tz(dᵢ)`.
@@ -34,7 +34,7 @@ pub enum Convention {
 crate::keyword::keywords!(Convention "convention": Modified "modified", Standard "standard");
 
 /// The kind of a joint: which DH parameter its joint variable adds to.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum JointKind {
     /// The joint variable adds to θ (radians).

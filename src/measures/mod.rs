@@ -117,7 +117,7 @@ pub use value::{CaseFigures, ErrorValue, SetFigures, evaluate, linear_error, non
 
 /// The measure and the distribution it assumes: everything that turns a tolerance box into one
 /// figure.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Settings {
     /// Which measure.
     pub measure: Measure,

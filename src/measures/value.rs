@@ -286,7 +286,7 @@ pub struct CaseFigures {
 }
 
 /// A measure over a case set: every case, and the worst.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug)]
 pub struct SetFigures {
     /// Every case, in order.
     pub cases: Vec<CaseFigures>,

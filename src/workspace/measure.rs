@@ -24,11 +24,11 @@ use super::model::{
 };
 use crate::measures::{Measure, Settings};
 use nalgebra::Matrix6xX;
-use serde::{Deserialize, Serialize};
+use serde::Deserialize;
 use std::ops::Range;
 
 /// What a measure is computed for.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Target {
     /// The tool point (Jacobian rows 0..3), every toleranced source.
