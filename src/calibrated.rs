@@ -148,13 +148,20 @@ pub struct Round {
     pub target_position: f64,
     /// Its total cost, when it has a solution.
     pub cost: Option<f64>,
-    /// The simulated figure compared with the target (m): the largest error (paper,
-    /// worst-case) or the RMS error (rss).
-    pub simulated: Option<f64>,
-    /// The simulation met the target.
-    pub passed: Option<bool>,
+    /// The simulation of its tolerances, when it has a solution and one was asked for.
+    pub simulation: Option<Simulated>,
     /// Relaxed tolerances whose upper bounds were lowered for the next round (0 after the last).
     pub capped: usize,
+}
+
+/// What a round's simulation found.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Simulated {
+    /// The figure compared with the target (m): the largest error (paper, worst-case) or the
+    /// RMS error (rss).
+    pub figure: f64,
+    /// The simulation met the targets.
+    pub passed: bool,
 }
 
 /// A tolerance the calibration relaxed against the uncalibrated allocation.
@@ -251,8 +258,7 @@ pub fn allocate(problem: &Problem, request: &Request) -> Result<CalibratedOutcom
         let mut round = Round {
             target_position: target,
             cost: outcome.allocation.total_cost,
-            simulated: None,
-            passed: None,
+            simulation: None,
             capped: 0,
         };
         let Some(sim) = simulation.filter(|_| outcome.allocation.status.has_solution()) else {
@@ -274,8 +280,7 @@ pub fn allocate(problem: &Problem, request: &Request) -> Result<CalibratedOutcom
             (None, _) => true,
         };
         let passed = figure <= target && orientation_ok;
-        round.simulated = Some(figure);
-        round.passed = Some(passed);
+        round.simulation = Some(Simulated { figure, passed });
         monte_carlo = Some(mc);
         if passed {
             rounds.push(round);

@@ -365,7 +365,7 @@ fn bundled_calibrations_save_cost_and_pass_their_simulation() {
         last = cost;
         let mc = o.monte_carlo.as_ref().unwrap();
         assert_eq!(mc.within_target, Some(1.0), "{file}");
-        assert!(o.rounds.last().unwrap().passed == Some(true));
+        assert!(o.rounds.last().unwrap().simulation.unwrap().passed);
         assert!(!o.relaxed().is_empty());
         for r in o.relaxed() {
             assert!(r.calibrated > r.uncalibrated);
@@ -396,8 +396,8 @@ fn the_simulated_check_never_passes_a_design_that_misses() {
     let o = calibrated::allocate(&wide, &request).unwrap();
     let last = o.rounds.last().unwrap();
     match o.exit_code() {
-        0 => assert_eq!(last.passed, Some(true)),
-        1 => assert_eq!(last.passed, Some(false)),
+        0 => assert_eq!(last.simulation.map(|s| s.passed), Some(true)),
+        1 => assert_eq!(last.simulation.map(|s| s.passed), Some(false)),
         c => panic!("exit {c}"),
     }
     assert!(
@@ -406,13 +406,16 @@ fn the_simulated_check_never_passes_a_design_that_misses() {
         o.rounds
     );
     for pair in o.rounds.windows(2) {
-        assert_eq!(pair[0].passed, Some(false));
+        assert_eq!(pair[0].simulation.map(|s| s.passed), Some(false));
         assert!(pair[0].capped > 0);
     }
     // What the last round says is what its simulation says.
     let mc = o.monte_carlo.as_ref().unwrap();
-    assert_eq!(last.simulated, Some(mc.position.max));
-    assert_eq!(last.passed, Some(mc.position.max <= 0.35e-3));
+    assert_eq!(last.simulation.map(|s| s.figure), Some(mc.position.max));
+    assert_eq!(
+        last.simulation.map(|s| s.passed),
+        Some(mc.position.max <= 0.35e-3)
+    );
 }
 
 /// The chosen poses observe the calibrated sources at least as well as the median of random

@@ -372,7 +372,7 @@ pub fn allocation_text(problem: &Problem, o: &CalibratedOutcome, out: &mut Strin
             ));
         }
     }
-    if o.rounds.iter().any(|r| r.simulated.is_some()) {
+    if o.rounds.iter().any(|r| r.simulation.is_some()) {
         out.push_str("  rounds of the simulated check:\n");
         for (k, r) in o.rounds.iter().enumerate() {
             out.push_str(&format!(
@@ -381,9 +381,10 @@ pub fn allocation_text(problem: &Problem, o: &CalibratedOutcome, out: &mut Strin
                 num(length(problem, r.target_position)),
                 u.symbol(Dimension::Length),
                 r.cost.map_or("-".into(), num),
-                r.simulated.map_or("-".into(), |s| num(length(problem, s))),
+                r.simulation
+                    .map_or("-".into(), |s| num(length(problem, s.figure))),
                 u.symbol(Dimension::Length),
-                match r.passed {
+                match r.simulation.map(|s| s.passed) {
                     Some(true) => "within target",
                     Some(false) => "misses the target",
                     None => "not simulated",
@@ -432,8 +433,8 @@ pub fn allocation_json(problem: &Problem, o: &CalibratedOutcome) -> Value {
         "rounds": o.rounds.iter().map(|r| json!({
             "target_position": length(problem, r.target_position),
             "cost": r.cost,
-            "simulated": r.simulated.map(|s| length(problem, s)),
-            "passed": r.passed,
+            "simulated": r.simulation.map(|s| length(problem, s.figure)),
+            "passed": r.simulation.map(|s| s.passed),
             "capped": r.capped,
         })).collect::<Vec<_>>(),
         "monte_carlo": o.monte_carlo.as_ref().map(|m| monte_carlo_json(problem, m)),
