@@ -77,16 +77,8 @@ pub struct AllocateOptions {
     pub distribution: Option<Distribution>,
     /// The position target (m); `None` takes the problem's. (Pareto sweeps set it.)
     pub target_position: Option<f64>,
-    /// Cases in the first program: the worst at the midpoint tolerances. `usize::MAX` puts every
-    /// case in one program (no constraint generation).
-    pub initial_poses: usize,
-    /// Violated cases added per round, worst first.
-    pub poses_per_round: usize,
-    /// Rounds of constraint generation before giving up (a [`Status::SolverFailure`]).
-    pub max_rounds: usize,
-    /// A case is violated when its measure exceeds the target by this relative margin (the
-    /// solver's own feasibility tolerance is below it).
-    pub violation_tolerance: f64,
+    /// Which cases the programs hold, round by round.
+    pub generation: ConstraintGeneration,
     /// The solver's settings for each solve: its gap and feasibility tolerance and iteration
     /// limit, and the step and regularisation a retry makes more careful
     /// ([`SolverSettings::careful`]).
@@ -99,15 +91,39 @@ impl Default for AllocateOptions {
             measure: None,
             distribution: None,
             target_position: None,
-            initial_poses: 30,
-            poses_per_round: 50,
-            max_rounds: 100,
-            violation_tolerance: 1e-7,
+            generation: ConstraintGeneration::default(),
             solver: SolverSettings {
                 tolerance: 1e-10,
                 max_iterations: 200,
                 ..SolverSettings::default()
             },
+        }
+    }
+}
+
+/// Constraint generation: the first program holds a few cases, and each round adds the cases
+/// the last solution violates, until none is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ConstraintGeneration {
+    /// Cases in the first program: the worst at the midpoint tolerances. `usize::MAX` puts every
+    /// case in one program (no constraint generation).
+    pub initial_poses: usize,
+    /// Violated cases added per round, worst first.
+    pub poses_per_round: usize,
+    /// Rounds before giving up (a [`Status::SolverFailure`]).
+    pub max_rounds: usize,
+    /// A case is violated when its measure exceeds the target by this relative margin (the
+    /// solver's own feasibility tolerance is below it).
+    pub violation_tolerance: f64,
+}
+
+impl Default for ConstraintGeneration {
+    fn default() -> Self {
+        ConstraintGeneration {
+            initial_poses: 30,
+            poses_per_round: 50,
+            max_rounds: 100,
+            violation_tolerance: 1e-7,
         }
     }
 }

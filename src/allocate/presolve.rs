@@ -160,7 +160,7 @@ impl<'a> Presolved<'a> {
 
     /// A case is violated when its measure exceeds a target by more than the options' margin.
     pub fn violated(&self, ratio: f64) -> bool {
-        ratio > 1.0 + self.options.violation_tolerance
+        ratio > 1.0 + self.options.generation.violation_tolerance
     }
 
     /// The allocation when no program is needed: targets that fail at the lower bounds of

@@ -73,7 +73,11 @@ impl<'p> Rounds<'p> {
     pub fn new(pre: &'p Presolved<'p>, options: &'p AllocateOptions) -> Self {
         let eval = &pre.eval;
         let in_program = vec![false; eval.count];
-        let chosen = eval.worst_cases(&pre.mid_values, options.initial_poses.max(1), &in_program);
+        let chosen = eval.worst_cases(
+            &pre.mid_values,
+            options.generation.initial_poses.max(1),
+            &in_program,
+        );
         // The first program is scaled at an estimate of the optimum, not at the middle of the
         // bounds, where a steep cost curve is decades away from its value at the optimum.
         let mut layout = Layout {
@@ -110,7 +114,7 @@ impl<'p> Rounds<'p> {
         let more: Vec<usize> = eval
             .worst_cases(
                 &solved.values,
-                self.options.poses_per_round.max(1),
+                self.options.generation.poses_per_round.max(1),
                 &self.in_program,
             )
             .into_iter()
@@ -119,7 +123,7 @@ impl<'p> Rounds<'p> {
         // The next program is scaled at this solution, where its cost and tolerances are O(1).
         self.layout.rescale(&solved.t);
         if !more.is_empty() {
-            if self.stats.rounds < self.options.max_rounds {
+            if self.stats.rounds < self.options.generation.max_rounds {
                 self.chosen = more;
                 return Ok(Checkpoint::Continue);
             }

@@ -47,7 +47,10 @@ fn solve_worst_case_stackup(
 /// `problem` allocated as one program over all its poses (no constraint generation).
 fn allocate_in_one_program(problem: &Problem) -> Run {
     let options = AllocateOptions {
-        initial_poses: usize::MAX,
+        generation: ConstraintGeneration {
+            initial_poses: usize::MAX,
+            ..Default::default()
+        },
         ..Default::default()
     };
     allocate(problem, &options).unwrap()
@@ -678,8 +681,11 @@ fn constraint_generation_matches_full_program() {
     let cg = allocate(
         &p,
         &AllocateOptions {
-            initial_poses: 1,
-            poses_per_round: 1,
+            generation: ConstraintGeneration {
+                initial_poses: 1,
+                poses_per_round: 1,
+                ..Default::default()
+            },
             ..Default::default()
         },
     )

@@ -66,7 +66,6 @@ pub use simulate::PerturbedModel;
 use crate::measures::Measure;
 use crate::workspace::ChainModel;
 use nalgebra::{DMatrix, Matrix6xX};
-use serde::Serialize;
 
 /// Singular values of the column-scaled `A_c` below this times the largest count as zero.
 pub const DEFAULT_RANK_TOLERANCE: f64 = 1e-9;
@@ -79,8 +78,7 @@ pub const NOISE_COVERAGE: f64 = 3.0;
 const COMBINATION_CUTOFF: f64 = 1e-6;
 
 /// What the calibration measures at each pose.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Measured {
     /// The tool position: 3 rows a pose.
     Position,
@@ -106,8 +104,7 @@ impl Measured {
 }
 
 /// How the measurement noise is given.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum NoiseKind {
     /// `|ν| ≤ value` on every axis (uniform in the simulation).
     Bound,
@@ -144,7 +141,7 @@ impl Noise {
 
 /// A combination of calibrated sources the calibration poses cannot identify: `Σ coefficient ·
 /// δ_source` is invisible in the measurements (to the rank tolerance).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Combination {
     /// `(source index, coefficient)`, unit norm over the coefficients in column-scaled units,
     /// largest first.
@@ -184,7 +181,7 @@ pub struct NoiseAxes {
 }
 
 /// The noise term as one figure of a measure: position (m) and orientation (rad).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct NoiseFigure {
     /// Position (m).
     pub position: f64,

@@ -38,7 +38,7 @@ pub enum Criterion {
 crate::keyword::keywords!(Criterion "criterion": DOptimal "d-optimal", MinSingular "min-singular");
 
 /// The observability of a set of poses.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Observability {
     /// `Σ log λ` over the identifiable eigenvalues (D-optimality).
     pub log_det: f64,

@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 /// How a tolerance box becomes one error figure.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Measure {
     /// Eqs. (11)-(12) as the paper evaluated them: every source shifted together by +t, or all by

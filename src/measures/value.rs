@@ -5,7 +5,6 @@ use super::{Case, Measure, Settings};
 use crate::kinematics::Chain;
 use nalgebra::DMatrix;
 use rayon::prelude::*;
-use serde::Serialize;
 
 /// Cases per parallel chunk of [`evaluate`].
 const CHUNK: usize = 256;
@@ -27,7 +26,7 @@ impl<'a, I: Iterator<Item = &'a Case>> PoseStream for CaseStream<'a, I> {
 }
 
 /// One error figure: tool position (m) and orientation (rad, `None` for linear models).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ErrorValue {
     /// Position error (m).
     pub position: f64,
@@ -277,7 +276,7 @@ pub fn nonlinear_error(settings: &Settings, chain: &Chain, case: &Case, t: &[f64
 }
 
 /// A measure at one case, linear and (for chains) nonlinear.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CaseFigures {
     /// The linear model's value.
     pub linear: ErrorValue,

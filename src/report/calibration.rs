@@ -263,7 +263,7 @@ pub fn monte_carlo_json(problem: &Problem, r: &CalibratedReport) -> Value {
         "target_orientation": r.thresholds.orientation.map(|t| angle(problem, t)),
         "within_target": r.within_target,
         "linear_within_target": r.linear_within_target,
-        "robots_per_second": finite(r.robots_per_second),
+        "robots_per_second": finite(r.robots_per_second()),
         "threads": r.threads,
     })
 }
@@ -309,7 +309,8 @@ pub fn monte_carlo_text(problem: &Problem, r: &CalibratedReport, out: &mut Strin
     }
     out.push_str(&format!(
         "  {:.0} robots/s on {} threads\n",
-        r.robots_per_second, r.threads
+        r.robots_per_second(),
+        r.threads
     ));
 }
 

@@ -58,7 +58,6 @@ use crate::problem::{PoseSet, Problem};
 use nalgebra::Matrix6xX;
 use rayon::prelude::*;
 use robots::{Errors, Setup};
-use serde::Serialize;
 use std::time::Instant;
 
 /// Robots per chunk: the unit of parallel work and of random streams (part of a seed's results).
@@ -74,7 +73,7 @@ pub const MAX_EVALUATIONS: u64 = 50_000_000;
 pub const MAX_WORK_POSES: usize = 20_000;
 
 /// Percentiles of one error over every (robot, work pose) pair.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Percentiles {
     /// Median.
     pub p50: f64,
@@ -124,10 +123,9 @@ pub struct CalibratedOptions {
 }
 
 /// The Monte Carlo of calibrated robots.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct CalibratedReport {
     /// The robots simulated.
-    #[serde(flatten)]
     pub draws: Draws,
     /// Gauss–Newton steps of each identification.
     pub iterations: usize,
@@ -144,7 +142,6 @@ pub struct CalibratedReport {
     /// Orientation error the linear model predicts (rad).
     pub linear_orientation: Percentiles,
     /// The targets given.
-    #[serde(flatten)]
     pub thresholds: Thresholds,
     /// Fraction of (robot, pose) pairs within every target, nonlinear.
     pub within_target: Option<f64>,
@@ -152,14 +149,19 @@ pub struct CalibratedReport {
     pub linear_within_target: Option<f64>,
     /// Wall-clock seconds.
     pub elapsed: f64,
-    /// Robots per second.
-    pub robots_per_second: f64,
     /// Threads of the pool it ran on.
     pub threads: usize,
     /// The same errors in the form of the plain Monte Carlo's report: statistics per pose and
     /// over all poses, the histogram of the position error, and the linear calibrated model's
     /// worst-case and RSS figures (residual and noise) at each pose.
     pub monte_carlo: MonteCarloReport,
+}
+
+impl CalibratedReport {
+    /// Robots simulated per second of wall-clock time.
+    pub fn robots_per_second(&self) -> f64 {
+        self.draws.samples as f64 / self.elapsed.max(1e-9)
+    }
 }
 
 /// The options of a calibrated Monte Carlo of `problem` with the targets of its `[allocation]`.
@@ -272,7 +274,6 @@ pub fn calibrated_monte_carlo(
         linear_orientation: Percentiles::of(errors.linear_orientation),
         thresholds: options.thresholds,
         elapsed,
-        robots_per_second: options.draws.samples as f64 / elapsed.max(1e-9),
         threads: rayon::current_num_threads(),
     })
 }
