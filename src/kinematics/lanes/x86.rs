@@ -27,26 +27,36 @@ pub(super) unsafe fn run_avx512<K: LaneKernel>(kernel: K) -> K::Output {
     kernel.run::<8, Avx512>()
 }
 
-/// The AVX intrinsics of [`Avx`] under the names [`lanes!`] uses.
-mod avx {
-    pub(super) use std::arch::x86_64::{
-        __m256d as Register, _mm_storeu_si128 as store_integers, _mm256_add_pd as add,
-        _mm256_cvttpd_epi32 as truncate, _mm256_fmadd_pd as fmadd, _mm256_fmsub_pd as fmsub,
-        _mm256_fnmadd_pd as fnmadd, _mm256_loadu_pd as loadu, _mm256_max_pd as max,
-        _mm256_min_pd as min, _mm256_mul_pd as mul, _mm256_set1_pd as set1, _mm256_sqrt_pd as sqrt,
-        _mm256_storeu_pd as storeu, _mm256_sub_pd as sub,
+/// Modules `$avx` and `$avx512` of the intrinsics of [`Avx`] and [`Avx512`] under the names
+/// [`lanes!`] uses: one row per name, the AVX intrinsic then the AVX-512 one.
+macro_rules! intrinsics {
+    ($avx:ident, $avx512:ident; $($name:ident: $a:ident, $b:ident;)*) => {
+        mod $avx {
+            $(pub(super) use std::arch::x86_64::$a as $name;)*
+        }
+        mod $avx512 {
+            $(pub(super) use std::arch::x86_64::$b as $name;)*
+        }
     };
 }
 
-/// The AVX-512 intrinsics of [`Avx512`] under the names [`lanes!`] uses.
-mod avx512 {
-    pub(super) use std::arch::x86_64::{
-        __m512d as Register, _mm256_storeu_si256 as store_integers, _mm512_add_pd as add,
-        _mm512_cvttpd_epi32 as truncate, _mm512_fmadd_pd as fmadd, _mm512_fmsub_pd as fmsub,
-        _mm512_fnmadd_pd as fnmadd, _mm512_loadu_pd as loadu, _mm512_max_pd as max,
-        _mm512_min_pd as min, _mm512_mul_pd as mul, _mm512_set1_pd as set1, _mm512_sqrt_pd as sqrt,
-        _mm512_storeu_pd as storeu, _mm512_sub_pd as sub,
-    };
+intrinsics! {
+    avx, avx512;
+    Register: __m256d, __m512d;
+    add: _mm256_add_pd, _mm512_add_pd;
+    sub: _mm256_sub_pd, _mm512_sub_pd;
+    mul: _mm256_mul_pd, _mm512_mul_pd;
+    sqrt: _mm256_sqrt_pd, _mm512_sqrt_pd;
+    fmadd: _mm256_fmadd_pd, _mm512_fmadd_pd;
+    fmsub: _mm256_fmsub_pd, _mm512_fmsub_pd;
+    fnmadd: _mm256_fnmadd_pd, _mm512_fnmadd_pd;
+    min: _mm256_min_pd, _mm512_min_pd;
+    max: _mm256_max_pd, _mm512_max_pd;
+    set1: _mm256_set1_pd, _mm512_set1_pd;
+    loadu: _mm256_loadu_pd, _mm512_loadu_pd;
+    storeu: _mm256_storeu_pd, _mm512_storeu_pd;
+    truncate: _mm256_cvttpd_epi32, _mm512_cvttpd_epi32;
+    store_integers: _mm_storeu_si128, _mm256_storeu_si256;
 }
 
 /// A lane type: `$name`, `$n` lanes in a register of the intrinsics module `$m` (see [`avx`]),
