@@ -1,7 +1,7 @@
 //! The last step of an allocation: the result, from where constraint generation ended.
 
 use super::build::Built;
-use super::presolve::{Presolved, Settled, value_of};
+use super::presolve::{Placement, Presolved, Settled, value_of};
 use super::rounds::{Candidate, End};
 use super::rows::CaseValues;
 use super::{
@@ -108,8 +108,8 @@ fn empty(pre: &Presolved, solver: SolverStats) -> Allocation {
             .problem
             .sources()
             .iter()
-            .zip(&pre.no_influence)
-            .filter(|(_, n)| **n)
+            .zip(&pre.placement)
+            .filter(|(_, p)| **p == Placement::NoInfluence)
             .map(|(s, _)| s.name().to_string())
             .collect(),
         infeasibility: None,
@@ -232,7 +232,7 @@ fn tolerance_rows(
             let src = spec.source();
             let allocatable = spec.allocation();
             let free = allocatable.is_some();
-            let pinned = pre.pinned[i];
+            let pinned = pre.placement[i] == Placement::Pinned;
             // Within 10⁻⁶ of the bound, relative: an interior-point solution approaches an
             // active bound only to the solver tolerance, and bounds may span many decades.
             let near = |at: fn(f64, (f64, f64)) -> bool| {
@@ -248,14 +248,15 @@ fn tolerance_rows(
                 cost: allocatable.map(|a| a.cost.cost(t[i])),
                 at_lower: free && near(|t, (lo, _)| t <= lo * (1.0 + AT_BOUND)),
                 at_upper: free && near(|t, (_, hi)| t >= hi * (1.0 - AT_BOUND)),
-                no_influence: pre.no_influence[i],
+                no_influence: pre.placement[i] == Placement::NoInfluence,
                 dual_lower: 0.0,
                 dual_upper: 0.0,
             }
         })
         .collect();
     for (i, row) in rows.iter_mut().enumerate() {
-        if let (true, Some(a)) = (pre.no_influence[i], pre.problem.sources()[i].allocation()) {
+        let no_influence = pre.placement[i] == Placement::NoInfluence;
+        if let (true, Some(a)) = (no_influence, pre.problem.sources()[i].allocation()) {
             // Nothing but its bound holds it: raising t_max saves −c'(t_max).
             row.dual_upper = -crate::cost::derivative(&a.cost, a.bounds.1).min(0.0);
         }

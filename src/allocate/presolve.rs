@@ -17,6 +17,19 @@ use crate::measures::{Measure, Settings};
 use crate::problem::Problem;
 use std::time::Instant;
 
+/// Where presolve places a source.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Placement {
+    /// Not free: its tolerance is the problem's.
+    Given,
+    /// A variable of the program.
+    Variable,
+    /// Free but without influence on any targeted measure: at its upper bound.
+    NoInfluence,
+    /// Free but with bounds that leave no room: at them.
+    Pinned,
+}
+
 /// Everything the rounds of constraint generation start from.
 pub(crate) struct Presolved<'a> {
     pub problem: &'a Problem,
@@ -26,10 +39,8 @@ pub(crate) struct Presolved<'a> {
     pub layout: Layout,
     /// Every free source, variable or not: what the certificate bounds the cost of.
     pub certified: Vec<Variable>,
-    /// Per source: free but without influence (placed at its upper bound).
-    pub no_influence: Vec<bool>,
-    /// Per source: free but with bounds that leave no room (placed at them).
-    pub pinned: Vec<bool>,
+    /// Per source: where it is placed.
+    pub placement: Vec<Placement>,
     /// The tolerances with every free one at its lower bound, and the measures there.
     pub t_lo: Vec<f64>,
     pub lo_values: Vec<CaseValues>,
@@ -112,24 +123,26 @@ impl<'a> Presolved<'a> {
         // any source at its midpoint tolerance (the rule of the analysis).
         let effect: Vec<f64> = (0..s).map(|i| influence[i] * mid[i]).collect();
         let tiny = 1e-12 * effect.iter().copied().fold(0.0, f64::max);
-        let no_influence: Vec<bool> = (0..s)
-            .map(|i| free(i).is_some() && effect[i] <= tiny)
-            .collect();
         // Bounds that leave no room pin the source; the program keeps only real variables.
-        let pinned: Vec<bool> = (0..s)
-            .map(|i| free(i).is_some_and(|a| a.bounds.1 <= a.bounds.0 * (1.0 + 1e-12)))
+        let placement: Vec<Placement> = (0..s)
+            .map(|i| match free(i) {
+                None => Placement::Given,
+                Some(_) if effect[i] <= tiny => Placement::NoInfluence,
+                Some(a) if a.bounds.1 <= a.bounds.0 * (1.0 + 1e-12) => Placement::Pinned,
+                Some(_) => Placement::Variable,
+            })
             .collect();
         let t_const: Vec<f64> = (0..s)
-            .map(|i| match free(i) {
-                Some(a) if no_influence[i] => a.bounds.1,
-                Some(a) if pinned[i] => a.bounds.0,
+            .map(|i| match (free(i), placement[i]) {
+                (Some(a), Placement::NoInfluence) => a.bounds.1,
+                (Some(a), Placement::Pinned) => a.bounds.0,
                 _ => fixed_t[i],
             })
             .collect();
         let layout = Layout {
             free: (0..s)
                 .filter_map(|i| {
-                    let a = free(i).filter(|_| !no_influence[i] && !pinned[i])?;
+                    let a = free(i).filter(|_| placement[i] == Placement::Variable)?;
                     Some((i, sigma[i], a.bounds, a.cost))
                 })
                 .collect(),
@@ -150,8 +163,7 @@ impl<'a> Presolved<'a> {
             options,
             layout,
             certified,
-            no_influence,
-            pinned,
+            placement,
             t_lo,
             lo_values,
             mid_values,
