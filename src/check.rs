@@ -41,11 +41,18 @@ pub const CHECK_TOLERANCE: f64 = 1e-6;
 /// Cases per parallel chunk of the re-evaluation.
 const CHUNK: usize = 1024;
 
+/// The nonlinear re-evaluation of a chain's allocation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NonlinearCheck {
+    /// Largest values over the cases of `scope` (position m, orientation rad).
+    pub max: ErrorValue,
+    /// Which cases it covered.
+    pub scope: NonlinearScope,
+}
+
 /// Which cases the nonlinear re-evaluation covered.
 #[derive(Clone, Debug, PartialEq)]
 pub enum NonlinearScope {
-    /// A linear model: there is no nonlinear model.
-    None,
     /// Every pose.
     All {
         /// Number of poses.
@@ -68,7 +75,6 @@ impl NonlinearScope {
     /// A sentence for reports.
     pub fn describe(&self) -> String {
         match self {
-            NonlinearScope::None => "no nonlinear model (linear sensitivities)".into(),
             NonlinearScope::All { cases } => format!("all {cases} poses"),
             NonlinearScope::Subset {
                 worst,
@@ -108,10 +114,8 @@ pub struct Check {
     pub linear_max: ErrorValue,
     /// Largest linear repeatability (joint resolutions only) over every case, if targeted.
     pub linear_repeatability_max: Option<f64>,
-    /// Largest nonlinear values over the cases of `nonlinear_scope` (chains only).
-    pub nonlinear_max: Option<ErrorValue>,
-    /// Which cases the nonlinear values cover.
-    pub nonlinear_scope: NonlinearScope,
+    /// The nonlinear re-evaluation (chains without calibration only).
+    pub nonlinear: Option<NonlinearCheck>,
     /// The case with the largest linear position error.
     pub worst_case: usize,
     /// Its name.
@@ -127,6 +131,14 @@ impl Check {
     /// optimality certificate passed: nothing failed.
     pub fn passed(&self) -> bool {
         self.failures.is_empty()
+    }
+
+    /// Which cases the nonlinear re-evaluation covered, as a sentence for reports.
+    pub fn nonlinear_scope(&self) -> String {
+        self.nonlinear.as_ref().map_or_else(
+            || "no nonlinear model (linear sensitivities)".into(),
+            |n| n.scope.describe(),
+        )
     }
 }
 
@@ -216,8 +228,8 @@ pub fn run(problem: &Problem, allocation: &Allocation, options: &CheckOptions) -
     // measure (where a violation would show first) plus evenly spaced poses.
     // A calibrated robot's nonlinear error needs its identification (the Monte Carlo of
     // `crate::verify::calibrated`); the nominal chain's nonlinear values do not describe it.
-    let (nonlinear_max, nonlinear_scope) = match chain.filter(|_| problem.calibration().is_none()) {
-        None => (None, NonlinearScope::None),
+    let nonlinear = match chain.filter(|_| problem.calibration().is_none()) {
+        None => None,
         Some(_) => {
             let limit = options.nonlinear_limit.max(2);
             let (subset, scope) = if count <= limit {
@@ -291,7 +303,7 @@ pub fn run(problem: &Problem, allocation: &Allocation, options: &CheckOptions) -
                     ),
                 },
             );
-            (Some(max), scope)
+            Some(NonlinearCheck { max, scope })
         }
     };
 
@@ -335,8 +347,7 @@ pub fn run(problem: &Problem, allocation: &Allocation, options: &CheckOptions) -
     Check {
         linear_max,
         linear_repeatability_max: rep_max,
-        nonlinear_max,
-        nonlinear_scope,
+        nonlinear,
         worst_case,
         worst_pose: problem.case_name(worst_case),
         failures,

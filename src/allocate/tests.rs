@@ -287,11 +287,12 @@ fn puma_kkt_check_and_full_program() {
     assert_eq!(a.no_influence, ["theta6", "q6"]);
     let check = a.check.as_ref().unwrap();
     assert!(check.passed(), "{:?}", check.failures);
+    let nonlinear = check.nonlinear.as_ref().unwrap();
     assert_eq!(
-        check.nonlinear_scope,
+        nonlinear.scope,
         crate::check::NonlinearScope::All { cases: 200 }
     );
-    let nonlinear = check.nonlinear_max.unwrap().position;
+    let nonlinear = nonlinear.max.position;
     assert!(nonlinear <= 5e-4 * (1.0 + 1e-3), "nonlinear {nonlinear}");
     assert_relative_eq!(check.linear_max.position, 5e-4, max_relative = 1e-6);
 

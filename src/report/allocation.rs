@@ -400,8 +400,8 @@ pub fn document<'a>(problem: &'a Problem, outcome: &'a Outcome) -> AllocationDoc
             optimality: a.optimality.as_ref().map(JsonOptimality::of),
             linear_max: value(&c.linear_max),
             linear_repeatability_max: c.linear_repeatability_max.map(|v| u.len(v)),
-            nonlinear_max: c.nonlinear_max.as_ref().map(value),
-            nonlinear_scope: c.nonlinear_scope.describe(),
+            nonlinear_max: c.nonlinear.as_ref().map(|n| value(&n.max)),
+            nonlinear_scope: c.nonlinear_scope(),
             worst_pose: &c.worst_pose,
             degree_of_influence: c
                 .degree_of_influence
@@ -699,14 +699,14 @@ pub fn table(problem: &Problem, outcome: &Outcome) -> String {
             let _ = write!(o, ", repeatability {} {ls}", num(u.len(r)));
         }
         let _ = writeln!(o);
-        if let Some(nl) = &c.nonlinear_max {
+        if let Some(nl) = &c.nonlinear {
             let _ = write!(
                 o,
                 "  nonlinear max over {}: position {} {ls}",
-                c.nonlinear_scope.describe(),
-                num(u.len(nl.position))
+                nl.scope.describe(),
+                num(u.len(nl.max.position))
             );
-            if let Some(or) = nl.orientation {
+            if let Some(or) = nl.max.orientation {
                 let _ = write!(o, ", orientation {} {as_}", num(u.ang(or)));
             }
             let _ = writeln!(o);
