@@ -19,7 +19,7 @@
 //! The result is optimal for the poses in the final program (its certificate says so), and meets
 //! the targets over the region as far as the survey can tell: the statement says how far that is.
 
-use crate::allocate::{self, AllocateOptions, Allocation};
+use crate::allocate::{self, AllocateOptions, Allocation, Status};
 use crate::error::{Error, InputError};
 use crate::error_model::Robot as Chain;
 use crate::measures::Settings;
@@ -317,14 +317,15 @@ fn judged(a: &Allocation) -> Vec<(Target, Option<f64>)> {
 }
 
 /// The cheapest tolerances that meet the targets over the problem's `[workspace]` region, by
-/// the exchange method (see the module docs).
+/// the exchange method (see the module docs). A solution whose region still has poses above
+/// target when the rounds end is [`Status::Unverified`].
 pub fn allocate(problem: &Problem, options: &AllocateOptions) -> Result<RegionAllocation, Error> {
     let (chain, spec) = region_of(problem)?;
     let prepared = prepare(problem, chain, spec)?;
     let mut current = problem.clone();
     let mut seeds: Vec<Vec<f64>> = Vec::new();
     let mut rounds = Vec::new();
-    let (allocation, survey, converged) = loop {
+    let (mut allocation, survey, converged) = loop {
         let allocation = allocate::solve(&current, options)?;
         let poses = current.case_count();
         if !allocation.status.has_solution() {
@@ -384,6 +385,9 @@ pub fn allocate(problem: &Problem, options: &AllocateOptions) -> Result<RegionAl
         current = current.with_poses_added(&found);
         seeds.extend(found);
     };
+    if allocation.status.has_solution() && !converged {
+        allocation.status = Status::Unverified;
+    }
     Ok(RegionAllocation {
         allocation,
         region: RegionOutcome {

@@ -91,10 +91,7 @@ pub fn allocate(problem: &Problem, request: &Request, watch: Watch<'_>) -> Resul
         .status
         .has_solution()
         .then(|| check::run(judged, &allocation, &request.check));
-    let region_met = region.as_ref().is_none_or(|r| r.converged);
-    if check.as_ref().is_some_and(|c| !c.passed())
-        || (allocation.status.has_solution() && !region_met)
-    {
+    if check.as_ref().is_some_and(|c| !c.passed()) {
         allocation.status = Status::Unverified;
     }
     allocation.solver.elapsed = started.elapsed().as_secs_f64();
@@ -132,11 +129,6 @@ pub fn pareto(
         return allocate::pareto(problem, options, sweep);
     }
     allocate::pareto_with(problem, options, sweep, |p, o| {
-        let r = exchange::allocate(p, o)?;
-        let mut a = r.allocation;
-        if a.status.has_solution() && !r.region.converged {
-            a.status = Status::Unverified;
-        }
-        Ok(a)
+        Ok(exchange::allocate(p, o)?.allocation)
     })
 }
