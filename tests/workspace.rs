@@ -150,3 +150,30 @@ fn analyze_workspace_reports_the_region_and_its_coverage() {
     assert_ne!(out.status.code(), Some(0), "{}", stderr(&out));
     assert!(stderr(&out).contains("workspace"), "{}", stderr(&out));
 }
+
+/// Rounds that end with poses of the region above target leave the allocation unverified: exit
+/// code 1 with status `unverified` from `allocate`, and status `unverified` for the point of a
+/// `pareto` sweep at the same target.
+#[test]
+fn a_region_left_above_target_is_unverified() {
+    let dir = Folder::new("workspace-one-round");
+    // The allocation above needs at least two rounds; one leaves poses above target.
+    let one_round = PLANAR.replace("[workspace]\n", "[workspace]\nmax_rounds = 1\n");
+    assert_ne!(one_round, PLANAR);
+    let problem = dir.write("planar.toml", one_round);
+    let problem = problem.to_str().unwrap();
+    let out = tolalloc(&["allocate", problem, "--format", "json"]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    let document: Value = serde_json::from_slice(&out.stdout).expect("valid JSON");
+    assert_eq!(document["status"], "unverified");
+    let workspace = &document["workspace"];
+    assert_eq!(workspace["converged"], false, "{workspace}");
+    let last = workspace["rounds"].as_array().unwrap().last().unwrap();
+    assert!(last["worst_ratio"].as_f64().unwrap() > 1.0 + 1e-6, "{last}");
+    let sweep = tolalloc(&[
+        "pareto", problem, "--start", "0.5 mm", "--stop", "0.5 mm", "--steps", "1", "--format",
+        "json",
+    ]);
+    let sweep = json_of(&sweep);
+    assert_eq!(sweep["points"][0]["status"], "unverified", "{sweep}");
+}
