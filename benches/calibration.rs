@@ -42,7 +42,7 @@ fn main() {
                 .install(|| calibrated_monte_carlo(&problem, &options))
                 .expect("runs");
             best = best.min(started.elapsed().as_secs_f64());
-            std::hint::black_box(r.position.max);
+            std::hint::black_box(r.nonlinear.position.max);
         }
         println!(
             "calibration/throughput threads={threads}: {:.0} calibrated robots/s ({} robots, {} calibration poses, {} sources calibrated, 3 steps, 10 work poses, best of 3: {:.3} s)",

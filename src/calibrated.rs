@@ -271,12 +271,12 @@ pub fn allocate(problem: &Problem, request: &Request) -> Result<CalibratedOutcom
         options.thresholds.position = Some(target);
         let mc = calibrated_monte_carlo(&allocated, &options)?;
         let figure = match measure {
-            Measure::Paper | Measure::WorstCase => mc.position.max,
-            Measure::Rss => mc.position.rms,
+            Measure::Paper | Measure::WorstCase => mc.nonlinear.position.max,
+            Measure::Rss => mc.nonlinear.position.rms,
         };
         let orientation_ok = match (spec.target_orientation, measure) {
-            (Some(t), Measure::Paper | Measure::WorstCase) => mc.orientation.max <= t,
-            (Some(t), Measure::Rss) => mc.orientation.rms <= t,
+            (Some(t), Measure::Paper | Measure::WorstCase) => mc.nonlinear.orientation.max <= t,
+            (Some(t), Measure::Rss) => mc.nonlinear.orientation.rms <= t,
             (None, _) => true,
         };
         let passed = figure <= target && orientation_ok;

@@ -259,10 +259,10 @@ fn simulated_calibration_agrees_with_the_linear_model_at_small_tolerances() {
     };
     let one = run(1);
     let two = run(2);
-    assert_eq!(one.position, two.position);
-    assert_eq!(one.orientation, two.orientation);
-    assert_eq!(one.within_target, two.within_target);
-    let (n, l) = (one.position, one.linear_position);
+    assert_eq!(one.nonlinear.position, two.nonlinear.position);
+    assert_eq!(one.nonlinear.orientation, two.nonlinear.orientation);
+    assert_eq!(one.nonlinear.within_target, two.nonlinear.within_target);
+    let (n, l) = (one.nonlinear.position, one.linear.position);
     for (a, b) in [
         (n.p50, l.p50),
         (n.p95, l.p95),
@@ -276,9 +276,9 @@ fn simulated_calibration_agrees_with_the_linear_model_at_small_tolerances() {
     let quiet = problem(&text.replace("position = \"0.01 mm\"", "position = 0")).unwrap();
     let r = calibrated_monte_carlo(&quiet, &options).unwrap();
     assert!(
-        r.linear_position.max < 1e-2 * one.linear_position.max,
+        r.linear.position.max < 1e-2 * one.linear.position.max,
         "{}",
-        r.linear_position.max
+        r.linear.position.max
     );
     // What is left is second order: for a chain of small rotations Σθ (rad) and translations
     // Σl (m) over a reach R, the first-order model is off by at most ½(Σθ)² R + (Σθ)(Σl), for
@@ -286,11 +286,11 @@ fn simulated_calibration_agrees_with_the_linear_model_at_small_tolerances() {
     let (sum_theta, sum_l, reach) = (6.0 * 0.01f64.to_radians(), 9.0 * 0.05e-3, 0.45);
     let second_order = 2.0 * (0.5 * sum_theta * sum_theta * reach + sum_theta * sum_l);
     assert!(
-        r.position.max <= second_order,
+        r.nonlinear.position.max <= second_order,
         "{} vs {second_order}",
-        r.position.max
+        r.nonlinear.position.max
     );
-    assert!(r.position.max < 1e-2 * one.position.max);
+    assert!(r.nonlinear.position.max < 1e-2 * one.nonlinear.position.max);
 }
 
 /// Runs `tolalloc calibration-poses file --count count --candidates candidates --toml` into
@@ -364,7 +364,7 @@ fn bundled_calibrations_save_cost_and_pass_their_simulation() {
         assert!((o.saving().unwrap() - (un - cost)).abs() < 1e-9);
         last = cost;
         let mc = o.monte_carlo.as_ref().unwrap();
-        assert_eq!(mc.within_target, Some(1.0), "{file}");
+        assert_eq!(mc.nonlinear.within_target, Some(1.0), "{file}");
         assert!(o.rounds.last().unwrap().simulation.unwrap().passed);
         assert!(!o.relaxed().is_empty());
         for r in o.relaxed() {
@@ -411,10 +411,13 @@ fn the_simulated_check_never_passes_a_design_that_misses() {
     }
     // What the last round says is what its simulation says.
     let mc = o.monte_carlo.as_ref().unwrap();
-    assert_eq!(last.simulation.map(|s| s.figure), Some(mc.position.max));
+    assert_eq!(
+        last.simulation.map(|s| s.figure),
+        Some(mc.nonlinear.position.max)
+    );
     assert_eq!(
         last.simulation.map(|s| s.passed),
-        Some(mc.position.max <= 0.35e-3)
+        Some(mc.nonlinear.position.max <= 0.35e-3)
     );
 }
 

@@ -172,10 +172,22 @@ fn a_dh_chain_and_its_urdf_conversion_calibrate_alike() {
         calibrated::verify(&dh, 300, 3, Distribution::Uniform, 3).unwrap(),
         calibrated::verify(&urdf, 300, 3, Distribution::Uniform, 3).unwrap(),
     );
-    close(a.position.max, b.position.max, "simulated max");
-    close(a.position.rms, b.position.rms, "simulated rms");
-    close(a.linear_position.max, b.linear_position.max, "linear max");
-    close(a.orientation.p95, b.orientation.p95, "orientation p95");
+    close(
+        a.nonlinear.position.max,
+        b.nonlinear.position.max,
+        "simulated max",
+    );
+    close(
+        a.nonlinear.position.rms,
+        b.nonlinear.position.rms,
+        "simulated rms",
+    );
+    close(a.linear.position.max, b.linear.position.max, "linear max");
+    close(
+        a.nonlinear.orientation.p95,
+        b.nonlinear.orientation.p95,
+        "orientation p95",
+    );
 }
 
 /// The UR5e's URDF with tiny tolerances, every static source calibrated from the full pose at
@@ -258,9 +270,9 @@ fn a_full_static_calibration_of_a_urdf_robot_leaves_no_linear_error() {
     };
     let r = calibrated_monte_carlo(&p, &options).unwrap();
     assert!(
-        r.linear_position.max < 1e-9 * before.position,
+        r.linear.position.max < 1e-9 * before.position,
         "{}",
-        r.linear_position.max
+        r.linear.position.max
     );
     // Second order: with every rotation error summed, Σθ (rad), every translation Σl (m) and a
     // reach R, the first-order model is off by at most ½(Σθ)² R + Σθ Σl, for the true robot and
@@ -269,11 +281,12 @@ fn a_full_static_calibration_of_a_urdf_robot_leaves_no_linear_error() {
     let (sum_theta, sum_l, reach) = (7.0 * n * 1e-5f64.to_radians(), 3.0 * n * 1e-7, 1.5);
     let second_order = 2.0 * (0.5 * sum_theta * sum_theta * reach + sum_theta * sum_l);
     assert!(
-        r.position.max <= second_order && r.position.max < 1e-3 * before.position,
+        r.nonlinear.position.max <= second_order
+            && r.nonlinear.position.max < 1e-3 * before.position,
         "{} vs {second_order}",
-        r.position.max
+        r.nonlinear.position.max
     );
-    assert!(r.orientation.max < 1e-3 * before.orientation.unwrap());
+    assert!(r.nonlinear.orientation.max < 1e-3 * before.orientation.unwrap());
 }
 
 /// The bundled UR5e URDF calibration from the binary: allocated `solved`, cheaper than the same

@@ -255,14 +255,14 @@ pub fn monte_carlo_json(problem: &Problem, r: &CalibratedReport) -> Value {
         "iterations": r.iterations,
         "poses": r.poses,
         "calibration_poses": r.calibration_poses,
-        "position": percentiles_json(problem, &r.position, Dimension::Length),
-        "orientation": percentiles_json(problem, &r.orientation, Dimension::Angle),
-        "linear_position": percentiles_json(problem, &r.linear_position, Dimension::Length),
-        "linear_orientation": percentiles_json(problem, &r.linear_orientation, Dimension::Angle),
+        "position": percentiles_json(problem, &r.nonlinear.position, Dimension::Length),
+        "orientation": percentiles_json(problem, &r.nonlinear.orientation, Dimension::Angle),
+        "linear_position": percentiles_json(problem, &r.linear.position, Dimension::Length),
+        "linear_orientation": percentiles_json(problem, &r.linear.orientation, Dimension::Angle),
         "target_position": r.thresholds.position.map(|t| length(problem, t)),
         "target_orientation": r.thresholds.orientation.map(|t| angle(problem, t)),
-        "within_target": r.within_target,
-        "linear_within_target": r.linear_within_target,
+        "within_target": r.nonlinear.within_target,
+        "linear_within_target": r.linear.within_target,
         "robots_per_second": finite(r.robots_per_second()),
         "threads": r.threads,
     })
@@ -292,15 +292,23 @@ pub fn monte_carlo_text(problem: &Problem, r: &CalibratedReport, out: &mut Strin
             u.symbol(dim)
         ));
     };
-    line("position, nonlinear", &r.position, Dimension::Length);
-    line("position, linear", &r.linear_position, Dimension::Length);
-    line("orientation, nonlinear", &r.orientation, Dimension::Angle);
     line(
-        "orientation, linear",
-        &r.linear_orientation,
+        "position, nonlinear",
+        &r.nonlinear.position,
+        Dimension::Length,
+    );
+    line("position, linear", &r.linear.position, Dimension::Length);
+    line(
+        "orientation, nonlinear",
+        &r.nonlinear.orientation,
         Dimension::Angle,
     );
-    if let (Some(w), Some(l)) = (r.within_target, r.linear_within_target) {
+    line(
+        "orientation, linear",
+        &r.linear.orientation,
+        Dimension::Angle,
+    );
+    if let (Some(w), Some(l)) = (r.nonlinear.within_target, r.linear.within_target) {
         out.push_str(&format!(
             "  within target: {:.4} % of (robot, pose) pairs (linear prediction {:.4} %)\n",
             100.0 * w,

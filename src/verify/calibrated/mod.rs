@@ -133,20 +133,12 @@ pub struct CalibratedReport {
     pub poses: usize,
     /// Calibration poses.
     pub calibration_poses: usize,
-    /// Position error after calibration, nonlinear model (m).
-    pub position: Percentiles,
-    /// Orientation error after calibration, nonlinear model (rad).
-    pub orientation: Percentiles,
-    /// Position error the linear model predicts for the same robots (m).
-    pub linear_position: Percentiles,
-    /// Orientation error the linear model predicts (rad).
-    pub linear_orientation: Percentiles,
+    /// The errors after calibration, nonlinear model.
+    pub nonlinear: CalibratedErrors,
+    /// The errors the linear model predicts for the same robots.
+    pub linear: CalibratedErrors,
     /// The targets given.
     pub thresholds: Thresholds,
-    /// Fraction of (robot, pose) pairs within every target, nonlinear.
-    pub within_target: Option<f64>,
-    /// The same by the linear prediction.
-    pub linear_within_target: Option<f64>,
     /// Wall-clock seconds.
     pub elapsed: f64,
     /// Threads of the pool it ran on.
@@ -155,6 +147,17 @@ pub struct CalibratedReport {
     /// over all poses, the histogram of the position error, and the linear calibrated model's
     /// worst-case and RSS figures (residual and noise) at each pose.
     pub monte_carlo: MonteCarloReport,
+}
+
+/// The errors of the calibrated robots by one model, over every (robot, work pose) pair.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CalibratedErrors {
+    /// Position error (m).
+    pub position: Percentiles,
+    /// Orientation error (rad).
+    pub orientation: Percentiles,
+    /// Fraction of the pairs within every target, when a target is given.
+    pub within_target: Option<f64>,
 }
 
 impl CalibratedReport {
@@ -259,19 +262,19 @@ pub fn calibrated_monte_carlo(
         ok as f64 / n
     };
     let has_target = options.thresholds.any();
+    let errors_of = |position: Vec<f64>, orientation: Vec<f64>| CalibratedErrors {
+        within_target: has_target.then(|| within(&position, &orientation)),
+        position: Percentiles::of(position),
+        orientation: Percentiles::of(orientation),
+    };
     Ok(CalibratedReport {
         monte_carlo,
         draws: options.draws,
         iterations: options.iterations,
         poses: work.len(),
         calibration_poses: cal.len(),
-        within_target: has_target.then(|| within(&errors.position, &errors.orientation)),
-        linear_within_target: has_target
-            .then(|| within(&errors.linear_position, &errors.linear_orientation)),
-        position: Percentiles::of(errors.position),
-        orientation: Percentiles::of(errors.orientation),
-        linear_position: Percentiles::of(errors.linear_position),
-        linear_orientation: Percentiles::of(errors.linear_orientation),
+        nonlinear: errors_of(errors.position, errors.orientation),
+        linear: errors_of(errors.linear_position, errors.linear_orientation),
         thresholds: options.thresholds,
         elapsed,
         threads: rayon::current_num_threads(),
