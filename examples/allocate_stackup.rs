@@ -64,7 +64,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         println!(
             "check: {} (worst case {:.5} mm)",
             if check.passed() { "passed" } else { "FAILED" },
-            check.linear_max.position * 1e3
+            check.linear.max.position * 1e3
         );
     }
     Ok(())

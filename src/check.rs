@@ -41,6 +41,20 @@ pub const CHECK_TOLERANCE: f64 = 1e-6;
 /// Cases per parallel chunk of the re-evaluation.
 const CHUNK: usize = 1024;
 
+/// The linear re-evaluation of an allocation, over every case.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LinearCheck {
+    /// Largest values (position m, orientation rad), each combined with the case's calibration
+    /// noise when calibrated.
+    pub max: ErrorValue,
+    /// Largest repeatability (joint resolutions only), if targeted.
+    pub repeatability_max: Option<f64>,
+    /// The case with the largest position error.
+    pub worst_case: usize,
+    /// Its name.
+    pub worst_pose: String,
+}
+
 /// The nonlinear re-evaluation of a chain's allocation.
 #[derive(Clone, Debug, PartialEq)]
 pub struct NonlinearCheck {
@@ -109,17 +123,10 @@ pub enum CheckFailure {
 /// The re-evaluation of an allocation by [`crate::measures`].
 #[derive(Clone, Debug)]
 pub struct Check {
-    /// Largest linear values over every case (position m, orientation rad), each combined with
-    /// the case's calibration noise when calibrated.
-    pub linear_max: ErrorValue,
-    /// Largest linear repeatability (joint resolutions only) over every case, if targeted.
-    pub linear_repeatability_max: Option<f64>,
+    /// The linear re-evaluation, at every case.
+    pub linear: LinearCheck,
     /// The nonlinear re-evaluation (chains without calibration only).
     pub nonlinear: Option<NonlinearCheck>,
-    /// The case with the largest linear position error.
-    pub worst_case: usize,
-    /// Its name.
-    pub worst_pose: String,
     /// What failed, if anything.
     pub failures: Vec<CheckFailure>,
     /// Degree of influence at the worst pose with the allocated tolerances ([`analyze`]).
@@ -345,11 +352,13 @@ pub fn run(problem: &Problem, allocation: &Allocation, options: &CheckOptions) -
     let degree_of_influence = analyze(&copy, &settings, PerCase::Drop).degree_of_influence;
 
     Check {
-        linear_max,
-        linear_repeatability_max: rep_max,
+        linear: LinearCheck {
+            max: linear_max,
+            repeatability_max: rep_max,
+            worst_case,
+            worst_pose: problem.case_name(worst_case),
+        },
         nonlinear,
-        worst_case,
-        worst_pose: problem.case_name(worst_case),
         failures,
         degree_of_influence,
     }

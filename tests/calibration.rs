@@ -761,7 +761,7 @@ fn per_pose_noise_allowances_cost_no_more_and_hold_at_every_pose() {
         .unwrap();
         let check = outcome.check.as_ref().unwrap();
         assert!(check.passed(), "{measure:?}: {:?}", check.failures);
-        assert!((check.linear_max.position - worst).abs() <= 1e-6 * worst);
+        assert!((check.linear.max.position - worst).abs() <= 1e-6 * worst);
         assert_eq!(outcome.exit_code(), 0);
     }
 }

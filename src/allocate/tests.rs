@@ -294,7 +294,7 @@ fn puma_kkt_check_and_full_program() {
     );
     let nonlinear = nonlinear.max.position;
     assert!(nonlinear <= 5e-4 * (1.0 + 1e-3), "nonlinear {nonlinear}");
-    assert_relative_eq!(check.linear_max.position, 5e-4, max_relative = 1e-6);
+    assert_relative_eq!(check.linear.max.position, 5e-4, max_relative = 1e-6);
 
     let t = values(&a);
     let total = a.total_cost.unwrap();
@@ -586,8 +586,8 @@ fn orientation_and_repeatability_targets() {
     assert_eq!(a.status, Status::Solved);
     let check = a.check.as_ref().unwrap();
     assert!(check.passed(), "{:?}", check.failures);
-    assert!(check.linear_max.orientation.unwrap() <= 2e-4 * (1.0 + 1e-6));
-    assert!(check.linear_repeatability_max.unwrap() <= 5e-5 * (1.0 + 1e-6));
+    assert!(check.linear.max.orientation.unwrap() <= 2e-4 * (1.0 + 1e-6));
+    assert!(check.linear.repeatability_max.unwrap() <= 5e-5 * (1.0 + 1e-6));
     assert!(
         a.marginal_cost_orientation.unwrap() <= 0.0
             && a.marginal_cost_repeatability.unwrap() <= 0.0

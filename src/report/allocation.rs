@@ -398,11 +398,11 @@ pub fn document<'a>(problem: &'a Problem, outcome: &'a Outcome) -> AllocationDoc
             passed: c.passed(),
             failures: c.failures.iter().map(|f| u.failure(f)).collect(),
             optimality: a.optimality.as_ref().map(JsonOptimality::of),
-            linear_max: value(&c.linear_max),
-            linear_repeatability_max: c.linear_repeatability_max.map(|v| u.len(v)),
+            linear_max: value(&c.linear.max),
+            linear_repeatability_max: c.linear.repeatability_max.map(|v| u.len(v)),
             nonlinear_max: c.nonlinear.as_ref().map(|n| value(&n.max)),
             nonlinear_scope: c.nonlinear_scope(),
-            worst_pose: &c.worst_pose,
+            worst_pose: &c.linear.worst_pose,
             degree_of_influence: c
                 .degree_of_influence
                 .iter()
@@ -690,12 +690,12 @@ pub fn table(problem: &Problem, outcome: &Outcome) -> String {
         let _ = write!(
             o,
             "  linear max over all poses: position {} {ls}",
-            num(u.len(c.linear_max.position))
+            num(u.len(c.linear.max.position))
         );
-        if let Some(or) = c.linear_max.orientation {
+        if let Some(or) = c.linear.max.orientation {
             let _ = write!(o, ", orientation {} {as_}", num(u.ang(or)));
         }
-        if let Some(r) = c.linear_repeatability_max {
+        if let Some(r) = c.linear.repeatability_max {
             let _ = write!(o, ", repeatability {} {ls}", num(u.len(r)));
         }
         let _ = writeln!(o);
@@ -714,7 +714,7 @@ pub fn table(problem: &Problem, outcome: &Outcome) -> String {
         let _ = writeln!(
             o,
             "  degree of influence at the worst pose, {}:",
-            c.worst_pose
+            c.linear.worst_pose
         );
         let _ = writeln!(
             o,
