@@ -54,19 +54,25 @@ impl TargetSurvey {
     }
 }
 
-/// What a task region's poses are: its image by the inverse kinematics.
+/// What a task region's poses are: its image by the inverse kinematics (the search's starts),
+/// and the uniform task samples of the statement.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TaskSummary {
-    /// Task samples of the image (the search's starts).
-    pub image_samples: usize,
-    /// Joint-space poses of the image (every solution in the configuration).
-    pub image_poses: usize,
-    /// The image's samples the robot cannot reach in the configuration.
-    pub image_unreachable: Vec<UnreachablePose>,
-    /// Uniform task samples of the statement.
-    pub coverage_drawn: usize,
-    /// Of which unreachable in the configuration (not counted in the statement).
-    pub coverage_unreachable: Vec<UnreachablePose>,
+    /// The image's samples.
+    pub image: TaskSamples,
+    /// The statement's samples (those unreachable are not counted in it).
+    pub coverage: TaskSamples,
+}
+
+/// A set of task samples, each solved by the inverse kinematics.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TaskSamples {
+    /// Task samples drawn.
+    pub drawn: usize,
+    /// Their joint-space poses: every solution in the configuration.
+    pub solutions: usize,
+    /// The samples the robot cannot reach in the configuration.
+    pub unreachable: Vec<UnreachablePose>,
 }
 
 /// The region's figures for given tolerances.
@@ -270,11 +276,16 @@ fn survey_prepared(
     let task = match prepared {
         Prepared::Joints(_) => None,
         Prepared::Task { image, sample, .. } => Some(TaskSummary {
-            image_samples: image.samples,
-            image_poses: image.poses.len(),
-            image_unreachable: image.unreachable.clone(),
-            coverage_drawn: sample.drawn,
-            coverage_unreachable: sample.unreachable.clone(),
+            image: TaskSamples {
+                drawn: image.samples,
+                solutions: image.poses.len(),
+                unreachable: image.unreachable.clone(),
+            },
+            coverage: TaskSamples {
+                drawn: sample.drawn,
+                solutions: sample.reached.iter().map(Vec::len).sum(),
+                unreachable: sample.unreachable.clone(),
+            },
         }),
     };
     Ok(Survey {

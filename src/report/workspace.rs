@@ -216,11 +216,11 @@ pub fn survey_json(problem: &Problem, survey: &Survey) -> JsonSurvey {
         .collect();
     let len = |x: f64| units.from_si(Dimension::Length, x);
     let task = survey.task.as_ref().map(|t| JsonTask {
-        image_samples: t.image_samples,
-        image_poses: t.image_poses,
-        image_unreachable: t.image_unreachable.len(),
-        coverage_drawn: t.coverage_drawn,
-        coverage_unreachable: t.coverage_unreachable.len(),
+        image_samples: t.image.drawn,
+        image_poses: t.image.solutions,
+        image_unreachable: t.image.unreachable.len(),
+        coverage_drawn: t.coverage.drawn,
+        coverage_unreachable: t.coverage.unreachable.len(),
         unreachable: unreachable_listed(t)
             .map(|u| JsonUnreachable {
                 point: [u.target.point.x, u.target.point.y, u.target.point.z].map(len),
@@ -239,9 +239,10 @@ pub fn survey_json(problem: &Problem, survey: &Survey) -> JsonSurvey {
 
 /// The unreachable samples a report lists: the search's first, then the statement's.
 fn unreachable_listed(t: &crate::exchange::TaskSummary) -> impl Iterator<Item = &UnreachablePose> {
-    t.image_unreachable
+    t.image
+        .unreachable
         .iter()
-        .chain(&t.coverage_unreachable)
+        .chain(&t.coverage.unreachable)
         .take(UNREACHABLE_LISTED)
 }
 
@@ -417,11 +418,11 @@ pub fn survey_text(problem: &Problem, survey: &Survey, out: &mut String) {
         let _ = writeln!(
             out,
             "  task region: {} samples, {} joint-space poses, {} unreachable; {} uniform samples, {} unreachable",
-            t.image_samples,
-            t.image_poses,
-            t.image_unreachable.len(),
-            t.coverage_drawn,
-            t.coverage_unreachable.len()
+            t.image.drawn,
+            t.image.solutions,
+            t.image.unreachable.len(),
+            t.coverage.drawn,
+            t.coverage.unreachable.len()
         );
         for u in unreachable_listed(t) {
             let p = u.target.point;
