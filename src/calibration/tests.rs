@@ -336,31 +336,21 @@ fn a_source_the_measurements_cannot_see_is_unidentifiable() {
 }
 
 mod frame_chains {
-    //! The frame model's perturbed robot: its forward kinematics and their derivative.
+    //! The frame model's perturbed robot: its forward kinematics are the Monte Carlo's as-built
+    //! chain's, so the frame Jacobian, checked against that chain's forward kinematics
+    //! (`error_model::robot`), is their derivative too.
     use super::super::simulate::PerturbedModel;
-    use crate::error_model::frames::{parameter_jacobian, perturb};
+    use crate::error_model::frames::perturb;
     use crate::kinematics::frames::fk;
     use crate::kinematics::frames::testing::chain_and_pose;
-    use crate::test_support::assert_columns_are_central_differences;
     use proptest::prelude::*;
 
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(64))]
 
-        /// The frame model's parameter Jacobian is the derivative of the perturbed forward
-        /// kinematics the simulated calibration measures and identifies with, every column
-        /// (origins, offsets, tool, resolutions) against central differences, over random
-        /// chains (oblique axes, prismatic and fixed joints, random base and tool) and poses.
-        #[test]
-        fn perturbed_fk_has_the_frame_jacobian_as_derivative((chain, q) in chain_and_pose()) {
-            let j = parameter_jacobian(&chain, &q);
-            assert_columns_are_central_differences(&j, &fk(&chain, &q), |delta| {
-                chain.fk_perturbed(&q, delta, &mut Default::default())
-            });
-        }
-
-        /// A robot prepared once and evaluated at another pose, and a robot reused for another
-        /// error, are the as-built chain of the frame-chain Monte Carlo
+        /// A robot prepared once and evaluated at another pose, a robot reused for another
+        /// error, and the perturbed forward kinematics with the joint resolutions, are the
+        /// as-built chain of the frame-chain Monte Carlo
         /// ([`crate::error_model::frames::perturb`]) exactly.
         #[test]
         fn perturbed_robot_is_the_monte_carlos_as_built_chain(
@@ -374,6 +364,11 @@ mod frame_chains {
             let mut robot = chain.nominal_robot();
             for _ in 0..2 {
                 let mut delta: Vec<f64> = (0..s).map(|_| scale * rng.random_range(-1.0..1.0)).collect();
+                let (built, qb) = perturb(&chain, &q, &delta);
+                let got = chain.fk_perturbed(&q, &delta, &mut Default::default());
+                let expected = fk(&built, &qb);
+                prop_assert_eq!(got.p, expected.p);
+                prop_assert_eq!(got.r, expected.r);
                 // Resolutions belong to the joint values, not to the robot.
                 let first_resolution = s - chain.dof();
                 delta[first_resolution..].fill(0.0);
