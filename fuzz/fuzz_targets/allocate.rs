@@ -107,7 +107,7 @@ fuzz_target!(|input: Input| {
     if !checks::small(&p) {
         return;
     }
-    match allocate(&p, &Request::default(), None) {
+    match allocate(&p, &Request::default(), Default::default()) {
         Ok(a) => checks::assert_finite_allocation(&p, &a),
         Err(e) => panic!("allocate refused a validated problem: {e}"),
     }

@@ -19,7 +19,7 @@ pub const MAX_POSES: usize = 50;
 /// Whether `p` is small enough to analyse within a fuzzing iteration.
 pub fn small(p: &Problem) -> bool {
     match p.model() {
-        Model::Chain { chain, poses } => poses.len() <= MAX_POSES && chain.links.len() <= 50,
+        Model::Chain { robot, poses } => poses.len() <= MAX_POSES && robot.dof() <= 50,
         Model::Linear { cases } => cases.len() <= 50,
     }
 }
@@ -47,7 +47,7 @@ pub fn analyse(p: &Problem) {
         let a = analyze(p, &settings, PerCase::Keep);
         let what = format!("analyze --measure {}", measure.name());
         assert_finite_text(&to_text(p, &a), &what);
-        assert_finite_document(&to_json(p, &a), &what);
+        assert_finite_document(&to_json(p, &a, None), &what);
     }
 }
 
