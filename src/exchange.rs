@@ -59,14 +59,14 @@ impl TargetSurvey {
 #[derive(Clone, Debug, PartialEq)]
 pub struct TaskSummary {
     /// The image's samples.
-    pub image: TaskSamples,
+    pub image: SampleSummary,
     /// The statement's samples (those unreachable are not counted in it).
-    pub coverage: TaskSamples,
+    pub coverage: SampleSummary,
 }
 
 /// A set of task samples, each solved by the inverse kinematics.
 #[derive(Clone, Debug, PartialEq)]
-pub struct TaskSamples {
+pub struct SampleSummary {
     /// Task samples drawn.
     pub drawn: usize,
     /// Their joint-space poses: every solution in the configuration.
@@ -103,7 +103,8 @@ pub struct ExchangeRound {
 /// An allocation over a workspace region.
 #[derive(Clone, Debug)]
 pub struct RegionAllocation {
-    /// The last round's allocation.
+    /// The last round's allocation, [`Status::Unverified`] when the region still has poses
+    /// above target.
     pub allocation: Allocation,
     /// How the rounds went.
     pub region: RegionOutcome,
@@ -276,12 +277,12 @@ fn survey_prepared(
     let task = match prepared {
         Prepared::Joints(_) => None,
         Prepared::Task { image, sample, .. } => Some(TaskSummary {
-            image: TaskSamples {
+            image: SampleSummary {
                 drawn: image.samples,
                 solutions: image.poses.len(),
                 unreachable: image.unreachable.clone(),
             },
-            coverage: TaskSamples {
+            coverage: SampleSummary {
                 drawn: sample.drawn,
                 solutions: sample.reached.iter().map(Vec::len).sum(),
                 unreachable: sample.unreachable.clone(),

@@ -382,14 +382,43 @@ fn resolve_distribution(
     Distribution::resolve(kind, k, file).map_err(PyValueError::new_err)
 }
 
-/// The arguments every function that evaluates a measure takes, as the Python package passes
-/// them: a dict `{"measure": ..., "dist": ..., "k": ...}`, each `None` for the file's.
-#[derive(FromPyObject)]
-#[pyo3(from_item_all)]
+/// The `measure`, `dist` and `k` arguments of the functions that take all three, as the Python
+/// package passes them: a dict `{"measure": ..., "dist": ..., "k": ...}`, each `None` for the
+/// file's.
 struct MeasureArgs {
     measure: Option<String>,
     dist: Option<String>,
     k: Option<f64>,
+}
+
+impl<'py> FromPyObject<'_, 'py> for MeasureArgs {
+    type Error = PyErr;
+
+    /// A type error names the argument, as it would if each were a keyword of its own.
+    fn extract(settings: Borrowed<'_, 'py, PyAny>) -> PyResult<Self> {
+        let settings = settings.cast::<PyDict>()?;
+        fn item<'py, T: for<'a> FromPyObject<'a, 'py, Error = PyErr>>(
+            settings: &Bound<'py, PyDict>,
+            name: &str,
+        ) -> PyResult<Option<T>> {
+            let Some(value) = settings.get_item(name)? else {
+                return Ok(None);
+            };
+            value.extract::<Option<T>>().map_err(|e| {
+                let py = settings.py();
+                if e.is_instance_of::<PyTypeError>(py) {
+                    PyTypeError::new_err(format!("argument '{name}': {}", e.value(py)))
+                } else {
+                    e
+                }
+            })
+        }
+        Ok(MeasureArgs {
+            measure: item(&settings, "measure")?,
+            dist: item(&settings, "dist")?,
+            k: item(&settings, "k")?,
+        })
+    }
 }
 
 impl MeasureArgs {
@@ -439,15 +468,15 @@ fn compact(document: &impl serde::Serialize) -> String {
 
 /// Analyses a problem: the JSON document of `tolalloc analyze --format json`, as text.
 #[pyfunction]
-#[pyo3(name = "analyze", signature = (problem, measure, workspace = false))]
+#[pyo3(name = "analyze", signature = (problem, measure_args, workspace = false))]
 fn py_analyze(
     py: Python<'_>,
     problem: &PyProblem,
-    measure: MeasureArgs,
+    measure_args: MeasureArgs,
     workspace: bool,
 ) -> PyResult<String> {
     let p = &problem.inner;
-    let settings = measure.settings(p)?;
+    let settings = measure_args.settings(p)?;
     run(py, || {
         let survey = workspace
             .then(|| exchange::survey(p, settings))
@@ -492,12 +521,12 @@ fn target_length(problem: &Problem, what: &str, value: &Bound<'_, PyAny>) -> PyR
 /// problem's distribution) and the Monte Carlo report is the document's `monte_carlo`, as with
 /// `--verify`.
 #[pyfunction]
-#[pyo3(name = "allocate", signature = (problem, measure, target = None, verify = None, seed = 1, pose_set_only = false, threads = None, progress = None))]
+#[pyo3(name = "allocate", signature = (problem, measure_args, target = None, verify = None, seed = 1, pose_set_only = false, threads = None, progress = None))]
 #[allow(clippy::too_many_arguments)]
 fn py_allocate(
     py: Python<'_>,
     problem: &PyProblem,
-    measure: MeasureArgs,
+    measure_args: MeasureArgs,
     target: Option<&Bound<'_, PyAny>>,
     verify: Option<u64>,
     seed: u64,
@@ -506,7 +535,7 @@ fn py_allocate(
     progress: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<String> {
     let p = &problem.inner;
-    let mut options = measure.allocate_options(p)?;
+    let mut options = measure_args.allocate_options(p)?;
     options.target_position = target.map(|t| target_length(p, "target", t)).transpose()?;
     let request = Request {
         options,
@@ -534,7 +563,7 @@ fn py_allocate(
 /// Allocates at `steps` position targets from `start` to `stop`: the JSON document of
 /// `tolalloc pareto --format json`, as text.
 #[pyfunction]
-#[pyo3(name = "pareto", signature = (problem, start, stop, steps, measure, pose_set_only = false))]
+#[pyo3(name = "pareto", signature = (problem, start, stop, steps, measure_args, pose_set_only = false))]
 #[allow(clippy::too_many_arguments)]
 fn py_pareto(
     py: Python<'_>,
@@ -542,11 +571,11 @@ fn py_pareto(
     start: &Bound<'_, PyAny>,
     stop: &Bound<'_, PyAny>,
     steps: usize,
-    measure: MeasureArgs,
+    measure_args: MeasureArgs,
     pose_set_only: bool,
 ) -> PyResult<String> {
     let p = &problem.inner;
-    let options = measure.allocate_options(p)?;
+    let options = measure_args.allocate_options(p)?;
     let (from, to) = (
         target_length(p, "start", start)?,
         target_length(p, "stop", stop)?,
@@ -696,15 +725,15 @@ fn py_jacobian(py: Python<'_>, problem: &PyProblem, q: Vec<f64>) -> PyResult<Vec
 /// The linearised error vector `[x, y, z, rx, ry, rz]` at each pose of `q` under the problem's
 /// tolerances, per axis as `measure` combines the sources (display units).
 #[pyfunction]
-#[pyo3(name = "errors", signature = (problem, q, measure))]
+#[pyo3(name = "errors", signature = (problem, q, measure_args))]
 fn py_errors(
     py: Python<'_>,
     problem: &PyProblem,
     q: Vec<f64>,
-    measure: MeasureArgs,
+    measure_args: MeasureArgs,
 ) -> PyResult<Vec<f64>> {
     let p = &problem.inner;
-    let settings = measure.settings(p)?;
+    let settings = measure_args.settings(p)?;
     let q = joints_to_si(p, &q);
     let units = p.units();
     run(py, || {
@@ -818,20 +847,20 @@ fn py_ik(
 /// local_searches)` with `others` the next distinct local maxima as `(value, q)`, values and
 /// joint values in display units. `seeds` (flat joint values, display units) are refined too.
 #[pyfunction]
-#[pyo3(name = "worst_pose", signature = (problem, target, measure, seeds = Vec::new(), starts = 1000, local_searches = 16, seed = 0))]
+#[pyo3(name = "worst_pose", signature = (problem, target, measure_args, seeds = Vec::new(), starts = 1000, local_searches = 16, seed = 0))]
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
 fn py_worst_pose(
     py: Python<'_>,
     problem: &PyProblem,
     target: &str,
-    measure: MeasureArgs,
+    measure_args: MeasureArgs,
     seeds: Vec<f64>,
     starts: usize,
     local_searches: usize,
     seed: u32,
 ) -> PyResult<(f64, Vec<f64>, Vec<(f64, Vec<f64>)>, usize, usize)> {
     let p = &problem.inner;
-    let settings = measure.settings(p)?;
+    let settings = measure_args.settings(p)?;
     let target = match target {
         "position" => Target::Position,
         "orientation" => Target::Orientation,

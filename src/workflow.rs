@@ -39,7 +39,8 @@ pub struct Request {
 /// An allocation with its check and Monte Carlo.
 #[derive(Clone, Debug)]
 pub struct Outcome {
-    /// The allocation; its status is [`Status::Unverified`] when the check failed.
+    /// The allocation; its status is [`Status::Unverified`] when the check failed, or when a
+    /// workspace region still has poses above target ([`exchange::allocate`]).
     pub allocation: Allocation,
     /// The check of a solution; `None` without one.
     pub check: Option<Check>,

@@ -19,7 +19,8 @@ pub const MAX_POSES: usize = 50;
 /// Whether `p` is small enough to analyse within a fuzzing iteration.
 pub fn small(p: &Problem) -> bool {
     match p.model() {
-        Model::Chain { robot, poses } => poses.len() <= MAX_POSES && robot.dof() <= 50,
+        // At most the sources of a 50-link DH chain (5 per link and 3 of the tool).
+        Model::Chain { robot, poses } => poses.len() <= MAX_POSES && robot.source_count() <= 253,
         Model::Linear { cases } => cases.len() <= 50,
     }
 }

@@ -59,6 +59,20 @@ def test_counts_are_checked_by_name():
         tolalloc.pareto(ALLOC, "0.5 mm", "1 mm", -2)
 
 
+def test_a_measure_argument_of_the_wrong_type_is_named():
+    # The message is Python's own for that argument, as verify gives for its own dist and k.
+    with pytest.raises(TypeError, match="argument 'k': must be real number, not str"):
+        tolalloc.verify(PUMA, samples=10, dist="normal", k="3")
+    for call in (tolalloc.analyze, tolalloc.allocate, tolalloc.errors):
+        args = (PUMA, [0.0] * 6) if call is tolalloc.errors else (ALLOC,)
+        with pytest.raises(TypeError, match="argument 'k': must be real number, not str"):
+            call(*args, k="3")
+        with pytest.raises(TypeError, match="argument 'measure': "):
+            call(*args, measure=3)
+        with pytest.raises(TypeError, match="argument 'dist': "):
+            call(*args, dist=1)
+
+
 def test_k_with_a_uniform_distribution_is_an_error():
     with pytest.raises(ValueError, match="k applies to the normal distribution only"):
         tolalloc.verify(PUMA, samples=10, dist="uniform", k=3)

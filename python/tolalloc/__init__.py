@@ -32,7 +32,7 @@ from ._errors import (
 from ._errors import whole as _whole
 from ._problem import PathLike, Problem, Tolerances, as_problem
 from . import _types
-from ._types import measure_args
+from ._types import measure_args as _measure_args
 from ._types import (
     AllocationDocument,
     AnalysisDocument,
@@ -123,7 +123,7 @@ def analyze(
     """
     p = _prepare(problem, tolerances, force)
     document: Dict[str, Any] = json.loads(
-        _native.analyze(p._native, measure_args(measure, dist, k), workspace)
+        _native.analyze(p._native, _measure_args(measure, dist, k), workspace)
     )
     return cast(AnalysisDocument, with_columns(document, "poses", "per_pose"))
 
@@ -186,7 +186,7 @@ def allocate(
     document: Dict[str, Any] = json.loads(
         _native.allocate(
             p._native,
-            measure_args(measure, dist, k),
+            _measure_args(measure, dist, k),
             target,
             verify,
             seed,
@@ -271,7 +271,7 @@ def pareto(
     p = _prepare(problem, tolerances, force)
     document: Dict[str, Any] = json.loads(
         _native.pareto(
-            p._native, start, stop, steps, measure_args(measure, dist, k), pose_set_only
+            p._native, start, stop, steps, _measure_args(measure, dist, k), pose_set_only
         )
     )
     return cast(ParetoDocument, with_columns(document, "points", "per_point"))

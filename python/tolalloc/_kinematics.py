@@ -15,7 +15,8 @@ from . import _native
 from ._arrays import np
 from ._errors import whole as _whole
 from ._problem import Problem, as_problem, PathLike
-from ._types import ArrayLike, Dist, Measure, measure_args
+from ._types import ArrayLike, Dist, Measure
+from ._types import measure_args as _measure_args
 
 __all__ = ["fk", "jacobian", "errors", "ik", "worst_pose", "Jacobian", "IkResult", "WorstPose", "AXES"]
 
@@ -140,7 +141,7 @@ def errors(
     """
     p = as_problem(problem)
     flat, count, single = _poses(p, q)
-    values = _native.errors(p._native, flat, measure_args(measure, dist, k))
+    values = _native.errors(p._native, flat, _measure_args(measure, dist, k))
     return _shaped(values, max(count, 1), (6,), single)
 
 
@@ -270,7 +271,7 @@ def worst_pose(
     value, q, others, n, refined = _native.worst_pose(
         p._native,
         target,
-        measure_args(measure, dist, k),
+        _measure_args(measure, dist, k),
         flat,
         starts,
         local_searches,

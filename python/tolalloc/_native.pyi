@@ -42,14 +42,14 @@ class Problem:
 
 def analyze(
     problem: Problem,
-    measure: MeasureArgs,
+    measure_args: MeasureArgs,
     workspace: bool = False,
 ) -> str:
     """The JSON text of ``tolalloc analyze --format json`` (with ``--workspace``)."""
 
 def allocate(
     problem: Problem,
-    measure: MeasureArgs,
+    measure_args: MeasureArgs,
     target: Optional[Union[str, float]] = None,
     verify: Optional[int] = None,
     seed: int = 1,
@@ -64,7 +64,7 @@ def pareto(
     start: Union[str, float],
     stop: Union[str, float],
     steps: int,
-    measure: MeasureArgs,
+    measure_args: MeasureArgs,
     pose_set_only: bool = False,
 ) -> str:
     """The JSON text of ``tolalloc pareto --format json``."""
@@ -89,7 +89,7 @@ def jacobian(problem: Problem, q: List[float]) -> List[float]:
 def errors(
     problem: Problem,
     q: List[float],
-    measure: MeasureArgs,
+    measure_args: MeasureArgs,
 ) -> List[float]:
     """Linearised error vectors, 6 values per pose."""
 
@@ -108,7 +108,7 @@ def to_toml(data: Any) -> str:
 def worst_pose(
     problem: Problem,
     target: str,
-    measure: MeasureArgs,
+    measure_args: MeasureArgs,
     seeds: List[float] = ...,
     starts: int = 1000,
     local_searches: int = 16,

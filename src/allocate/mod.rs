@@ -58,7 +58,7 @@ mod tests;
 pub use build::TargetKind;
 pub use certificate::{Certificate, GAP_TOLERANCE};
 pub use lagrangian::Multiplier;
-pub use pareto::{Pareto, ParetoPoint, TargetSweep, pareto, pareto_with};
+pub use pareto::{Pareto, TargetSweep, pareto, pareto_with};
 
 use crate::conic::{Effort, SolverSettings};
 use crate::error::Error;

@@ -5,30 +5,20 @@ use crate::error::Error;
 use crate::measures::Measure;
 use crate::problem::Problem;
 
-/// One allocation of a Pareto sweep.
-#[derive(Clone, Debug)]
-pub struct ParetoPoint {
-    /// Position target (m).
-    pub target: f64,
-    /// The allocation at this target: its status, optimal cost, marginal cost `d cost*/d T`
-    /// (cost per metre) and tolerances (the lower bounds when there is no solution).
-    pub allocation: Allocation,
-}
-
-/// A Pareto sweep: its measure and its points.
+/// A Pareto sweep: one allocation per position target.
 #[derive(Clone, Debug)]
 pub struct Pareto {
-    /// The measure the targets are stated in.
-    pub measure: Measure,
-    /// One allocation per target, in order.
-    pub points: Vec<ParetoPoint>,
+    /// One allocation per target, in order: its target (`targets.position`, m), status, optimal
+    /// cost, marginal cost `d cost*/d T` (cost per metre) and tolerances (the lower bounds when
+    /// there is no solution).
+    pub points: Vec<Allocation>,
 }
 
 impl Pareto {
     /// The command line's exit code: 4 when the solver failed at any target, else 0 when at
     /// least one target was solved, else 3 (none feasible).
     pub fn exit_code(&self) -> u8 {
-        let has = |f: fn(&Status) -> bool| self.points.iter().any(|p| f(&p.allocation.status));
+        let has = |f: fn(&Status) -> bool| self.points.iter().any(|p| f(&p.status));
         if has(|s| matches!(s, Status::SolverFailure(_))) {
             4
         } else if has(Status::has_solution) {
@@ -38,12 +28,20 @@ impl Pareto {
         }
     }
 
+    /// The measure the targets are stated in: every point's (the worst case for a sweep without
+    /// points).
+    pub fn measure(&self) -> Measure {
+        self.points
+            .first()
+            .map_or(Measure::WorstCase, |p| p.settings.measure)
+    }
+
     /// The cost curve: each point's target (m) and optimal total cost (`None` without a
     /// solution).
     pub fn costs(&self) -> Vec<(f64, Option<f64>)> {
         self.points
             .iter()
-            .map(|p| (p.target, p.allocation.total_cost))
+            .map(|p| (p.targets.position, p.total_cost))
             .collect()
     }
 }
@@ -108,7 +106,6 @@ pub fn pareto_with(
     sweep: &TargetSweep,
     allocate: impl Fn(&Problem, &AllocateOptions) -> Result<Allocation, Error>,
 ) -> Result<Pareto, Error> {
-    let mut measure = options.measure;
     let points = sweep
         .targets()
         .map(|target| {
@@ -116,13 +113,8 @@ pub fn pareto_with(
                 target_position: Some(target),
                 ..options.clone()
             };
-            let allocation = allocate(problem, &options)?;
-            measure = Some(allocation.settings.measure);
-            Ok(ParetoPoint { target, allocation })
+            allocate(problem, &options)
         })
         .collect::<Result<Vec<_>, Error>>()?;
-    Ok(Pareto {
-        measure: measure.unwrap_or(Measure::WorstCase),
-        points,
-    })
+    Ok(Pareto { points })
 }

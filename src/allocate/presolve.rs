@@ -26,7 +26,8 @@ pub(crate) enum Placement {
     Variable,
     /// Free but without influence on any targeted measure: at its upper bound.
     NoInfluence,
-    /// Free but with bounds that leave no room: at them.
+    /// Free but with bounds that leave no room: at them (a source without influence is
+    /// [`Placement::NoInfluence`] even so).
     Pinned,
 }
 

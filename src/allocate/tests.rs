@@ -601,11 +601,8 @@ fn pareto_cost_falls_as_target_loosens() {
     let sweep = pareto(&p, &AllocateOptions::default(), &targets).unwrap();
     let points = &sweep.points;
     assert_eq!(points.len(), 5);
-    assert_relative_eq!(points[4].target, 1e-3);
-    let costs: Vec<f64> = points
-        .iter()
-        .map(|p| p.allocation.total_cost.unwrap())
-        .collect();
+    assert_relative_eq!(points[4].targets.position, 1e-3);
+    let costs: Vec<f64> = points.iter().map(|p| p.total_cost.unwrap()).collect();
     assert!(costs.windows(2).all(|w| w[1] < w[0]), "{costs:?}");
     assert!(TargetSweep::new(0.0, 1e-3, 5).is_err());
 }

@@ -167,7 +167,7 @@ pub fn run_pareto(args: &ParetoArgs) -> Result<u8, Error> {
     let title = format!(
         "Cost of accuracy: {} ({} measure)",
         problem.name(),
-        sweep.measure.name()
+        sweep.measure().name()
     );
     svg.commit_file(|| pareto_svg(&sweep.costs(), problem.units().length, &title))?;
     Ok(sweep.exit_code())

@@ -67,8 +67,7 @@
 
 use super::{Sig, csv_field, format_sig};
 use crate::allocate::{
-    AllocatedTolerance, Allocation, Certificate, GAP_TOLERANCE, Pareto, ParetoPoint, Status,
-    TargetKind,
+    AllocatedTolerance, Allocation, Certificate, GAP_TOLERANCE, Pareto, Status, TargetKind,
 };
 use crate::check::CheckFailure;
 use crate::error_model::Group;
@@ -770,7 +769,7 @@ struct JsonPoint<'a> {
 
 /// A Pareto sweep as JSON (schema in the module docs).
 pub fn pareto_json(problem: &Problem, sweep: &Pareto) -> String {
-    let (measure, points) = (sweep.measure, &sweep.points);
+    let (measure, points) = (sweep.measure(), &sweep.points);
     let u = Units(problem.units());
     let doc = JsonPareto {
         problem: problem.name(),
@@ -779,25 +778,20 @@ pub fn pareto_json(problem: &Problem, sweep: &Pareto) -> String {
         unit: u.sym(TargetKind::Position),
         points: points
             .iter()
-            .map(
-                |ParetoPoint {
-                     target,
-                     allocation: a,
-                 }| JsonPoint {
-                    target: u.len(*target),
-                    total_cost: a.total_cost,
-                    marginal_cost: a.marginal_cost.map(|m| u.per(TargetKind::Position, m)),
-                    status: a.status.name(),
-                    status_detail: match &a.status {
-                        Status::SolverFailure(s) => Some(s.to_string()),
-                        _ => None,
-                    },
-                    tolerances: a
-                        .status
-                        .has_solution()
-                        .then(|| a.tolerances.iter().map(|t| tolerance_json(&u, t)).collect()),
+            .map(|a| JsonPoint {
+                target: u.len(a.targets.position),
+                total_cost: a.total_cost,
+                marginal_cost: a.marginal_cost.map(|m| u.per(TargetKind::Position, m)),
+                status: a.status.name(),
+                status_detail: match &a.status {
+                    Status::SolverFailure(s) => Some(s.to_string()),
+                    _ => None,
                 },
-            )
+                tolerances: a
+                    .status
+                    .has_solution()
+                    .then(|| a.tolerances.iter().map(|t| tolerance_json(&u, t)).collect()),
+            })
             .collect(),
     };
     serde_json::to_string_pretty(&doc).expect("plain data serialises") + "\n"
@@ -808,15 +802,11 @@ pub fn pareto_csv(problem: &Problem, sweep: &Pareto) -> String {
     let points = &sweep.points;
     let u = Units(problem.units());
     let mut o = String::from("target,unit,total_cost,marginal_cost,status\n");
-    for ParetoPoint {
-        target,
-        allocation: a,
-    } in points
-    {
+    for a in points {
         let _ = writeln!(
             o,
             "{},{},{},{},{}",
-            u.len(*target),
+            u.len(a.targets.position),
             u.sym(TargetKind::Position),
             a.total_cost.map(|c| c.to_string()).unwrap_or_default(),
             a.marginal_cost
@@ -830,7 +820,7 @@ pub fn pareto_csv(problem: &Problem, sweep: &Pareto) -> String {
 
 /// A Pareto sweep for people.
 pub fn pareto_table(problem: &Problem, sweep: &Pareto) -> String {
-    let (measure, points) = (sweep.measure, &sweep.points);
+    let (measure, points) = (sweep.measure(), &sweep.points);
     let u = Units(problem.units());
     let ls = u.sym(TargetKind::Position);
     let mut o = format!(
@@ -846,15 +836,11 @@ pub fn pareto_table(problem: &Problem, sweep: &Pareto) -> String {
         format!("marginal /{ls}"),
         "status"
     );
-    for ParetoPoint {
-        target,
-        allocation: a,
-    } in points
-    {
+    for a in points {
         let _ = writeln!(
             o,
             "{:>12} {:>14} {:>18} {:<14}",
-            num(u.len(*target)),
+            num(u.len(a.targets.position)),
             a.total_cost.map(num).unwrap_or_else(|| "-".into()),
             a.marginal_cost
                 .map(|m| num(u.per(TargetKind::Position, m)))

@@ -150,7 +150,7 @@ pub struct CalibratedReport {
 }
 
 /// The errors of the calibrated robots by one model, over every (robot, work pose) pair.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CalibratedErrors {
     /// Position error (m).
     pub position: Percentiles,
