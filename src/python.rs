@@ -483,12 +483,12 @@ fn py_analyze(
             .transpose()?;
         let analysis = analysis::analyze(p, &settings, PerCase::Keep);
         let json = report::analysis::to_json(p, &analysis, survey.as_ref());
-        let mut value = serde_json::to_value(&json).expect("the analysis serialises");
         if p.calibration().is_some() {
             let c = crate::calibrated::analyze(p, &settings, PerCase::Drop)?;
-            value["calibration"] = report::calibration::analysis_json(p, &c);
+            let calibration = report::calibration::analysis_json(p, &c);
+            return Ok(report::calibration::with_calibration(&json, calibration).to_string());
         }
-        Ok(value.to_string())
+        Ok(compact(&json))
     })
 }
 
@@ -550,10 +550,9 @@ fn py_allocate(
     run_watched(py, threads, progress, verify.unwrap_or(0), |watch| {
         if p.calibration().is_some() {
             let o = crate::calibrated::allocate(p, &request)?;
-            let mut value = serde_json::to_value(report::allocation::document(p, &o.outcome))
-                .expect("plain data serialises");
-            value["calibration"] = report::calibration::allocation_json(p, &o);
-            return Ok(value.to_string());
+            let document = report::allocation::document(p, &o.outcome);
+            let calibration = report::calibration::allocation_json(p, &o);
+            return Ok(report::calibration::with_calibration(&document, calibration).to_string());
         }
         let outcome = workflow::allocate(p, &request, watch)?;
         Ok(compact(&report::allocation::document(p, &outcome)))

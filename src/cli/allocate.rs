@@ -129,11 +129,10 @@ fn run_calibrated(
             cal::allocation_text(problem, &o, &mut text);
             text
         }
-        Format::Json => cal::with_key(
-            &report::json(problem, &o.outcome),
-            "calibration",
+        Format::Json => tolalloc::report::json_text(&cal::with_calibration(
+            &report::document(problem, &o.outcome),
             cal::allocation_json(problem, &o),
-        ),
+        )),
         Format::Csv => report::csv(problem, &o.outcome.allocation),
     };
     let code = o.exit_code();

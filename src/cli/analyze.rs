@@ -87,14 +87,14 @@ pub fn run(args: &AnalyzeArgs) -> Result<u8, Error> {
         }
         Format::Json => {
             let doc = to_json(&problem, &analysis, survey.as_ref());
-            let text = serde_json::to_string_pretty(&doc).expect("the analysis serialises") + "\n";
             match &calibrated {
-                Some(c) => calibration::with_key(
-                    &text,
-                    "calibration",
+                // Through a JSON value, so its keys are sorted; the plain analysis keeps the
+                // order of its fields.
+                Some(c) => tolalloc::report::json_text(&calibration::with_calibration(
+                    &doc,
                     calibration::analysis_json(&problem, c),
-                ),
-                None => text,
+                )),
+                None => serde_json::to_string_pretty(&doc).expect("the analysis serialises") + "\n",
             }
         }
         Format::Csv => to_csv(&problem, &analysis),

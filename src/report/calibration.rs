@@ -450,13 +450,14 @@ pub fn allocation_json(problem: &Problem, o: &CalibratedOutcome) -> Value {
     })
 }
 
-/// `json` with `key: value` added at its top level (keys sorted, as [`super::json_text`]).
-pub fn with_key(json_text: &str, key: &str, value: Value) -> String {
-    let mut doc: Value = serde_json::from_str(json_text).expect("a document this crate wrote");
+/// `document` with the calibration's figures (`analysis_json` or `allocation_json`) under its
+/// key `calibration`, as one JSON value.
+pub fn with_calibration(document: &impl serde::Serialize, calibration: Value) -> Value {
+    let mut doc = serde_json::to_value(document).expect("plain data serialises");
     if let Value::Object(map) = &mut doc {
-        map.insert(key.to_string(), value);
+        map.insert("calibration".to_string(), calibration);
     }
-    super::json_text(&doc)
+    doc
 }
 
 fn observability_json(o: &Observability) -> Value {
